@@ -1,0 +1,301 @@
+"""The `arena` command line. Diagnostics go to stderr, data to stdout; heavy imports are lazy."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from collections.abc import Callable
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+
+from arena_cli import __version__
+from arena_cli.errors import ArenaError
+
+app = typer.Typer(
+    name="arena",
+    help="Tournaments and benchmarks for multi-robot strategy (RoboMaster AI Challenge).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True)
+app.add_typer(map_app, name="map")
+
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+def fail(message: str, code: int) -> typer.Exit:
+    err.print(f"[bold red]error:[/] {message}", markup=True, emoji=False)
+    return typer.Exit(code)
+
+
+def handled(func: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn the library's typed errors into one line on stderr and the error's exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except ArenaError as exc:
+            raise fail(str(exc).replace("[", r"\["), exc.exit_code) from None
+
+    return wrapper
+
+
+class Observability(StrEnum):
+    full = "full"
+    fused = "fused"
+
+
+def version_callback(value: bool) -> None:
+    if value:
+        out.print(f"arena {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=version_callback, is_eager=True,
+                           help="Print the version and exit.")
+    ] = False,
+) -> None:  # fmt: skip
+    """Tournaments and benchmarks for multi-robot strategy (RoboMaster AI Challenge)."""
+
+
+MapOption = Annotated[str, typer.Option("--map", help="A shipped map's name or a map file.")]
+
+
+@app.command()
+@handled
+def run(
+    blue: Annotated[str | None, typer.Option(help="Blue policy spec, e.g. astar.")] = None,
+    red: Annotated[str | None, typer.Option(help="Red policy spec, e.g. dqn:model1.pt.")] = None,
+    map_name: Annotated[str | None, typer.Option("--map", help="Map name or file "
+                                                 "[default: icra2019].")] = None,
+    rounds: Annotated[int | None, typer.Option(help="Rounds [default: 5].")] = None,
+    matches: Annotated[int | None, typer.Option(help="Matches per round [default: 100].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Base seed [default: 0].")] = None,
+    max_steps: Annotated[int | None, typer.Option(help="Steps before a timeout "
+                                                  "[default: the map's].")] = None,
+    observability: Annotated[Observability | None, typer.Option(
+        help="full: every position; fused: enemies as last seen [default: full].")] = None,
+    workers: Annotated[int, typer.Option(help="Worker processes.")] = 1,
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", help="Output folder [default: results/<UTC time>-<blue>-vs-<red>].")] = None,
+    trace: Annotated[bool | None, typer.Option("--trace", help="Also write trace.jsonl.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Continue the interrupted run in this "
+                                                "folder.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar and no table.")] = False,
+) -> None:  # fmt: skip
+    """Play rounds of matches between two policies and write success-rate tables."""
+    from arena_cli.tournament import RunSettings, Tournament, failure_error
+
+    if resume is not None:
+        given = {
+            "--blue": blue,
+            "--red": red,
+            "--map": map_name,
+            "--rounds": rounds,
+            "--matches": matches,
+            "--seed": seed,
+            "--max-steps": max_steps,
+            "--observability": observability,
+            "--out": out_dir,
+            "--trace": trace,
+        }
+        extra = [k for k, v in given.items() if v is not None]
+        if extra:
+            raise fail(f"--resume takes every setting from {resume}/run.json; drop "
+                       f"{', '.join(extra)}", 2)  # fmt: skip
+        tournament = Tournament.resume(resume)
+    else:
+        missing = [k for k, v in (("--blue", blue), ("--red", red)) if v is None]
+        if missing:
+            raise fail(f"arena run needs {' and '.join(missing)} (a policy spec such as astar)", 2)
+        settings = RunSettings(
+            blue=blue, red=red, map=map_name or "icra2019",
+            rounds=5 if rounds is None else rounds,
+            matches=100 if matches is None else matches,
+            seed=0 if seed is None else seed,
+            max_steps=max_steps,
+            observability=(observability or Observability.full).value,
+            trace=bool(trace),
+        )  # fmt: skip
+        tournament = Tournament.start(settings, out_dir, ["arena", *sys.argv[1:]])
+    outcome = _play_with_progress(tournament, workers, quiet)
+    if not quiet:
+        _print_summary(tournament, outcome.summary)
+    out.print(f"wrote {outcome.out}" if quiet else f"[dim]wrote {outcome.out}[/]")
+    if outcome.status == "failed":
+        raise failure_error(outcome)
+    if outcome.status == "interrupted":
+        raise fail(
+            f"interrupted: {len(outcome.records)} finished matches kept in {outcome.out}; "
+            f"continue with arena run --resume {outcome.out}",
+            130,
+        )
+
+
+def _play_with_progress(tournament: Any, workers: int, quiet: bool) -> Any:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,  # fmt: skip
+        TimeRemainingColumn,
+    )
+
+    columns = (
+        TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("matches"), TextColumn("{task.fields[rate]:>8.1f}/s"),
+        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+    )  # fmt: skip
+    s = tournament.settings
+    with Progress(*columns, console=err, disable=quiet, transient=True) as progress:
+        task = progress.add_task(f"{s.blue} vs {s.red}", total=s.rounds * s.matches, rate=0.0)
+
+        def update(done: int, total: int) -> None:
+            elapsed = progress.tasks[task].elapsed or 0.0
+            rate = done / elapsed if elapsed > 0 else 0.0
+            progress.update(task, completed=done, total=total, rate=rate)
+
+        return tournament.play(workers=workers, progress=update)
+
+
+def _print_summary(tournament: Any, summary: list[Any]) -> None:
+    from rich import box
+    from rich.table import Table
+
+    s = tournament.settings
+    table = Table(title=f"{s.blue} (blue) vs {s.red} (red) on {tournament.map.name}, "
+                        f"seed {s.seed}, {s.observability} observability",
+                  box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)  # fmt: skip
+    for name in ("round", "matches", "blue %", "95% CI", "red %", "95% CI",
+                 "draws", "timeouts", "steps"):  # fmt: skip
+        table.add_column(name, justify="right", no_wrap=True)
+    for row in summary:
+        (bl, bh), (rl, rh) = row.blue_ci, row.red_ci
+        table.add_row(
+            str(row.round), str(row.matches),
+            f"{100 * row.blue_rate:.1f}", f"{100 * bl:.1f}-{100 * bh:.1f}",
+            f"{100 * row.red_rate:.1f}", f"{100 * rl:.1f}-{100 * rh:.1f}",
+            str(row.draws), str(row.timeouts), f"{row.mean_steps:.1f}",
+            style="bold" if row.round == "all" else None,
+            end_section=len(summary) > 1 and row is summary[-2],
+        )  # fmt: skip
+    out.print(table)
+    out.print("[dim]success: 2 vs 1 at the final step, with 95% Wilson intervals[/]")
+
+
+@app.command("maps")
+@handled
+def maps_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List the shipped maps."""
+    from arena_cli.mapfile import load_map, shipped_maps
+
+    rows = []
+    for name in shipped_maps():
+        m = load_map(name)
+        rows.append({"name": m.name, "width": m.width, "height": m.height,
+                     "free_cells": m.free_cells, "attack_range": m.attack_range,
+                     "vision_range": m.vision_range, "max_steps": m.max_steps,
+                     "spawn": m.spawn_rule})  # fmt: skip
+    if as_json:
+        out.print_json(json.dumps(rows))
+        return
+    from rich.table import Table
+
+    table = Table(title="shipped maps")
+    for col in ("name", "size", "free cells", "attack range", "vision range", "max steps",
+                "spawn"):  # fmt: skip
+        table.add_column(col)
+    for r in rows:
+        table.add_row(r["name"], f"{r['width']} x {r['height']}", str(r["free_cells"]),
+                      f"{r['attack_range']:g}", f"{r['vision_range']:g}", str(r["max_steps"]),
+                      r["spawn"])  # fmt: skip
+    out.print(table)
+
+
+@map_app.command("show")
+def map_show(
+    target: Annotated[str, typer.Argument(metavar="NAME|FILE", help="A map name or file.")],
+) -> None:
+    """Draw a map in the terminal and validate it (exit 1 with the error if invalid)."""
+    from arena_cli.errors import MapError
+    from arena_cli.mapfile import load_map
+
+    try:
+        m = load_map(target)
+    except MapError as exc:
+        raise fail(str(exc).replace("[", r"\["), 1) from None
+    blue = {tuple(c) for c in m.blue_spawn.tolist()}
+    red = {tuple(c) for c in m.red_spawn.tolist()}
+    zones = m.spawn_rule != "anywhere"
+    header = "".join(str(x % 10) for x in range(m.width))
+    lines = [f"[bold]{m.name}[/]: {m.width} x {m.height}, {m.free_cells} free cells, attack "
+             f"range {m.attack_range:g}, vision range {m.vision_range:g}, max steps "
+             f"{m.max_steps}, spawn {m.spawn_rule}", f"    {header}"]  # fmt: skip
+    for y in range(m.height):
+        row = []
+        for x in range(m.width):
+            if m.walls[y, x]:
+                row.append("[white on grey35]#[/]")
+            elif zones and (x, y) in blue:
+                row.append("[bold blue]b[/]")
+            elif zones and (x, y) in red:
+                row.append("[bold red]r[/]")
+            else:
+                row.append("[grey50].[/]")
+        lines.append(f"{y:>3} " + "".join(row))
+    out.print("\n".join(lines))
+    out.print(f"[green]valid[/] ({m.source}, sha256 {m.sha256[:12]})")
+
+
+@app.command("policies")
+@handled
+def policies_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List the registered policies: built-in and installed plugins."""
+    from arena_cli.errors import SpecError
+    from arena_cli.registry import entries
+
+    rows = []
+    for name, entry in sorted(entries().items()):
+        row = {"name": name, "package": entry.package, "version": entry.version,
+               "target": entry.target, "builtin": entry.builtin}  # fmt: skip
+        try:
+            row["help"], row["status"] = entry.help(), "ok"
+        except SpecError as exc:
+            row["help"], row["status"] = str(exc), "error"
+        rows.append(row)
+    if as_json:
+        out.print_json(json.dumps(rows))
+        return
+    from rich.table import Table
+
+    table = Table(title="policies (entry-point group arena.policies)")
+    for col in ("name", "origin", "help"):
+        table.add_column(col)
+    for r in rows:
+        helptext = r["help"] if r["status"] == "ok" else f"[red]{r['help']}[/]"
+        table.add_row(r["name"], f"{r['package']} {r['version']}", helptext)
+    out.print(table)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

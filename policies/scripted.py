@@ -1,0 +1,83 @@
+"""Built-in scripted policies: `random`, `stop`, `scripted:chase` and `scripted:focus`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from arena_cli.arena import Arena
+from arena_cli.errors import SpecError
+from arena_cli.policy import BasePolicy, Observation
+
+_BLOCK = 64  # steps of actions drawn at once per match
+
+
+class RandomPolicy(BasePolicy):
+    """Uniform random actions, drawn from each match's own seeded generator."""
+
+    help = "uniform random actions (seeded)"
+
+    def __init__(self, arg: str | None = None) -> None:
+        if arg:
+            raise SpecError(f"policy random takes no argument, got {arg!r}")
+        super().__init__(arg)
+
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
+        super().reset(arena, team, rngs)
+        self._drawn = np.zeros((len(self.rngs), 0, 2), dtype=np.int64)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        if obs.step >= self._drawn.shape[1]:
+            # Draw per match, in blocks, so a match's actions depend on its seed alone.
+            block = np.stack([g.integers(0, 5, size=(_BLOCK, 2)) for g in self.rngs])
+            self._drawn = np.concatenate([self._drawn, block.reshape(-1, _BLOCK, 2)], axis=1)
+        return self._drawn[:, obs.step]
+
+
+class StopPolicy(BasePolicy):
+    """Never moves: the paper's randomly placed, static enemies."""
+
+    help = "never moves (the paper's static enemies)"
+
+    def __init__(self, arg: str | None = None) -> None:
+        if arg:
+            raise SpecError(f"policy stop takes no argument, got {arg!r}")
+        super().__init__(arg)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
+def step_towards(arena: Arena, cells: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """The first action (in action order) on a shortest path from each cell to its target."""
+    options = arena.move[cells]  # (..., 5) cells reached by each action
+    remaining = arena.path[options, targets[..., None]]
+    return remaining.argmin(axis=-1)
+
+
+class ScriptedPolicy(BasePolicy):
+    """`scripted:chase`: each robot walks a shortest path to its nearest enemy.
+    `scripted:focus`: both robots walk to the enemy nearer to the team (the smaller sum of the
+    two robots' path lengths; ties go to enemy 1), with no regard for the other enemy."""
+
+    help = "scripted:chase (each robot to its nearest enemy) or scripted:focus (both to one)"
+    MODES = ("chase", "focus")
+
+    def __init__(self, arg: str | None = None) -> None:
+        if arg not in self.MODES:
+            raise SpecError(
+                f"policy scripted needs a mode: scripted:chase or scripted:focus, got {arg!r}"
+            )
+        super().__init__(arg)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        path = self.arena.path
+        own, enemy = obs.own_cells, obs.enemy_cells
+        d = path[own[:, :, None], enemy[:, None, :]]  # (B, robot, enemy)
+        if self.arg == "chase":
+            target = np.take_along_axis(enemy, d.argmin(axis=2), axis=1)
+        else:
+            chosen = d.sum(axis=1).argmin(axis=1)  # (B,)
+            target = np.repeat(enemy[np.arange(len(enemy)), chosen][:, None], 2, axis=1)
+        return step_towards(self.arena, own, target)
