@@ -1,0 +1,59 @@
+"""The installed, non-editable wheel ships the maps and the policies' data."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    done = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    if done.returncode != 0:
+        pytest.fail(f"building the wheel failed:\n{done.stderr[-2000:]}")
+    return next(out.glob("arena_cli-*.whl"))
+
+
+def test_wheel_contains_maps_and_policies(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for shipped in ("icra2019.yaml", "icra2019-start.yaml", "open.yaml"):
+        assert f"arena_cli/maps/{shipped}" in names
+    assert "arena_cli/policies/astar.py" in names
+    for model in ("model1", "model2", "model3"):
+        if (ROOT / "policies" / "checkpoints" / f"{model}.pt").exists():
+            assert f"arena_cli/policies/checkpoints/{model}.pt" in names
+
+
+def test_installed_wheel_finds_the_shipped_maps(wheel, tmp_path):
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, system_site_packages=True, with_pip=False)
+    python = env_dir / "bin" / "python"
+    where = "import sysconfig; print(sysconfig.get_path('purelib'))"
+    site = subprocess.run(
+        [str(python), "-c", where], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    zipfile.ZipFile(wheel).extractall(site)  # a wheel install is an unzip into site-packages
+    env = {k: v for k, v in os.environ.items() if k not in {"PYTHONPATH"}}
+    code = (
+        "import arena_cli, sys\n"
+        "from arena_cli.mapfile import load_map, shipped_maps\n"
+        f"assert not arena_cli.__file__.startswith({str(ROOT)!r}), arena_cli.__file__\n"
+        "assert {'icra2019', 'open'} <= set(shipped_maps())\n"
+        "print(load_map('icra2019').free_cells)\n"
+    )
+    done = subprocess.run([str(python), "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "608"
