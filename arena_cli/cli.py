@@ -293,6 +293,53 @@ def policies_command(
     out.print(table)
 
 
+@app.command("plot-paths")
+@handled
+def plot_paths_command(
+    blue: Annotated[list[str], typer.Option(help="Blue policy spec; repeat to compare.")],
+    out_png: Annotated[Path, typer.Option("--out", help="The PNG to write (a .csv beside it).")],
+    red: Annotated[str, typer.Option(help="Red policy spec.")] = "stop",
+    map_name: MapOption = "icra2019",
+    seed: Annotated[int | None, typer.Option(help="Spawn of arena run --seed S's first match "
+                                             "[default: 0].")] = None,
+    spawn: Annotated[str | None, typer.Option(help='Spawn "x,y x,y x,y x,y" (blue1 blue2 '
+                                              "red1 red2), instead of --seed.")] = None,
+    steps: Annotated[int | None, typer.Option(help="Steps at most [default: the map's].")] = None,
+    observability: Annotated[Observability, typer.Option(help="full or fused.")] = (
+        Observability.full
+    ),
+) -> None:  # fmt: skip
+    """Draw the paths that blue policies take from one spawn against a red policy (PNG + CSV)."""
+    from arena_cli import atomic
+    from arena_cli.arena import build_arena
+    from arena_cli.errors import UsageError
+    from arena_cli.mapfile import load_map
+    from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn
+
+    if spawn is not None and seed is not None:
+        raise UsageError("give --seed or --spawn, not both")
+    if steps is not None and steps < 1:
+        raise UsageError(f"--steps must be at least 1, got {steps}")
+    if seed is not None and seed < 0:
+        raise UsageError(f"--seed must be a non-negative integer, got {seed}")
+    if out_png.suffix.lower() != ".png":
+        raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
+    arena = build_arena(load_map(map_name))
+    if spawn is not None:
+        match, cells = 0, parse_spawn(arena, spawn)
+    else:
+        match, cells = seeded_spawn(arena, seed or 0)
+    runs = play_paths(arena, blue, red, cells, match, steps, observability.value)
+    from arena_cli.plots import plot_paths
+
+    plot_paths(arena, runs, red, out_png)
+    csv_path = out_png.with_suffix(".csv")
+    atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), path_rows(runs))
+    for run in runs:
+        out.print(f"{run.spec}: {run.outcome} after {run.steps} steps")
+    out.print(f"wrote {out_png} and {csv_path}")
+
+
 def main() -> None:
     app()
 

@@ -1,0 +1,141 @@
+"""`arena bench`: throughput and latency, as medians over repeats measured in one run."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from arena_cli.arena import build_arena
+from arena_cli.engine import play_batch
+from arena_cli.mapfile import load_map
+from arena_cli.policy import Observation
+from arena_cli.registry import make_policy
+
+
+@dataclass
+class Measure:
+    name: str
+    value: float  # the median
+    unit: str
+    repeats: int
+    p95: float | None = None
+    target: str = ""
+    met: bool | None = None
+    note: str = ""
+    samples: list[float] = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict:
+        data = asdict(self)
+        data.pop("samples")
+        return data
+
+
+def _median_of(fn: Callable[[], float], repeats: int) -> list[float]:
+    fn()  # warm up: tables, caches, imports
+    return [fn() for _ in range(repeats)]
+
+
+def engine_throughput(matches: int, repeats: int, map_name: str = "icra2019") -> Measure:
+    """Robot-steps per second, random vs random, `matches` in lockstep in one process."""
+    arena = build_arena(load_map(map_name))
+    base = [0]
+
+    def once() -> float:
+        seeds = list(range(base[0], base[0] + matches))
+        base[0] += matches
+        blue, red = make_policy("random"), make_policy("random")
+        t = time.perf_counter()
+        result = play_batch(arena, blue, red, seeds)
+        return 4 * int(result.steps.sum()) / (time.perf_counter() - t)
+
+    samples = _median_of(once, repeats)
+    value = statistics.median(samples)
+    return Measure(f"engine, {matches} matches in lockstep", value, "robot-steps/s", repeats,
+                   target=">= 1,000,000" if matches >= 100 else "", met=(value >= 1e6)
+                   if matches >= 100 else None, samples=samples)  # fmt: skip
+
+
+def minigrid_throughput(repeats: int) -> Measure | None:
+    """Farama Minigrid random actions on an empty grid of about arena's size, if installed."""
+    try:
+        import gymnasium as gym
+        import minigrid  # noqa: F401
+    except ImportError:
+        return None
+    from minigrid.envs import EmptyEnv
+
+    env = EmptyEnv(size=32, max_steps=10**9)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    del gym
+
+    def once() -> float:
+        n = 20_000
+        actions = rng.integers(0, 3, size=n)
+        t = time.perf_counter()
+        for a in actions:
+            env.step(int(a))
+        return n / (time.perf_counter() - t)
+
+    samples = _median_of(once, repeats)
+    return Measure("minigrid EmptyEnv 32x32, random actions", statistics.median(samples),
+                   "agent-steps/s", repeats, samples=samples)  # fmt: skip
+
+
+def plan_times(positions: int = 2000, map_name: str = "icra2019", spec: str = "astar"
+               ) -> tuple[Measure, Measure]:  # fmt: skip
+    """A* per-plan time: one position at a time (latency), and amortized over a batch."""
+    arena = build_arena(load_map(map_name))
+    rng = np.random.default_rng(2024)
+    picks = np.stack([rng.choice(arena.n_cells, size=4, replace=False) for _ in range(positions)])
+    policy = make_policy(spec)
+    policy.reset(arena, "blue", [None] * positions)
+    single = []
+    for row in range(positions):
+        obs = Observation(0, "blue", picks[row : row + 1, :2], picks[row : row + 1, 2:],
+                          np.ones(1, bool), arena)  # fmt: skip
+        policy.stag[:] = -1  # every position a fresh decision
+        t = time.perf_counter()
+        policy.act(obs)
+        single.append((time.perf_counter() - t) / 2 * 1e3)  # two plans per team decision
+    batched = []
+    for start in range(0, positions, 100):
+        rows = slice(start, start + 100)
+        n = len(picks[rows])
+        obs = Observation(0, "blue", picks[rows, :2], picks[rows, 2:], np.ones(n, bool), arena)
+        policy.stag[:] = -1
+        t = time.perf_counter()
+        policy.act(obs)
+        batched.append((time.perf_counter() - t) / (2 * n) * 1e3)
+    s = Measure(f"{spec} plan, one position at a time", statistics.median(single), "ms/plan",
+                positions, p95=float(np.percentile(single, 95)), target="median <= 0.1",
+                met=statistics.median(single) <= 0.1, samples=single)  # fmt: skip
+    b = Measure(f"{spec} plan, batches of 100 positions", statistics.median(batched),
+                "ms/plan", len(batched), p95=float(np.percentile(batched, 95)),
+                target="median <= 0.1", met=statistics.median(batched) <= 0.1,
+                samples=batched)  # fmt: skip
+    return s, b
+
+
+def round_time(blue: str, red: str, repeats: int, matches: int = 100,
+               map_name: str = "icra2019") -> Measure:  # fmt: skip
+    """Wall time of one round of `matches` matches in one process (policies loaded once)."""
+    arena = build_arena(load_map(map_name))
+    blue_p, red_p = make_policy(blue), make_policy(red)
+    base = [10_000]
+
+    def once() -> float:
+        seeds = list(range(base[0], base[0] + matches))
+        base[0] += matches
+        t = time.perf_counter()
+        play_batch(arena, blue_p, red_p, seeds)
+        return time.perf_counter() - t
+
+    samples = _median_of(once, repeats)
+    value = statistics.median(samples)
+    return Measure(f"{matches}-match round, {blue} vs {red}", value, "s", repeats,
+                   target="<= 2", met=value <= 2.0, samples=samples)  # fmt: skip

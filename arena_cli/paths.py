@@ -1,0 +1,89 @@
+"""Paths that policies take from one spawn: played here, drawn by `arena_cli.plots`."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from arena_cli.arena import Arena
+from arena_cli.engine import OUTCOMES, play_batch, spawn, two_vs_one
+from arena_cli.errors import UsageError
+from arena_cli.registry import make_policy
+from arena_cli.seeds import match_seed, match_sequences
+
+ROBOTS = ("blue1", "blue2", "red1", "red2")
+
+
+@dataclass(frozen=True)
+class PathRun:
+    spec: str  # the blue policy's spec, as given
+    positions: np.ndarray  # (steps + 1, 4, 2) int (x, y)
+    outcome: str
+    steps: int
+
+
+def parse_spawn(arena: Arena, text: str) -> np.ndarray:
+    """Cell ids of a spawn written "x,y x,y x,y x,y" (blue1 blue2 red1 red2)."""
+    pairs = text.split()
+    if len(pairs) != 4 or not all(re.fullmatch(r"-?\d+,-?\d+", p) for p in pairs):
+        raise UsageError(
+            f'--spawn {text!r}: give four cells as "x,y x,y x,y x,y" (blue1 blue2 red1 red2)'
+        )
+    ids = []
+    for robot, pair in zip(ROBOTS, pairs, strict=True):
+        x, y = (int(v) for v in pair.split(","))
+        if not (0 <= x < arena.width and 0 <= y < arena.height):
+            raise UsageError(
+                f"--spawn: {robot} at ({x}, {y}) is outside the {arena.width} x {arena.height} map"
+            )
+        if arena.cell_id[y, x] < 0:
+            raise UsageError(f"--spawn: {robot} at ({x}, {y}) is on a wall cell")
+        ids.append(int(arena.cell_id[y, x]))
+    if len(set(ids)) < 4:
+        raise UsageError("--spawn: two robots on one cell; every robot needs its own cell")
+    blue, red = two_vs_one(arena.attack, np.array([ids]))
+    if blue[0] or red[0]:
+        team = "blue" if blue[0] else "red"
+        raise UsageError(f"--spawn: {team} already has 2 vs 1 at step 0; choose another spawn")
+    return np.array(ids, dtype=np.int64)
+
+
+def seeded_spawn(arena: Arena, seed: int) -> tuple[int, np.ndarray]:
+    """The spawn of `arena run --seed S`'s first match (round 0, match 0)."""
+    s = match_seed(seed, 0, 0)
+    return s, spawn(arena, np.random.default_rng(match_sequences(s)[0]))
+
+
+def play_paths(
+    arena: Arena,
+    blue_specs: list[str],
+    red_spec: str,
+    cells: np.ndarray,
+    seed: int,
+    steps: int | None,
+    observability: str = "full",
+) -> list[PathRun]:
+    """One match per blue policy, all from the same spawn and the same match seed."""
+    runs = []
+    for spec in blue_specs:
+        blue, red = make_policy(spec), make_policy(red_spec)
+        result = play_batch(arena, blue, red, [seed], spawns=cells[None, :], trace=True,
+                            max_steps=steps, observability=observability)  # fmt: skip
+        runs.append(
+            PathRun(
+                spec, result.positions(arena, 0), OUTCOMES[result.outcome[0]], int(result.steps[0])
+            )  # fmt: skip
+        )
+    return runs
+
+
+def path_rows(runs: list[PathRun]) -> list[list]:
+    """CSV rows policy, robot, step, x, y (step 0 the spawn)."""
+    rows = []
+    for run in runs:
+        for r, robot in enumerate(ROBOTS):
+            for step, (x, y) in enumerate(run.positions[:, r].tolist()):
+                rows.append([run.spec, robot, step, x, y])
+    return rows

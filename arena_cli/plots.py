@@ -1,0 +1,136 @@
+"""Figures (matplotlib, imported only here): policies' paths on a map."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from arena_cli import atomic
+from arena_cli.arena import Arena
+from arena_cli.paths import PathRun
+
+# Paper's figure: green (plain A*), yellow (safer), red (variant A*); red is a team colour here.
+PALETTE = ("#2ca02c", "#e6a700", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f")
+BLUE, RED = "#1f4fd6", "#d62728"
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, out: Path) -> None:
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=130, bbox_inches="tight")
+    atomic.write_bytes(out, buffer.getvalue())
+
+
+def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> None:
+    plt = _figure()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Rectangle
+
+    w, h = arena.width, arena.height
+    fig, ax = plt.subplots(figsize=(max(6.0, w * 0.32), max(4.5, h * 0.32 + 1.6)))
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)  # row 0 at the top, as in the map file
+    ax.set_aspect("equal")
+    ax.set_xticks(range(0, w + 1, 2))
+    ax.set_yticks(range(0, h + 1, 2))
+    ax.set_xticks(range(w + 1), minor=True)
+    ax.set_yticks(range(h + 1), minor=True)
+    ax.grid(which="minor", color="#e5e5e5", linewidth=0.5)
+    ax.tick_params(labelsize=7)
+    ax.set_axisbelow(True)
+    ys, xs = np.nonzero(arena.spec.walls)
+    for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
+        ax.add_patch(Rectangle((x, y), 1, 1, facecolor="#8c8c8c", edgecolor="#6b6b6b", lw=0.5))
+
+    spawn = runs[0].positions[0] + 0.5
+    handles = []
+    titles = []
+    for i, run in enumerate(runs):
+        colour = PALETTE[i % len(PALETTE)]
+        pos = run.positions + 0.5
+        # a small offset per policy keeps paths that share cells side by side, not hidden
+        shift = 0.14 * (i - (len(runs) - 1) / 2)
+        for robot, style in ((0, "-"), (1, "--")):
+            ax.plot(pos[:, robot, 0] + shift, pos[:, robot, 1] + shift, style, color=colour,
+                    lw=2.2, alpha=0.9, solid_capstyle="round", zorder=3)  # fmt: skip
+        for robot in (2, 3):  # enemies that move leave a thin trail
+            if (run.positions[:, robot] != run.positions[0, robot]).any():
+                ax.plot(pos[:, robot, 0], pos[:, robot, 1], ":", color=RED, lw=1.2, alpha=0.7,
+                        zorder=2)  # fmt: skip
+        final = pos[-1]
+        ax.scatter(final[:2, 0], final[:2, 1], s=70, facecolors="white", edgecolors=colour,
+                   linewidths=2, zorder=5, marker="o")  # fmt: skip
+        ax.scatter(final[2:, 0], final[2:, 1], s=40, color=RED, alpha=0.5, zorder=4, marker="x")
+        stag = _stag(arena, run)
+        if stag is not None:
+            ax.add_patch(Circle(tuple(final[stag]), arena.spec.attack_range, fill=False,
+                                ec=colour, ls=(0, (4, 3)), lw=1.2, alpha=0.8, zorder=2))  # fmt: skip
+        if run.outcome in ("blue", "draw"):
+            target = _two_vs_one_target(arena, run, team="blue")
+            for robot in (0, 1):
+                ax.plot([final[robot, 0], final[target, 0]], [final[robot, 1], final[target, 1]],
+                        color=colour, lw=1, alpha=0.6, zorder=3)  # fmt: skip
+            ax.scatter([final[target, 0]], [final[target, 1]], s=380, marker="*", color=colour,
+                       edgecolors="black", linewidths=0.8, zorder=6)  # fmt: skip
+        if run.outcome in ("red", "draw"):
+            caught = _two_vs_one_target(arena, run, team="red")
+            ax.scatter([final[caught, 0]], [final[caught, 1]], s=380, marker="*", color=RED,
+                       edgecolors=colour, linewidths=1.5, zorder=6)  # fmt: skip
+        handles.append(Line2D([], [], color=colour, lw=2.2, label=f"{run.spec}"))
+        titles.append(f"{run.spec}: {run.outcome} after {run.steps} steps")
+
+    # spawn markers: robot 1 a square, robot 2 a triangle
+    for robot, marker in ((0, "s"), (1, "^"), (2, "s"), (3, "^")):
+        ax.scatter([spawn[robot, 0]], [spawn[robot, 1]], marker=marker, s=120,
+                   color=BLUE if robot < 2 else RED, edgecolors="black", linewidths=0.8,
+                   zorder=7)  # fmt: skip
+    legend = handles + [
+        Line2D([], [], marker="s", ls="", color="grey", mec="black", label="robot 1 (spawn)"),
+        Line2D([], [], marker="^", ls="", color="grey", mec="black", label="robot 2 (spawn)"),
+        Line2D([], [], color="grey", ls="-", label="robot 1 path"),
+        Line2D([], [], color="grey", ls="--", label="robot 2 path"),
+        Line2D([], [], marker="o", ls="", mfc="white", mec="grey", label="blue at the end"),
+        Line2D([], [], marker="*", ls="", color="grey", ms=12, label="blue's 2 vs 1 on it"),
+        Line2D([], [], marker="*", ls="", color=RED, ms=12, label="red's 2 vs 1 on it"),
+        Line2D([], [], color="grey", ls=(0, (4, 3)), label="stag's attack range"),
+        Line2D([], [], marker="s", ls="", color=BLUE, label="blue team"),
+        Line2D([], [], marker="s", ls="", color=RED, label=f"red team ({red_spec})"),
+    ]
+    ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=4,
+              fontsize=7, frameon=False)  # fmt: skip
+    ax.set_title(f"{arena.spec.name}: paths against {red_spec}\n" + "\n".join(titles),
+                 fontsize=9)  # fmt: skip
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _two_vs_one_target(arena: Arena, run: PathRun, team: str) -> int:
+    """The robot (index 0-3) that `team` has 2 vs 1 on at the end."""
+    ids = arena.ids(run.positions[-1])
+    a = arena.attack
+    ours, theirs = ((0, 1), (2, 3)) if team == "blue" else ((2, 3), (0, 1))
+    for enemy in theirs:
+        if a[ids[ours[0]], ids[enemy]] and a[ids[ours[1]], ids[enemy]]:
+            return enemy
+    return theirs[0]
+
+
+def _stag(arena: Arena, run: PathRun) -> int | None:
+    """The enemy blue hunted: the 2 vs 1 target, else the reach rule's stag at the end."""
+    from arena_cli.goals import choose_stag
+
+    if run.outcome in ("blue", "draw"):
+        return _two_vs_one_target(arena, run, "blue")
+    ids = arena.ids(run.positions[-1])
+    return 2 + int(choose_stag(arena, ids[None, :2], ids[None, 2:])[0])
