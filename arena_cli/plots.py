@@ -74,8 +74,9 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
         ax.scatter(final[2:, 0], final[2:, 1], s=40, color=RED, alpha=0.5, zorder=4, marker="x")
         stag = _stag(arena, run)
         if stag is not None:
-            ax.add_patch(Circle(tuple(final[stag]), arena.spec.attack_range, fill=False,
-                                ec=colour, ls=(0, (4, 3)), lw=1.2, alpha=0.8, zorder=2))  # fmt: skip
+            ring = Circle(tuple(final[stag]), arena.spec.attack_range, fill=False, ec=colour,
+                          ls=(0, (4, 3)), lw=1.2, alpha=0.8, zorder=2)  # fmt: skip
+            ax.add_patch(ring)
         if run.outcome in ("blue", "draw"):
             target = _two_vs_one_target(arena, run, team="blue")
             for robot in (0, 1):

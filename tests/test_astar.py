@@ -192,9 +192,7 @@ def test_plot_paths_writes_png_and_csv(tmp_path):
                                  "--red", "stop", "--seed", "30", "--out", str(out)])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    import csv
-
-    rows = list(csv.DictReader(open(out.with_suffix(".csv"))))
+    rows = csv_rows(out.with_suffix(".csv"))
     assert set(rows[0]) == {"policy", "robot", "step", "x", "y"}
     assert {r["policy"] for r in rows} == {"astar", "astar:safe=0"}
     assert {r["robot"] for r in rows} == {"blue1", "blue2", "red1", "red2"}
@@ -204,10 +202,12 @@ def test_plot_paths_writes_png_and_csv(tmp_path):
 
 def test_plot_paths_from_a_given_spawn(tmp_path):
     out = tmp_path / "p.png"
-    result = runner.invoke(app, ["plot-paths", "--blue", "astar", "--spawn",
-                                 "0,0 1,0 30,18 31,19", "--steps", "5", "--out", str(out)])  # fmt: skip
+    spawn = "0,0 1,0 30,18 31,19"
+    result = runner.invoke(
+        app, ["plot-paths", "--blue", "astar", "--spawn", spawn, "--steps", "5", "--out", str(out)]
+    )
     assert result.exit_code == 0, result.output
-    rows = list(csv_rows(out.with_suffix(".csv")))
+    rows = csv_rows(out.with_suffix(".csv"))
     assert max(int(r["step"]) for r in rows) <= 5
     assert [(r["x"], r["y"]) for r in rows if r["step"] == "0" and r["robot"] == "red2"] == [
         ("31", "19")
@@ -217,7 +217,8 @@ def test_plot_paths_from_a_given_spawn(tmp_path):
 def csv_rows(path):
     import csv
 
-    return csv.DictReader(open(path))
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
 
 
 @pytest.mark.parametrize(
