@@ -99,9 +99,11 @@ class Arena:
             out[s] = path[:, g].min(axis=1) if len(g) else big
         return out
 
-    def danger(self, safe: float) -> np.ndarray:
-        """(N, N): [h, c] is True when c is closer than `safe` to a hare standing on h."""
-        return self.dist < safe
+    @cached_property
+    def unit_cells(self) -> np.ndarray:
+        """(N, 2) float32: each cell's (x / (W - 1), y / (H - 1)), for learned policies."""
+        scale = np.array([max(self.width - 1, 1), max(self.height - 1, 1)], dtype=np.float64)
+        return (self.cells / scale).astype(np.float32)
 
 
 _CACHE: dict[str, Arena] = {}

@@ -22,8 +22,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts say [default: ...] literally
 )
-map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True)
+map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True, rich_markup_mode=None)
 app.add_typer(map_app, name="map")
 
 out = Console(highlight=False)
@@ -338,6 +339,16 @@ def plot_paths_command(
     for run in runs:
         out.print(f"{run.spec}: {run.outcome} after {run.steps} steps")
     out.print(f"wrote {out_png} and {csv_path}")
+
+
+def _register_training() -> None:
+    from arena_cli.train_cli import plot_training_command, train_command
+
+    app.command("train")(handled(train_command))
+    app.command("plot-training")(handled(plot_training_command))
+
+
+_register_training()
 
 
 def main() -> None:

@@ -135,3 +135,63 @@ def _stag(arena: Arena, run: PathRun) -> int | None:
         return _two_vs_one_target(arena, run, "blue")
     ids = arena.ids(run.positions[-1])
     return 2 + int(choose_stag(arena, ids[None, :2], ids[None, 2:])[0])
+
+
+def read_log(path: Path) -> dict[str, np.ndarray]:
+    """A training CSV log as columns of floats (empty cells are NaN)."""
+    import csv
+
+    from arena_cli.errors import UsageError
+
+    try:
+        with open(path, newline="") as handle:
+            rows = list(csv.DictReader(handle))
+    except OSError as exc:
+        raise UsageError(f"training log {path}: {exc.strerror}") from None
+    need = ("steps", "mean_episode_reward", "mean_loss", "mean_td_error")
+    if not rows or any(k not in rows[0] for k in need):
+        raise UsageError(f"training log {path}: not a log that arena train wrote "
+                         f"(it needs the columns {', '.join(need)})")  # fmt: skip
+    columns = {}
+    for key in rows[0]:
+        try:
+            columns[key] = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
+        except ValueError:
+            raise UsageError(f"training log {path}: column {key} holds a non-number") from None
+    return columns
+
+
+def plot_training(logs: list[Path], out: Path) -> None:
+    """The paper's three curves (mean episode reward, loss, TD error) and the 2 vs 1 rate."""
+    data = [(Path(p), read_log(Path(p))) for p in logs]
+    plt = _figure()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    panels = (("mean_episode_reward", "mean episode reward (per robot)"),
+              ("mean_loss", "loss (Huber, importance-weighted)"),
+              ("mean_td_error", "mean |TD error|"),
+              ("eval_2v1_rate", "greedy 2 vs 1 rate on fixed seeds"))  # fmt: skip
+    labels = _labels([p for p, _ in data])
+    for ax, (key, title) in zip(axes.flat, panels, strict=True):
+        for i, (_, cols) in enumerate(data):
+            if key in cols:
+                ax.plot(cols["steps"], cols[key], marker="o", ms=2.5, lw=1.6,
+                        color=PALETTE[i % len(PALETTE)], label=labels[i])  # fmt: skip
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    axes[1, 1].set_ylim(-0.02, 1.02)
+    for ax in axes[1]:
+        ax.set_xlabel("environment steps", fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("arena train: training curves", fontsize=11)
+    fig.tight_layout()
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _labels(paths: list[Path]) -> list[str]:
+    """Each log's name, with its folder when two logs share a name."""
+    names = [p.stem for p in paths]
+    if len(set(names)) < len(names):
+        names = [f"{p.parent.name}/{p.stem}" for p in paths]
+    return names

@@ -1,0 +1,30 @@
+"""The Q-network: fully connected ReLU layers, with an optional dueling head."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class QNetwork(nn.Module):
+    def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...], dueling: bool):
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = obs_dim
+        for size in hidden:
+            layers += [nn.Linear(width, size), nn.ReLU()]
+            width = size
+        self.body = nn.Sequential(*layers)
+        self.dueling = dueling
+        if dueling:
+            self.value = nn.Linear(width, 1)
+            self.advantage = nn.Linear(width, n_actions)
+        else:
+            self.head = nn.Linear(width, n_actions)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        z = self.body(obs)
+        if not self.dueling:
+            return self.head(z)
+        a = self.advantage(z)
+        return self.value(z) + a - a.mean(dim=-1, keepdim=True)
