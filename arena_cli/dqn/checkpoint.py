@@ -60,8 +60,9 @@ def load(path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
     if meta["model"] not in MODELS or meta["n_actions"] != N_ACTIONS[meta["model"]]:
         raise CheckpointError(f"checkpoint {path}: unknown model {meta['model']!r}")
     try:
-        network = QNetwork(int(meta["obs_dim"]), int(meta["n_actions"]),
-                           tuple(int(h) for h in meta["hidden"]), bool(meta["dueling"]))  # fmt: skip
+        hidden = tuple(int(h) for h in meta["hidden"])
+        network = QNetwork(int(meta["obs_dim"]), int(meta["n_actions"]), hidden,
+                           bool(meta["dueling"]))  # fmt: skip
         network.load_state_dict(data["state_dict"])
     except Exception as exc:
         reason = str(exc).strip().splitlines()[0]
