@@ -341,6 +341,59 @@ def plot_paths_command(
     out.print(f"wrote {out_png} and {csv_path}")
 
 
+@app.command("check")
+@handled
+def check_command(
+    baseline: Annotated[
+        Path, typer.Argument(help="Baseline file (YAML).", metavar="BASELINE.yaml")
+    ],
+    do_update: Annotated[bool, typer.Option("--update", help="Record a new reference run into "
+                                            "the file (explicitly, never silently).")] = False,
+    workers: Annotated[int, typer.Option(help="Worker processes.")] = 1,
+    report: Annotated[Path | None, typer.Option(help="Also write the verdicts as JSON.")] = None,
+) -> None:  # fmt: skip
+    """Replay recorded matchups; exit 1 when a team's success rate got significantly worse."""
+    from rich.table import Table
+
+    from arena_cli import atomic
+    from arena_cli.check import compare as run_compare
+    from arena_cli.check import load_baseline, update
+    from arena_cli.errors import UsageError
+
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    base = load_baseline(baseline)
+
+    def told(m: Any) -> None:
+        err.print(f"[dim]played {m.name}[/]")
+
+    if do_update:
+        update(base, workers, told)
+        out.print(f"recorded {len(base.matchups)} reference runs into {baseline}")
+        return
+    verdicts = run_compare(base, workers, told)
+    table = Table(title=f"arena check {baseline} (level {base.level:g}, Holm over "
+                        f"{len(verdicts)} tests, min effect {base.min_effect:g})")  # fmt: skip
+    for col in ("matchup", "team", "baseline", "current", "diff [95% CI]", "p", "verdict"):
+        table.add_column(col, justify="left" if col in ("matchup", "team") else "right")
+    colours = {"worse": "bold red", "better": "green", "same": "dim", "changed": "yellow"}
+    for v in verdicts:
+        lo, hi = v.ci
+        table.add_row(v.matchup, v.team, f"{v.baseline:.1%}", f"{v.current:.1%}",
+                      f"{v.current - v.baseline:+.1%} [{lo:+.1%}, {hi:+.1%}]",
+                      f"{v.p_adjusted:.3g}", f"[{colours[v.verdict]}]{v.verdict}[/]")  # fmt: skip
+    out.print(table)
+    if report is not None:
+        atomic.write_json(report, {"baseline": str(baseline), "level": base.level,
+                                   "min_effect": base.min_effect,
+                                   "verdicts": [v.to_json() for v in verdicts]})  # fmt: skip
+    worse = [v for v in verdicts if v.verdict == "worse"]
+    if worse:
+        names = ", ".join(f"{v.matchup} ({v.team})" for v in worse)
+        raise fail(f"worse: {names}", 1)
+    out.print("nothing got worse")
+
+
 def _register_training() -> None:
     from arena_cli.train_cli import plot_training_command, train_command
 

@@ -317,35 +317,48 @@ class Tournament:
         return RunOutcome(self.dir.path, records, summary, status, failure, self.info)
 
     def _outcomes(self, todo, workers, progress, done, total):
-        if workers == 1 or len(todo) <= 1:
-            for chunk in todo:
-                base = done
+        return play_chunks(self.map_raw, self.map.source, self.settings, todo, workers,
+                           progress, done, total)  # fmt: skip
 
-                def on_step(finished: int, base: int = base) -> None:
-                    if progress:
-                        progress(base + finished, total)
 
-                outcome = play_chunk(self.map_raw, self.map.source, self.settings, chunk, on_step)
-                done += len(outcome.records)
-                yield outcome
-            return
-        # spawn, not fork: safe beside torch's threads, and the same on every platform
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(
-            max_workers=min(workers, len(todo)), mp_context=context, initializer=_ignore_sigint
-        ) as pool:
-            pending: set[Future] = {
-                pool.submit(play_chunk, self.map_raw, self.map.source, self.settings, c)
-                for c in todo
-            }
-            try:
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in sorted(finished, key=lambda f: f.result().chunk.key):
-                        yield future.result()
-            finally:
-                for future in pending:
-                    future.cancel()
+def play_chunks(
+    map_raw: bytes,
+    map_source: str,
+    settings: RunSettings,
+    todo: list[Chunk],
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+    done: int = 0,
+    total: int = 0,
+):
+    """Yield each chunk's outcome: in this process, or in `workers` spawned processes."""
+    if workers == 1 or len(todo) <= 1:
+        for chunk in todo:
+            base = done
+
+            def on_step(finished: int, base: int = base) -> None:
+                if progress:
+                    progress(base + finished, total)
+
+            outcome = play_chunk(map_raw, map_source, settings, chunk, on_step)
+            done += len(outcome.records)
+            yield outcome
+        return
+    # spawn, not fork: safe beside torch's threads, and the same on every platform
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context,
+                             initializer=_ignore_sigint) as pool:  # fmt: skip
+        pending: set[Future] = {
+            pool.submit(play_chunk, map_raw, map_source, settings, c) for c in todo
+        }
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in sorted(finished, key=lambda f: f.result().chunk.key):
+                    yield future.result()
+        finally:
+            for future in pending:
+                future.cancel()
 
 
 def failure_error(outcome: RunOutcome) -> PolicyFailure:

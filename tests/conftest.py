@@ -73,14 +73,17 @@ class Interrupt(BasePolicy):
 
 
 class Lazy(BasePolicy):
-    """stops instead of moving in one match out of `arg` (a policy made worse on purpose)"""
+    """scripted:focus that stops for good in one match out of $ARENA_TEST_LAZINESS (0: never):
+    a policy made worse on purpose, under an unchanged spec"""
 
     def reset(self, arena, team, rngs):
+        import os
         from arena_cli.policies.scripted import ScriptedPolicy
         super().reset(arena, team, rngs)
         self.inner = ScriptedPolicy("focus")
         self.inner.reset(arena, team, rngs)
-        self.lazy = np.array([g.integers(int(self.arg or 3)) == 0 for g in rngs])
+        k = int(os.environ.get("ARENA_TEST_LAZINESS", "0"))
+        self.lazy = np.array([k > 0 and g.integers(k) == 0 for g in rngs], dtype=bool)
 
     def act(self, obs):
         out = self.inner.act(obs)
