@@ -54,8 +54,9 @@ def engine_throughput(matches: int, repeats: int, map_name: str = "icra2019") ->
 
     samples = _median_of(once, repeats)
     value = statistics.median(samples)
-    return Measure(f"engine, {matches} matches in lockstep", value, "robot-steps/s", repeats,
-                   target=">= 1,000,000" if matches >= 100 else "", met=(value >= 1e6)
+    name = f"engine, random vs random, {matches} in lockstep"
+    return Measure(name, value, "robot-steps/s", repeats,
+                   target=">= 1e6" if matches >= 100 else "", met=(value >= 1e6)
                    if matches >= 100 else None, samples=samples)  # fmt: skip
 
 
@@ -68,10 +69,10 @@ def minigrid_throughput(repeats: int) -> Measure | None:
         return None
     from minigrid.envs import EmptyEnv
 
-    env = EmptyEnv(size=32, max_steps=10**9)
+    del gym
+    env = EmptyEnv(size=32, max_steps=10**9)  # 30 x 30 inside its walls, about arena's 32 x 20
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    del gym
 
     def once() -> float:
         n = 20_000
@@ -83,7 +84,7 @@ def minigrid_throughput(repeats: int) -> Measure | None:
 
     samples = _median_of(once, repeats)
     return Measure("minigrid EmptyEnv 32x32, random actions", statistics.median(samples),
-                   "agent-steps/s", repeats, samples=samples)  # fmt: skip
+                   "steps/s", repeats, samples=samples)  # fmt: skip
 
 
 def plan_times(positions: int = 2000, map_name: str = "icra2019", spec: str = "astar"
@@ -111,12 +112,12 @@ def plan_times(positions: int = 2000, map_name: str = "icra2019", spec: str = "a
         t = time.perf_counter()
         policy.act(obs)
         batched.append((time.perf_counter() - t) / (2 * n) * 1e3)
-    s = Measure(f"{spec} plan, one position at a time", statistics.median(single), "ms/plan",
-                positions, p95=float(np.percentile(single, 95)), target="median <= 0.1",
+    s = Measure(f"{spec} plan, one position a call", statistics.median(single), "ms/plan",
+                positions, p95=float(np.percentile(single, 95)), target="<= 0.1",
                 met=statistics.median(single) <= 0.1, samples=single)  # fmt: skip
     b = Measure(f"{spec} plan, batches of 100 positions", statistics.median(batched),
                 "ms/plan", len(batched), p95=float(np.percentile(batched, 95)),
-                target="median <= 0.1", met=statistics.median(batched) <= 0.1,
+                target="<= 0.1", met=statistics.median(batched) <= 0.1,
                 samples=batched)  # fmt: skip
     return s, b
 
@@ -139,3 +140,82 @@ def round_time(blue: str, red: str, repeats: int, matches: int = 100,
     value = statistics.median(samples)
     return Measure(f"{matches}-match round, {blue} vs {red}", value, "s", repeats,
                    target="<= 2", met=value <= 2.0, samples=samples)  # fmt: skip
+
+
+def dqn_inference(spec: str, repeats: int, matches: int = 100, map_name: str = "icra2019"
+                  ) -> Measure:  # fmt: skip
+    """Greedy DQN inference: matches per second against `stop`, one forward pass a step."""
+    arena = build_arena(load_map(map_name))
+    blue, red = make_policy(spec), make_policy("stop")
+    base = [20_000]
+
+    def once() -> float:
+        seeds = list(range(base[0], base[0] + matches))
+        base[0] += matches
+        t = time.perf_counter()
+        play_batch(arena, blue, red, seeds)
+        return matches / (time.perf_counter() - t)
+
+    samples = _median_of(once, repeats)
+    return Measure(f"{spec} greedy inference vs stop, {matches} in lockstep",
+                   statistics.median(samples), "matches/s", repeats, samples=samples)  # fmt: skip
+
+
+def training_throughput(steps: int, repeats: int) -> tuple[Measure, Measure]:
+    """A short fixed training run (model1, fast preset): env steps/s and updates/s."""
+    import tempfile
+    from pathlib import Path
+
+    from arena_cli.dqn.config import TrainConfig
+    from arena_cli.dqn.trainer import train
+
+    env_rates, update_rates = [], []
+    for r in range(repeats):
+        cfg = TrainConfig(steps=steps, learning_starts=min(20_000, steps // 4), log_every=steps,
+                          eval_matches=1, seed=r)  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            meta = train(cfg, Path(tmp) / "m.pt", Path(tmp) / "m.csv")
+        env_rates.append(meta["env_steps_per_s"])
+        update_rates.append(meta["updates"] / meta["wall_time_s"])
+    return (
+        Measure(f"training, model1 fast preset, {steps:,} steps", statistics.median(env_rates),
+                "env steps/s", repeats, target=">= 20000",
+                met=statistics.median(env_rates) >= 20_000, samples=env_rates),
+        Measure("training updates", statistics.median(update_rates), "updates/s", repeats,
+                note=f"batch {cfg.batch_size}", samples=update_rates),
+    )  # fmt: skip
+
+
+def run_all(quick: bool, progress=None) -> list[Measure]:
+    """Every measurement of `arena bench`, in one run."""
+    from arena_cli.policies.dqn import shipped_checkpoints
+
+    reps = 3 if quick else 7
+    done: list[Measure] = []
+
+    def add(m: Measure | None) -> None:
+        if m is not None:
+            done.append(m)
+            if progress:
+                progress(m)
+
+    for n in (1, 100, 1000):
+        add(engine_throughput(n, max(1, reps // (3 if n == 1000 else 1))))
+    mini = minigrid_throughput(reps)
+    if mini is not None:
+        add(mini)
+        arena100 = next(m for m in done if m.name.endswith(" 100 in lockstep"))
+        ratio = arena100.value / mini.value
+        add(Measure("arena engine (100 in lockstep) / minigrid", ratio, "x", reps,
+                    target=">= 100", met=ratio >= 100))  # fmt: skip
+    single, batched = plan_times(500 if quick else 2000)
+    add(single)
+    add(batched)
+    add(round_time("astar", "scripted:focus", reps))
+    if "model1.pt" in shipped_checkpoints():
+        add(dqn_inference("dqn:model1.pt", reps))
+        add(round_time("astar", "dqn:model1.pt", reps))
+    env_rate, update_rate = training_throughput(60_000 if quick else 200_000, 1 if quick else 3)
+    add(env_rate)
+    add(update_rate)
+    return done

@@ -372,15 +372,19 @@ def check_command(
         out.print(f"recorded {len(base.matchups)} reference runs into {baseline}")
         return
     verdicts = run_compare(base, workers, told)
-    table = Table(title=f"arena check {baseline} (level {base.level:g}, Holm over "
-                        f"{len(verdicts)} tests, min effect {base.min_effect:g})")  # fmt: skip
-    for col in ("matchup", "team", "baseline", "current", "diff [95% CI]", "p", "verdict"):
-        table.add_column(col, justify="left" if col in ("matchup", "team") else "right")
+    from rich import box
+
+    table = Table(title=f"arena check {baseline}: level {base.level:g}, Holm over "
+                        f"{len(verdicts)} tests, min effect {base.min_effect:g}",
+                  box=box.SIMPLE_HEAD, pad_edge=False)  # fmt: skip
+    table.add_column("matchup", ratio=1)
+    for col in ("team", "base %", "now %", "diff [95% CI]", "p", "verdict"):
+        table.add_column(col, justify="left" if col == "team" else "right", no_wrap=True)
     colours = {"worse": "bold red", "better": "green", "same": "dim", "changed": "yellow"}
     for v in verdicts:
         lo, hi = v.ci
-        table.add_row(v.matchup, v.team, f"{v.baseline:.1%}", f"{v.current:.1%}",
-                      f"{v.current - v.baseline:+.1%} [{lo:+.1%}, {hi:+.1%}]",
+        table.add_row(v.matchup, v.team, f"{100 * v.baseline:.1f}", f"{100 * v.current:.1f}",
+                      f"{100 * (v.current - v.baseline):+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]",
                       f"{v.p_adjusted:.3g}", f"[{colours[v.verdict]}]{v.verdict}[/]")  # fmt: skip
     out.print(table)
     if report is not None:
@@ -392,6 +396,49 @@ def check_command(
         names = ", ".join(f"{v.matchup} ({v.team})" for v in worse)
         raise fail(f"worse: {names}", 1)
     out.print("nothing got worse")
+
+
+@app.command("bench")
+@handled
+def bench_command(
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer repeats (about a minute).")] = False,
+    out_json: Annotated[Path, typer.Option("--out", help="Where to write the JSON results.")] = (
+        Path("results/bench.json")
+    ),
+) -> None:  # fmt: skip
+    """Measure engine, A*, DQN and training speed (medians over repeats in one run)."""
+    import platform
+
+    from rich.table import Table
+
+    from arena_cli import atomic
+    from arena_cli.bench import run_all
+
+    def told(m: Any) -> None:
+        err.print(f"[dim]{m.name}: {m.value:,.4g} {m.unit}[/]")
+
+    measures = run_all(quick, told)
+    from rich import box
+
+    def num(x: float) -> str:
+        return f"{x:,.0f}" if abs(x) >= 100 else f"{x:.3g}"
+
+    table = Table(title=f"arena bench{' --quick' if quick else ''}: medians over repeats",
+                  box=box.SIMPLE_HEAD, pad_edge=False)  # fmt: skip
+    table.add_column("measure", ratio=1)
+    for col in ("median", "p95", "unit", "n", "target"):
+        table.add_column(col, justify="right" if col != "unit" else "left", no_wrap=True)
+    for m in measures:
+        mark = "" if m.met is None else (" [green]ok[/]" if m.met else " [red]missed[/]")
+        table.add_row(m.name, num(m.value), "" if m.p95 is None else num(m.p95), m.unit,
+                      str(m.repeats), f"{m.target}{mark}")  # fmt: skip
+    out.print(table)
+    atomic.write_json(out_json, {
+        "arena_version": __version__, "quick": quick, "python": platform.python_version(),
+        "machine": platform.machine(), "processor": platform.processor(),
+        "cpus": __import__("os").cpu_count(), "measures": [m.to_json() for m in measures],
+    })  # fmt: skip
+    out.print(f"wrote {out_json}")
 
 
 def _register_training() -> None:

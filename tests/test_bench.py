@@ -1,0 +1,20 @@
+"""arena bench's measurements return real, positive figures (speed itself is not asserted)."""
+
+from __future__ import annotations
+
+from arena_cli.bench import engine_throughput, plan_times, round_time
+
+
+def test_engine_throughput_counts_robot_steps():
+    m = engine_throughput(10, repeats=2)
+    assert m.unit == "robot-steps/s" and m.value > 0 and len(m.samples) == 2
+
+
+def test_plan_times_cover_every_position():
+    single, batched = plan_times(positions=40)
+    assert len(single.samples) == 40 and single.p95 >= single.value > 0
+    assert batched.value > 0
+
+
+def test_round_time_plays_a_round():
+    assert round_time("random", "stop", repeats=1, matches=10).value > 0

@@ -1,0 +1,44 @@
+"""The README's example plugin package works through the real entry-point path."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from arena_cli import registry
+from arena_cli.cli import app
+from tests.conftest import install_plugin
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "arena-plugin-example"
+runner = CliRunner()
+
+
+def test_readme_example_is_the_shipped_example():
+    readme = (EXAMPLE.parents[1] / "README.md").read_text()
+    assert f"# arena_greedy.py\n{(EXAMPLE / 'arena_greedy.py').read_text()}```" in readme
+    toml = (EXAMPLE / "pyproject.toml").read_text()
+    assert 'greedy = "arena_greedy:GreedyPolicy"' in toml and "arena.policies" in toml
+
+
+def test_example_plugin_plays(tmp_path, monkeypatch):
+    root = install_plugin(tmp_path / "site", "arena-plugin-example", "arena_greedy",
+                          (EXAMPLE / "arena_greedy.py").read_text(),
+                          {"greedy": "arena_greedy:GreedyPolicy"})  # fmt: skip
+    monkeypatch.syspath_prepend(str(root))
+    monkeypatch.setenv("ARENA_PLUGINS", "arena-plugin-example")
+    registry.entries(refresh=True)
+    try:
+        listed = runner.invoke(app, ["policies", "--json"])
+        rows = {r["name"]: r for r in json.loads(listed.output)}
+        assert rows["greedy"]["package"] == "arena-plugin-example"
+        out = tmp_path / "run"
+        args = ["run", "--blue", "greedy:2", "--red", "stop", "--rounds", "1", "--matches", "30"]
+        result = runner.invoke(app, [*args, "--out", str(out), "--quiet"])
+        assert result.exit_code == 0, result.output
+        info = json.loads((out / "run.json").read_text())
+        assert info["policies"]["blue"]["package"] == "arena-plugin-example"
+    finally:
+        monkeypatch.setenv("ARENA_PLUGINS", "")
+        registry.entries(refresh=True)
