@@ -28,7 +28,7 @@ from arena_cli import __version__, atomic
 from arena_cli.errors import ArenaError, UsageError
 from arena_cli.mapfile import parse_map, resolve_map
 from arena_cli.stats import holm, mcnemar_one_sided, paired_difference_ci
-from arena_cli.tournament import RunSettings, plan_chunks, play_chunks
+from arena_cli.tournament import RunSettings, fresh_policies, plan_chunks, play_chunks
 
 TEAMS = ("blue", "red")
 MATCHUP_KEYS = {"name", "blue", "red", "map", "rounds", "matches", "seed", "max_steps",
@@ -140,13 +140,10 @@ def _number(value: Any, what: str, low: float, high: float) -> float:
 
 def play_matchup(m: Matchup, workers: int) -> dict[tuple[int, int], tuple[int, bool, bool, str]]:
     """(round, match) -> (seed, blue_success, red_success, outcome) of a fresh run."""
-    from arena_cli.registry import make_policy
-
     path = resolve_map(m.settings.map)
     raw = path.read_bytes()
     parse_map(raw, str(path))
-    for spec in (m.settings.blue, m.settings.red):
-        make_policy(spec)  # a bad spec fails here, with its own line
+    fresh_policies(m.settings)  # a bad spec fails here, with its own line
     out = {}
     for outcome in play_chunks(raw, str(path), m.settings, plan_chunks(m.settings), workers):
         if outcome.failure:

@@ -106,6 +106,13 @@ def _policy(team: str, spec: str) -> Policy:
     return _POLICIES[(team, spec)]
 
 
+def fresh_policies(settings: RunSettings) -> dict[str, Policy]:
+    """Make both policies now (a bad spec fails here) and let this process's chunks use them."""
+    made = {team: make_policy(getattr(settings, team)) for team in ("blue", "red")}
+    _POLICIES.update({(team, getattr(settings, team)): p for team, p in made.items()})
+    return made
+
+
 def play_chunk(
     map_raw: bytes,
     map_source: str,
@@ -191,7 +198,12 @@ def default_out(settings: RunSettings, now: datetime | None = None) -> Path:
     def clean(spec: str) -> str:
         return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in Path(spec).name)[:40]
 
-    return Path("results") / f"{stamp}-{clean(settings.blue)}-vs-{clean(settings.red)}"
+    base = Path("results") / f"{stamp}-{clean(settings.blue)}-vs-{clean(settings.red)}"
+    out, n = base, 1
+    while out.exists():  # two runs started in the same second
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
 
 
 class Tournament:
@@ -209,7 +221,7 @@ class Tournament:
         raw = path.read_bytes()
         spec = parse_map(raw, str(path))
         build_arena(spec)  # fails now, on the map, rather than in a worker
-        policies = {team: make_policy(getattr(settings, team)) for team in ("blue", "red")}
+        policies = fresh_policies(settings)
         out = Path(out) if out is not None else default_out(settings)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise RunDirError(
@@ -237,7 +249,6 @@ class Tournament:
             raise RunDirError(f"cannot create output folder {out}: {exc.strerror}") from None
         run = cls(RunSettings(**resolved), out, spec, raw, info)
         atomic.write_json(run.dir.run_json, info)
-        _POLICIES.update({(team, getattr(settings, team)): p for team, p in policies.items()})
         return run
 
     @classmethod
@@ -262,8 +273,7 @@ class Tournament:
                 f"{out}: map {info['map']['source']} changed since the run started "
                 "(its sha256 differs); resuming would mix two maps"
             )
-        for team in ("blue", "red"):
-            policy = make_policy(getattr(settings, team))
+        for team, policy in fresh_policies(settings).items():
             now = describe_policy(getattr(settings, team), policy)
             then = info["policies"][team]
             if now.get("sha256") != then.get("sha256"):
@@ -271,7 +281,6 @@ class Tournament:
                     f"{out}: the {team} checkpoint changed since the run started "
                     "(its sha256 differs); resuming would mix two policies"
                 )
-            _POLICIES[(team, getattr(settings, team))] = policy
         info["status"] = "running"
         return cls(settings, Path(out), spec, raw, info)
 

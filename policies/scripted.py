@@ -25,14 +25,16 @@ class RandomPolicy(BasePolicy):
 
     def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
-        self._drawn = np.zeros((len(self.rngs), 0, 2), dtype=np.int64)
+        self._start = -_BLOCK  # first step of the block in hand
+        self._block = np.zeros((len(rngs), _BLOCK, 2), dtype=np.int64)
 
     def act(self, obs: Observation) -> np.ndarray:
-        if obs.step >= self._drawn.shape[1]:
-            # Draw per match, in blocks, so a match's actions depend on its seed alone.
-            block = np.stack([g.integers(0, 5, size=(_BLOCK, 2)) for g in self.rngs])
-            self._drawn = np.concatenate([self._drawn, block.reshape(-1, _BLOCK, 2)], axis=1)
-        return self._drawn[:, obs.step]
+        # Each match draws from its own generator, a block of steps at a time, so its actions
+        # depend on its seed alone; only the block in hand is kept, however long the clock runs.
+        while obs.step >= self._start + _BLOCK:
+            self._block = np.stack([g.integers(0, 5, size=(_BLOCK, 2)) for g in self.rngs])
+            self._start += _BLOCK
+        return self._block[:, obs.step - self._start]
 
 
 class StopPolicy(BasePolicy):

@@ -265,3 +265,58 @@ def test_checkpoint_is_a_zip_of_plain_data(tmp_path):
     path = tmp_path / "m.pt"
     make_checkpoint(path)
     assert zipfile.is_zipfile(path)
+
+
+def test_train_resume_continues_to_the_total_steps(tmp_path):
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL)
+    first, second = tmp_path / "a.pt", tmp_path / "b.pt"
+    base = ["train", "--map", str(small), "--envs", "16", "--learning-starts", "500",
+            "--log-every", "4000", "--hidden", "16", "--eval-matches", "5", "--quiet"]  # fmt: skip
+    assert runner.invoke(app, [*base, "--steps", "4000", "--out", str(first)]).exit_code == 0
+    result = runner.invoke(app, [*base, "--steps", "8000", "--resume", str(first), "--out",
+                                 str(second)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    meta, _, data = checkpoint.load(second)
+    assert meta["steps_trained"] >= 8000 and "optimizer" in data
+    bad = runner.invoke(app, [*base, "--steps", "8000", "--resume", str(first), "--hidden",
+                              "32", "--out", str(tmp_path / "c.pt")])  # fmt: skip
+    assert bad.exit_code == 2 and "--hidden" in bad.output
+
+
+@pytest.mark.parametrize("args,needle", [(["--model", "model9"], "--model"),
+                                         (["--out", "x.txt"], ".pt"),
+                                         (["--preset", "slow"], "--preset"),
+                                         (["--gamma", "2"], "--gamma")])  # fmt: skip
+def test_train_bad_options_give_one_line(args, needle):
+    result = runner.invoke(app, ["train", *args, "--steps", "10"])
+    assert result.exit_code == 2
+    lines = [x for x in result.output.splitlines() if x.strip()]
+    assert len(lines) == 1 and needle in lines[0]
+
+
+def test_plot_training_refuses_a_csv_that_is_not_a_log(tmp_path):
+    bad = tmp_path / "x.csv"
+    bad.write_text("a,b\n1,2\n")
+    result = runner.invoke(app, ["plot-training", str(bad), "--out", str(tmp_path / "c.png")])
+    assert result.exit_code == 2 and "not a log" in result.output
+
+
+def test_paper_preset_has_the_papers_settings():
+    from arena_cli.dqn.config import with_preset
+
+    cfg = with_preset("paper", {})
+    assert (cfg.gamma, cfg.target_update, cfg.alpha, cfg.eps_start, cfg.eps_end, cfg.lr,
+            cfg.buffer_size, len(cfg.hidden_sizes()), cfg.steps) == (
+        0.99, 1000, 0.6, 0.8, 0.3, 0.01, 1_000_000, 3, 2_000_000)  # fmt: skip
+    assert with_preset("paper", {"lr": 0.5}).lr == 0.5  # the command line wins
+
+
+def test_shipped_checkpoints_load_and_record_how_they_were_trained():
+    from arena_cli.policies.dqn import resolve_checkpoint
+
+    for model in ("model1", "model2", "model3"):
+        meta, _, _ = checkpoint.load(resolve_checkpoint(f"{model}.pt"))
+        assert meta["model"] == model and meta["map_name"] == "icra2019"
+        assert meta["seed"] == 0 and meta["steps_trained"] >= 1_000_000
+        assert meta["reward"] == ("sparse" if model == "model3" else "r2")

@@ -145,3 +145,34 @@ def test_icra2019_start_zones_are_the_corners():
 
 def test_open_map_has_no_walls():
     assert load_map("open").free_cells == 640
+
+
+def test_cli_maps_lists_the_shipped_maps():
+    import json
+
+    from typer.testing import CliRunner
+
+    from arena_cli.cli import app
+
+    result = CliRunner().invoke(app, ["maps", "--json"])
+    assert result.exit_code == 0
+    rows = {r["name"]: r for r in json.loads(result.output)}
+    assert rows["icra2019"]["free_cells"] == 608 and rows["icra2019"]["spawn"] == "anywhere"
+    assert rows["icra2019-start"]["spawn"].startswith("zones")
+    assert CliRunner().invoke(app, ["maps"]).exit_code == 0
+
+
+def test_cli_map_show_draws_and_validates(tmp_path):
+    from typer.testing import CliRunner
+
+    from arena_cli.cli import app
+
+    runner = CliRunner()
+    good = runner.invoke(app, ["map", "show", "icra2019-start"])
+    assert good.exit_code == 0 and "valid" in good.output and "bbbb" in good.output
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nlayout: |\n  ....\n  ...\n")
+    result = runner.invoke(app, ["map", "show", str(bad)])
+    assert result.exit_code == 1
+    lines = [x for x in result.output.splitlines() if x.strip()]
+    assert len(lines) == 1 and f"{bad}:4:" in lines[0]
