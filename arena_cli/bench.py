@@ -122,12 +122,12 @@ def plan_times(positions: int = 2000, map_name: str = "icra2019", spec: str = "a
     return s, b
 
 
-def round_time(blue: str, red: str, repeats: int, matches: int = 100,
-               map_name: str = "icra2019") -> Measure:  # fmt: skip
-    """Wall time of one round of `matches` matches in one process (policies loaded once)."""
+def _round_seconds(blue: str, red: str, repeats: int, matches: int, map_name: str,
+                   first_seed: int) -> list[float]:  # fmt: skip
+    """Seconds per `matches`-match round, over fresh seeds each repeat (policies loaded once)."""
     arena = build_arena(load_map(map_name))
     blue_p, red_p = make_policy(blue), make_policy(red)
-    base = [10_000]
+    base = [first_seed]
 
     def once() -> float:
         seeds = list(range(base[0], base[0] + matches))
@@ -136,7 +136,13 @@ def round_time(blue: str, red: str, repeats: int, matches: int = 100,
         play_batch(arena, blue_p, red_p, seeds)
         return time.perf_counter() - t
 
-    samples = _median_of(once, repeats)
+    return _median_of(once, repeats)
+
+
+def round_time(blue: str, red: str, repeats: int, matches: int = 100,
+               map_name: str = "icra2019") -> Measure:  # fmt: skip
+    """Wall time of one round of `matches` matches in one process."""
+    samples = _round_seconds(blue, red, repeats, matches, map_name, 10_000)
     value = statistics.median(samples)
     return Measure(f"{matches}-match round, {blue} vs {red}", value, "s", repeats,
                    target="<= 2", met=value <= 2.0, samples=samples)  # fmt: skip
@@ -145,18 +151,8 @@ def round_time(blue: str, red: str, repeats: int, matches: int = 100,
 def dqn_inference(spec: str, repeats: int, matches: int = 100, map_name: str = "icra2019"
                   ) -> Measure:  # fmt: skip
     """Greedy DQN inference: matches per second against `stop`, one forward pass a step."""
-    arena = build_arena(load_map(map_name))
-    blue, red = make_policy(spec), make_policy("stop")
-    base = [20_000]
-
-    def once() -> float:
-        seeds = list(range(base[0], base[0] + matches))
-        base[0] += matches
-        t = time.perf_counter()
-        play_batch(arena, blue, red, seeds)
-        return matches / (time.perf_counter() - t)
-
-    samples = _median_of(once, repeats)
+    samples = [matches / t for t in _round_seconds(spec, "stop", repeats, matches, map_name,
+                                                   20_000)]  # fmt: skip
     return Measure(f"{spec} greedy inference vs stop, {matches} in lockstep",
                    statistics.median(samples), "matches/s", repeats, samples=samples)  # fmt: skip
 

@@ -159,8 +159,21 @@ def _play_with_progress(tournament: Any, workers: int, quiet: bool) -> Any:
         TextColumn("matches"), TextColumn("{task.fields[rate]:>8.1f}/s"),
         TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
     )  # fmt: skip
+    import signal
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # SIGTERM ends a run as Ctrl-C does: finished matches are kept
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        return _play(tournament, workers, quiet, columns, Progress)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _play(tournament: Any, workers: int, quiet: bool, columns: tuple, progress_cls: Any) -> Any:
     s = tournament.settings
-    with Progress(*columns, console=err, disable=quiet, transient=True) as progress:
+    with progress_cls(*columns, console=err, disable=quiet, transient=True) as progress:
         task = progress.add_task(f"{s.blue} vs {s.red}", total=s.rounds * s.matches, rate=0.0)
 
         def update(done: int, total: int) -> None:

@@ -144,12 +144,14 @@ def play_batch(
             ("blue", blue, slice(0, 2), slice(2, 4)),
             ("red", red, slice(2, 4), slice(0, 2)),
         ):
+            # copies: a policy that writes into its observation must not move the robots
             if observability == "full":
-                known[team], seen = cells[:, enemy], None  # seen only if a policy asks
+                known[team], seen = cells[:, enemy].copy(), None  # seen only if a policy asks
             else:
                 seen = arena.vision[cells[:, own][:, :, None], cells[:, enemy][:, None, :]].any(1)
                 known[team] = np.where(seen, cells[:, enemy], known[team])
-            obs = Observation(step, team, cells[:, own], known[team], active.copy(), arena, seen)
+            obs = Observation(step, team, cells[:, own].copy(), known[team].copy(), active.copy(),
+                              arena, seen)  # fmt: skip
             acts.append(
                 _checked_actions(
                     policy, obs, team, active, outcome, steps, blue_ok, red_ok, history
@@ -201,4 +203,4 @@ def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok,
             np.stack(history) if history else None,
         )
         raise PolicyCrash(team, row, f"at step {obs.step} {detail}", finished, done)
-    return acts.astype(np.int64)
+    return np.where(active[:, None], acts, 0).astype(np.int64)  # finished matches: ignored

@@ -54,6 +54,9 @@ class DQNPolicy(BasePolicy):
             return
         if not arg:
             raise SpecError("policy dqn needs a checkpoint: dqn:FILE.pt or dqn:model1.pt")
+        # One thread: the nets are small, and a fixed thread count keeps every worker's floats,
+        # and so its greedy actions, identical to the single-process run's.
+        torch.set_num_threads(1)
         self.path = resolve_checkpoint(arg)
         self.meta, self.network, _ = checkpoint.load(self.path)
         self.sha256 = checkpoint.sha256_of(self.path)

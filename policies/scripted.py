@@ -13,15 +13,19 @@ from arena_cli.policy import BasePolicy, Observation
 _BLOCK = 64  # steps of actions drawn at once per match
 
 
-class RandomPolicy(BasePolicy):
-    """Uniform random actions, drawn from each match's own seeded generator."""
-
-    help = "uniform random actions (seeded)"
+class _NoArgument(BasePolicy):
+    name = ""
 
     def __init__(self, arg: str | None = None) -> None:
         if arg:
-            raise SpecError(f"policy random takes no argument, got {arg!r}")
+            raise SpecError(f"policy {self.name} takes no argument, got {arg!r}")
         super().__init__(arg)
+
+
+class RandomPolicy(_NoArgument):
+    """Uniform random actions, drawn from each match's own seeded generator."""
+
+    name, help = "random", "uniform random actions (seeded)"
 
     def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
@@ -37,15 +41,10 @@ class RandomPolicy(BasePolicy):
         return self._block[:, obs.step - self._start]
 
 
-class StopPolicy(BasePolicy):
+class StopPolicy(_NoArgument):
     """Never moves: the paper's randomly placed, static enemies."""
 
-    help = "never moves (the paper's static enemies)"
-
-    def __init__(self, arg: str | None = None) -> None:
-        if arg:
-            raise SpecError(f"policy stop takes no argument, got {arg!r}")
-        super().__init__(arg)
+    name, help = "stop", "never moves (the paper's static enemies)"
 
     def act(self, obs: Observation) -> np.ndarray:
         return np.zeros((obs.batch, 2), dtype=np.int64)

@@ -72,6 +72,15 @@ class Interrupt(BasePolicy):
         return np.zeros((obs.batch, 2), dtype=np.int64)
 
 
+class Slow(BasePolicy):
+    """never moves, and takes 2 ms a step: a run long enough to interrupt"""
+
+    def act(self, obs):
+        import time
+        time.sleep(0.002)
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
 class Lazy(BasePolicy):
     """scripted:focus that stops for good in one match out of $ARENA_TEST_LAZINESS (0: never):
     a policy made worse on purpose, under an unchanged spec"""
@@ -120,6 +129,7 @@ def plugins(tmp_path, monkeypatch):
             "badshape": "arena_test_plugins:BadShape",
             "interrupt": "arena_test_plugins:Interrupt",
             "lazy": "arena_test_plugins:Lazy",
+            "slow": "arena_test_plugins:Slow",
             "broken": "arena_test_plugins_missing:Nothing",
         },
     )

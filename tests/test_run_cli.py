@@ -261,3 +261,48 @@ def test_python_dash_m_runs(tmp_path):
     done = subprocess.run([sys.executable, "-m", "arena_cli", "--version"], capture_output=True,
                           text=True)  # fmt: skip
     assert done.returncode == 0 and done.stdout.startswith("arena ")
+
+
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_a_real_process_stopped_midway_resumes_to_the_same_files(tmp_path, plugins, signal_name):
+    import os
+    import signal
+    import time
+
+    args = ["--blue", "slow", "--red", "random", "--rounds", "4", "--matches", "100", "--trace",
+            "--quiet"]  # fmt: skip
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    env = dict(os.environ)
+    cmd = [sys.executable, "-m", "arena_cli", "run", *args]
+    done = subprocess.run([*cmd, "--out", str(full)], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    proc = subprocess.Popen([*cmd, "--out", str(cut)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not list((cut / ".chunks").glob("*.json")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(getattr(signal, signal_name))
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr and "Traceback" not in stderr
+    info = json.loads((cut / "run.json").read_text())
+    assert info["status"] == "interrupted" and 100 <= info["matches_done"] < 400
+    resumed = subprocess.run([*cmd[:4], "--resume", str(cut), "--quiet"], env=env,
+                             capture_output=True, text=True)  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    for name in FILES:
+        assert (cut / name).read_bytes() == (full / name).read_bytes(), name
+
+
+def test_spec5_the_main_job_is_identical_on_one_and_two_workers(tmp_path):
+    outs = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        args = ["--blue", "astar", "--red", "dqn:model1.pt", "--rounds", "2", "--matches", "60"]
+        result = run(*args, "--trace", "--workers", workers, "--out", str(out), "--quiet")
+        assert result.exit_code == 0, result.output
+        outs.append(out)
+    for name in FILES:
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    info = json.loads((outs[0] / "run.json").read_text())
+    assert len(info["policies"]["red"]["sha256"]) == 64
