@@ -12,12 +12,41 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from typer.core import TyperGroup
 
 from arena_cli import __version__
 from arena_cli.errors import ArenaError
 
+
+class OneLineErrors(TyperGroup):
+    """Usage errors (a bad option value, an unknown option) as one line on stderr, exit 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, False, **extra)
+        except Exception as exc:
+            kind = type(exc).__name__
+            if kind == "NoArgsIsHelpError":
+                exc.show()  # a bare `arena` or `arena map`: the help, as usual
+                sys.exit(exc.exit_code)
+            if kind == "Abort":
+                err.print("error: aborted", markup=False)
+                sys.exit(1)
+            message, code = getattr(exc, "format_message", None), getattr(exc, "exit_code", None)
+            if not (callable(message) and isinstance(code, int)):
+                raise
+            ctx = getattr(exc, "ctx", None)
+            hint = f" (see {ctx.command_path} --help)" if ctx is not None else ""
+            err.print(f"error: {message()}{hint}", markup=False, highlight=False)
+            sys.exit(code)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
 app = typer.Typer(
     name="arena",
+    cls=OneLineErrors,
     help="Tournaments and benchmarks for multi-robot strategy (RoboMaster AI Challenge).",
     no_args_is_help=True,
     add_completion=False,
@@ -227,12 +256,12 @@ def maps_command(
     if as_json:
         out.print_json(json.dumps(rows))
         return
+    from rich import box
     from rich.table import Table
 
-    table = Table(title="shipped maps")
-    for col in ("name", "size", "free cells", "attack range", "vision range", "max steps",
-                "spawn"):  # fmt: skip
-        table.add_column(col)
+    table = Table(title="shipped maps", box=box.SIMPLE_HEAD, pad_edge=False)
+    for col in ("name", "size", "free", "attack", "vision", "max steps", "spawn"):
+        table.add_column(col, no_wrap=col != "spawn")
     for r in rows:
         table.add_row(r["name"], f"{r['width']} x {r['height']}", str(r["free_cells"]),
                       f"{r['attack_range']:g}", f"{r['vision_range']:g}", str(r["max_steps"]),

@@ -282,6 +282,7 @@ class Tournament:
                     "(its sha256 differs); resuming would mix two policies"
                 )
         info["status"] = "running"
+        info.pop("failure", None)  # the last attempt's; this one writes its own
         return cls(settings, Path(out), spec, raw, info)
 
     def play(self, workers: int = 1, progress: Callable[[int, int], None] | None = None
@@ -300,7 +301,9 @@ class Tournament:
         partial: list[MatchRecord] = []
         failure, status = None, "complete"
         try:
-            for outcome in self._outcomes(todo, workers, progress, done, total):
+            outcomes = play_chunks(self.map_raw, self.map.source, self.settings, todo, workers,
+                                   progress, done, total)  # fmt: skip
+            for outcome in outcomes:
                 if outcome.failure:
                     failure, status, partial = outcome.failure, "failed", outcome.records
                     break
@@ -324,10 +327,6 @@ class Tournament:
         if status == "complete":
             shutil.rmtree(self.dir.chunks_dir, ignore_errors=True)
         return RunOutcome(self.dir.path, records, summary, status, failure, self.info)
-
-    def _outcomes(self, todo, workers, progress, done, total):
-        return play_chunks(self.map_raw, self.map.source, self.settings, todo, workers,
-                           progress, done, total)  # fmt: skip
 
 
 def play_chunks(

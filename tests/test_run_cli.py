@@ -306,3 +306,18 @@ def test_spec5_the_main_job_is_identical_on_one_and_two_workers(tmp_path):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
     info = json.loads((outs[0] / "run.json").read_text())
     assert len(info["policies"]["red"]["sha256"]) == 64
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [(["run", "--blue", "a", "--red", "b", "--matches", "abc"], "--matches"),
+     (["run", "--blue", "a", "--red", "b", "--observability", "partial"], "partial"),
+     (["run", "--bogus"], "--bogus"), (["frobnicate"], "frobnicate"),
+     (["map", "show"], "NAME|FILE")],
+)  # fmt: skip
+def test_usage_errors_are_one_line_with_exit_2(args, needle):
+    done = subprocess.run([sys.executable, "-m", "arena_cli", *args], capture_output=True,
+                          text=True)  # fmt: skip
+    assert done.returncode == 2
+    lines = [x for x in done.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and needle in lines[0] and "--help" in lines[0], done.stderr
