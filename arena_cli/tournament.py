@@ -19,15 +19,17 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from arena_cli import __version__, atomic
 from arena_cli.arena import build_arena
-from arena_cli.engine import OBSERVABILITY, OUTCOMES, PolicyCrash, play_batch
+from arena_cli.engine import OBSERVABILITY, OUTCOMES, PolicyCrash, play_batch, spawn
 from arena_cli.errors import PolicyFailure, RunDirError, UsageError
 from arena_cli.mapfile import MapSpec, parse_map, resolve_map
 from arena_cli.policy import Policy
 from arena_cli.registry import describe_policy, make_policy
 from arena_cli.results import MatchRecord, SummaryRow, write_outputs
-from arena_cli.seeds import match_seed
+from arena_cli.seeds import match_seed, match_sequences
 
 BATCH = 100
 CHUNKS_DIR = ".chunks"
@@ -220,7 +222,9 @@ class Tournament:
         path = resolve_map(settings.map)
         raw = path.read_bytes()
         spec = parse_map(raw, str(path))
-        build_arena(spec)  # fails now, on the map, rather than in a worker
+        arena = build_arena(spec)  # fails now, on the map, rather than in a worker
+        # a map on which no spawn avoids a 2 vs 1 fails here, before any file is written
+        spawn(arena, np.random.default_rng(match_sequences(match_seed(settings.seed, 0, 0))[0]))
         policies = fresh_policies(settings)
         out = Path(out) if out is not None else default_out(settings)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):

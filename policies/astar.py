@@ -10,8 +10,9 @@ Options (`astar:safe=R,stag=RULE`):
 Each robot plans from its cell to the nearest goal cell: a free cell, other than an enemy's,
 that attacks the stag. It stops in range rather than walking onto the stag, holds a goal cell
 it already stands on, and never plans into its ally's next cell (robot 1 plans first, around
-robot 2 when robot 2 holds a goal cell). The stag is re-chosen every step, but a team keeps
-its stag unless the other enemy beats it by more than SWITCH_MARGIN steps. Both
+robot 2 when robot 2 holds a goal cell); a robot holding its cell steps to a neighbouring goal
+cell when its ally cannot move (a dead-end corridor). The stag is re-chosen every step, but a
+team keeps its stag unless the other enemy beats it by more than SWITCH_MARGIN steps. Both
 enemies' cells are obstacles. The heuristic is the exact wall-aware distance to the goal set
 (`Arena.goal_path`), admissible because penalties and obstacles only add cost.
 
@@ -121,9 +122,31 @@ class AStarPolicy(BasePolicy):
         holding = self.arena.goal_path[stag, own[:, 1]] == 0
         first = self.next_cells(own[:, 0], stag, hare, enemies, np.where(holding, own[:, 1], -1))
         second = self.next_cells(own[:, 1], stag, hare, enemies, first)
+        # A robot holding its goal cell makes room when its ally cannot move towards its own
+        # (a dead-end corridor): without this, both wait for ever.
+        goal = self.arena.goal_path
+        stuck = [(goal[stag, own[:, i]] > 0) & (nxt == own[:, i])
+                 for i, nxt in enumerate((first, second))]  # fmt: skip
+        for holder, ally, nxt in ((1, 0, second), (0, 1, first)):
+            rows_ = np.flatnonzero((goal[stag, own[:, holder]] == 0) & stuck[ally])
+            nxt[rows_] = self.make_room(own[rows_, holder], own[rows_, ally], stag[rows_],
+                                        hare[rows_], enemies[rows_])  # fmt: skip
         actions[rows, 0] = self.action_to(own[:, 0], first)
         actions[rows, 1] = self.action_to(own[:, 1], second)
         return actions
+
+    def make_room(self, holder, ally, stag, hare, enemies) -> np.ndarray:
+        """A neighbouring goal cell for the holder, away from its ally (or its own cell)."""
+        arena = self.arena
+        options = arena.move[holder]  # (M, 5); option 0 is the holder's own cell
+        ok = (arena.goal_path[stag[:, None], options] == 0) & (options != ally[:, None])
+        ok &= (options != enemies[:, :1]) & (options != enemies[:, 1:])
+        danger = arena.dist[hare[:, None], options] < self.safe
+        # prefer safe cells, then cells farther from the ally; staying is the last resort
+        score = np.where(ok, 2 * arena.n_cells * danger - arena.path[ally[:, None], options],
+                         np.iinfo(np.int32).max)  # fmt: skip
+        score[:, 0] = np.where(ok[:, 0], np.iinfo(np.int32).max - 1, score[:, 0])
+        return options[np.arange(len(holder)), score.argmin(axis=1)]
 
     def action_to(self, start: np.ndarray, nxt: np.ndarray) -> np.ndarray:
         hits = self.arena.move[start] == nxt[:, None]  # stop comes first when nxt == start

@@ -234,3 +234,19 @@ def test_plot_paths_bad_spawns_give_one_line(tmp_path, spawn, needle):
     lines = [x for x in result.output.splitlines() if x.strip()]
     assert len(lines) == 1 and needle in lines[0]
     assert not (tmp_path / "p.png").exists()
+
+
+def test_a_holding_robot_makes_room_in_a_dead_end_corridor():
+    # both blue robots must enter a one-cell-wide corridor to see the reds at its mouth;
+    # the first one in holds a goal cell and would block its ally for ever
+    from tests.conftest import make_arena
+
+    arena = make_arena("""
+        bb#......#......
+        ..#.####.#.####.
+        ..#.#....#....#.
+        ....#.######.##.
+        ##.##........#rr
+    """, attack_range=3.0, vision_range=8.0)  # fmt: skip
+    result = play_batch(arena, AStarPolicy(), StopPolicy(), list(range(4)), max_steps=120)
+    assert result.blue_success.all() and (result.steps < 120).all()
