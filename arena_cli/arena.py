@@ -120,48 +120,57 @@ def build_arena(spec: MapSpec) -> Arena:
 def line_of_sight_table(walls: np.ndarray, cells: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     """Exact line of sight between free cells, for the pairs where `wanted` is True.
 
-    Coordinates are doubled so centres are odd integers and wall squares have even corners; a
-    closed segment and a closed square then meet unless a separating axis (x, y or the segment's
-    normal) splits them strictly, which integer arithmetic decides exactly: touching a wall's
-    edge or corner blocks, as SPEC section 2 requires.
+    Coordinates are doubled, so centres are odd integers and cell edges even. Each segment is
+    walked one strip (column or row, whichever it crosses fewer of) at a time: within a strip
+    it covers a closed interval, found in exact integer arithmetic, and a per-strip prefix
+    count of walls says whether any wall square meets it. Closed squares mean that touching a
+    wall's edge or corner blocks, as SPEC section 2 requires.
     """
     n = len(cells)
     sight = np.zeros((n, n), dtype=bool)
     np.fill_diagonal(sight, True)
-    wy, wx = np.nonzero(walls)
     iu, ju = np.triu_indices(n, k=1)
     keep = wanted[iu, ju]
     iu, ju = iu[keep], ju[keep]
-    if len(wx) == 0:
-        sight[iu, ju] = sight[ju, iu] = True
-        return sight
     cx, cy = 2 * cells[:, 0] + 1, 2 * cells[:, 1] + 1
-    ax, ay, bx, by = cx[iu], cy[iu], cx[ju], cy[ju]
-    x0, y0 = 2 * wx, 2 * wy
     blocked = np.zeros(len(iu), dtype=bool)
-    chunk = max(1, 4_000_000 // len(wx))
-    for start in range(0, len(iu), chunk):
-        s = slice(start, start + chunk)
-        # Only wall squares that overlap the segment's bounding box can block it.
-        near = (
-            (np.maximum(ax[s], bx[s])[:, None] >= x0)
-            & (np.minimum(ax[s], bx[s])[:, None] <= x0 + 2)
-            & (np.maximum(ay[s], by[s])[:, None] >= y0)
-            & (np.minimum(ay[s], by[s])[:, None] <= y0 + 2)
-        )
-        p, k = np.nonzero(near)
-        p += start
-        nx, ny = ay[p] - by[p], bx[p] - ax[p]  # the segment's normal
-        dx0, dy0 = x0[k] - ax[p], y0[k] - ay[p]
-        corners = np.stack(
-            [
-                nx * dx0 + ny * dy0,
-                nx * (dx0 + 2) + ny * dy0,
-                nx * dx0 + ny * (dy0 + 2),
-                nx * (dx0 + 2) + ny * (dy0 + 2),
-            ]
-        )
-        hit = (corners.min(axis=0) <= 0) & (corners.max(axis=0) >= 0)
-        blocked[p[hit]] = True
+    if walls.any():
+        by_columns = np.abs(cx[iu] - cx[ju]) <= np.abs(cy[iu] - cy[ju])
+        for mask, grid, (u, v) in ((by_columns, walls, (cx, cy)), (~by_columns, walls.T, (cy, cx))):
+            i, j = iu[mask], ju[mask]
+            blocked[mask] = _blocked_by_strips(grid, u[i], v[i], u[j], v[j])
     sight[iu, ju] = sight[ju, iu] = ~blocked
     return sight
+
+
+def _blocked_by_strips(walls: np.ndarray, ax, ay, bx, by) -> np.ndarray:
+    """For doubled segments (ax, ay)-(bx, by): does one meet a wall square? Walks x strips."""
+    h, w = walls.shape
+    swap = ax > bx  # orient every segment left to right
+    ax, bx = np.where(swap, bx, ax), np.where(swap, ax, bx)
+    ay, by = np.where(swap, by, ay), np.where(swap, ay, by)
+    prefix = np.zeros((w, h + 1), dtype=np.int64)  # walls in column c, rows < r
+    prefix[:, 1:] = np.cumsum(walls.T, axis=1)
+    span = (bx - ax) // 2  # strips after the first
+    order = np.argsort(-span, kind="stable")  # the pairs still walking are always a prefix
+    ax, ay, bx, by, span = ax[order], ay[order], bx[order], by[order], span[order]
+    dx, dy = bx - ax, by - ay
+    flat = dx == 0
+    den = np.where(flat, 1, dx)
+    first = (ax - 1) // 2
+    hit = np.zeros(len(ax), dtype=bool)
+    for k in range(int(span.max()) + 1 if len(span) else 0):
+        m = int(np.searchsorted(-span, -k, side="right"))
+        c = first[:m] + k
+        x1, x2 = np.maximum(2 * c, ax[:m]), np.minimum(2 * c + 2, bx[:m])
+        # y * den at the strip's two ends; a segment along the strip spans its own two ends
+        y1 = np.where(flat[:m], ay[:m], ay[:m] * den[:m] + (x1 - ax[:m]) * dy[:m])
+        y2 = np.where(flat[:m], by[:m], ay[:m] * den[:m] + (x2 - ax[:m]) * dy[:m])
+        lo, hi = np.minimum(y1, y2), np.maximum(y1, y2)
+        # rows r whose closed square [2r, 2r + 2] meets [lo, hi] / den
+        r0 = np.clip(-((-lo) // (2 * den[:m])) - 1, 0, h - 1)
+        r1 = np.clip(hi // (2 * den[:m]), 0, h - 1)
+        hit[:m] |= prefix[c, r1 + 1] > prefix[c, r0]
+    out = np.empty_like(hit)
+    out[order] = hit
+    return out
