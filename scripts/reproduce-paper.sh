@@ -10,6 +10,10 @@ play() {  # play NAME BLUE RED: 5 rounds of 100 matches on icra2019, seed 0
   arena run --blue "$2" --red "$3" --rounds 5 --matches 100 --seed 0 --out "$out/runs/$1" --quiet
 }
 play astar-vs-stop astar stop
+play astar-vs-random astar random
+play astar-vs-chase astar scripted:chase
+play astar-vs-focus astar scripted:focus
+play astar-vs-plain-astar astar astar:safe=0
 play astar-vs-model1 astar dqn:model1.pt
 play model1-vs-stop dqn:model1.pt stop
 play model2-vs-stop dqn:model2.pt stop
