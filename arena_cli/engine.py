@@ -192,7 +192,9 @@ def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok,
                 row = int(np.flatnonzero(bad.any(axis=1))[0])
                 detail = f"returned action {int(acts[bad][0])}, expected integers 0-4"
     except Exception as exc:  # a plugin's bug must not take the finished matches with it
-        detail, row = f"raised {type(exc).__name__}: {exc}", int(np.flatnonzero(active)[0])
+        text = " ".join(str(exc).split())  # one line, whatever the plugin's message
+        text = text if len(text) <= 200 else text[:197] + "..."
+        detail, row = f"raised {type(exc).__name__}: {text}", int(np.flatnonzero(active)[0])
     if detail is not None:
         done = ~active
         finished = BatchResult(

@@ -41,7 +41,7 @@ class Crash(BasePolicy):
     help = "raises"
 
     def act(self, obs):
-        raise RuntimeError("boom")
+        raise RuntimeError("boom\\nsecond line of a long story")
 
 
 class BadRange(BasePolicy):

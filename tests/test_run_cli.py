@@ -201,7 +201,7 @@ def test_an_existing_output_folder_is_not_overwritten(focus_run):
 
 @pytest.mark.parametrize(
     "policy,needle",
-    [("crash", "raised RuntimeError: boom"), ("badrange", "returned action 7"),
+    [("crash", "raised RuntimeError: boom second line"), ("badrange", "returned action 7"),
      ("badshape", "shape")],
 )  # fmt: skip
 def test_a_failing_policy_stops_the_run_with_one_line(tmp_path, plugins, policy, needle):
