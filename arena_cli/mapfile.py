@@ -165,6 +165,8 @@ def parse_map(raw: bytes, source: str) -> MapSpec:
 
     width = len(rows[0])
     for r, row in enumerate(rows):
+        if not row:
+            raise MapError(f"{at(r, 0)}: layout row {r} is empty; every row is a line of . # b r")
         if len(row) != width:
             raise MapError(
                 f"{at(r, 0)}: layout row {r} has {len(row)} characters, row 0 has {width}; "

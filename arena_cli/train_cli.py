@@ -21,8 +21,10 @@ def _field_parameters() -> list[inspect.Parameter]:
         flag = f"--{f.name.replace('_', '-')}"
         decls = [f"{flag}/--no-{f.name.replace('_', '-')}"] if f.type in (bool, "bool") else [flag]
         kind = {"int": int, "float": float, "bool": bool, "str": str}.get(str(f.type), f.type)
-        option = typer.Option(*decls, help=f"{f.metadata['help']} [default: {default!r}]",
-                              show_default=False)  # fmt: skip
+        text = f.metadata["help"]
+        if "[default" not in text:
+            text = f"{text} [default: {default}]"
+        option = typer.Option(*decls, help=text, show_default=False)
         params.append(inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=None,
                                         annotation=Annotated[kind | None, option]))  # fmt: skip
     return params

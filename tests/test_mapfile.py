@@ -60,6 +60,11 @@ def test_spec1_rows_of_different_lengths_name_the_line():
     assert msg.startswith("m.yaml:4:") and "row 1 has 3 characters" in msg
 
 
+def test_spec1_an_empty_layout_row_is_named():
+    msg = error_of("name: t\nlayout: |\n\n  ....\n  ....\n")
+    assert msg.startswith("m.yaml:3:") and "row 0 is empty" in msg
+
+
 def test_spec1_unknown_character_names_line_and_column():
     msg = error_of("name: t\nlayout: |\n  ....\n  ..x.\n")
     assert msg.startswith("m.yaml:4:5:") and "'x'" in msg
