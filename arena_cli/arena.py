@@ -100,6 +100,15 @@ class Arena:
         return out
 
     @cached_property
+    def neighbours(self) -> list[tuple[int, ...]]:
+        """Each cell's free 4-neighbours, as Python ints: for searches that walk cell by cell."""
+        # in action order (up, down, left, right), so searches break ties as the fast path does
+        return [
+            tuple(dict.fromkeys(c for c in row[1:] if c != cell))
+            for cell, row in enumerate(self.move.tolist())
+        ]
+
+    @cached_property
     def unit_cells(self) -> np.ndarray:
         """(N, 2) float32: each cell's (x / (W - 1), y / (H - 1)), for learned policies."""
         scale = np.array([max(self.width - 1, 1), max(self.height - 1, 1)], dtype=np.float64)

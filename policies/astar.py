@@ -49,16 +49,17 @@ def plan(
     Entering a cell closer than `safe` to `hare` costs a penalty above any path's length, so
     paths are ranked first by danger cells entered, then by length.
     """
-    h = arena.goal_path[stag]
-    hard = {stag, hare, *blocked} - {start}
+    start, stag, hare = int(start), int(stag), int(hare)
+    h = arena.goal_path[stag].tolist()  # plain lists: this loop runs cell by cell
+    hard = {stag, hare, *(int(b) for b in blocked)} - {start}
     if h[start] == 0:
         return [start]
-    danger = arena.dist[hare] < safe if safe > 0 else None
     penalty = arena.n_cells + 1
-    move = arena.move
+    step = ((arena.dist[hare] < safe) * penalty + 1).tolist() if safe > 0 else None
+    neighbours = arena.neighbours
     best = {start: 0}
     came: dict[int, int] = {}
-    heap = [(int(h[start]), int(h[start]), start)]
+    heap = [(h[start], h[start], start)]
     while heap:
         f, hc, cell = heapq.heappop(heap)
         g = best[cell]
@@ -69,14 +70,13 @@ def plan(
             while path[-1] != start:
                 path.append(came[path[-1]])
             return path[::-1]
-        for nxt in move[cell, 1:]:
-            nxt = int(nxt)
-            if nxt == cell or nxt in hard:
+        for nxt in neighbours[cell]:
+            if nxt in hard:
                 continue
-            cost = g + 1 + (penalty if danger is not None and danger[nxt] else 0)
+            cost = g + (step[nxt] if step is not None else 1)
             if cost < best.get(nxt, 1 << 62):
                 best[nxt], came[nxt] = cost, cell
-                hn = int(h[nxt])
+                hn = h[nxt]
                 heapq.heappush(heap, (cost + hn, hn, nxt))
     return [start]
 
