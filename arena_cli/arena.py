@@ -61,9 +61,6 @@ class Arena:
         xy = np.asarray(xy)
         return self.cell_id[xy[..., 1], xy[..., 0]]
 
-    def is_free(self, x: int, y: int) -> bool:
-        return 0 <= x < self.width and 0 <= y < self.height and self.cell_id[y, x] >= 0
-
     def _move_table(self) -> np.ndarray:
         h, w = self.spec.walls.shape
         target = self.cells[:, None, :] + ACTION_DELTAS[None, :, :]
