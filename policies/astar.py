@@ -129,8 +129,9 @@ class AStarPolicy(BasePolicy):
                  for i, nxt in enumerate((first, second))]  # fmt: skip
         for holder, ally, nxt in ((1, 0, second), (0, 1, first)):
             rows_ = np.flatnonzero((goal[stag, own[:, holder]] == 0) & stuck[ally])
-            nxt[rows_] = self.make_room(own[rows_, holder], own[rows_, ally], stag[rows_],
-                                        hare[rows_], enemies[rows_])  # fmt: skip
+            if len(rows_):
+                nxt[rows_] = self.make_room(own[rows_, holder], own[rows_, ally], stag[rows_],
+                                            hare[rows_], enemies[rows_])  # fmt: skip
         actions[rows, 0] = self.action_to(own[:, 0], first)
         actions[rows, 1] = self.action_to(own[:, 1], second)
         return actions
