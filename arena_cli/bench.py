@@ -207,6 +207,7 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
     single, batched = plan_times(500 if quick else 2000)
     add(single)
     add(batched)
+    add(round_time("random", "random", reps))
     add(round_time("astar", "scripted:focus", reps))
     if "model1.pt" in shipped_checkpoints():
         add(dqn_inference("dqn:model1.pt", reps))
