@@ -119,19 +119,21 @@ class AStarPolicy(BasePolicy):
         self.stag[rows] = index
         stag, hare = stag_and_hare(self.arena, own, enemies, index)
         # A robot already in range holds its cell, so its ally must plan around it.
-        holding = self.arena.goal_path[stag, own[:, 1]] == 0
-        first = self.next_cells(own[:, 0], stag, hare, enemies, np.where(holding, own[:, 1], -1))
+        holds = self.arena.goal_path[stag[:, None], own] == 0  # (M, 2)
+        first = self.next_cells(
+            own[:, 0], stag, hare, enemies, np.where(holds[:, 1], own[:, 1], -1)
+        )
         second = self.next_cells(own[:, 1], stag, hare, enemies, first)
         # A robot holding its goal cell makes room when its ally cannot move towards its own
         # (a dead-end corridor): without this, both wait for ever.
-        goal = self.arena.goal_path
-        stuck = [(goal[stag, own[:, i]] > 0) & (nxt == own[:, i])
-                 for i, nxt in enumerate((first, second))]  # fmt: skip
-        for holder, ally, nxt in ((1, 0, second), (0, 1, first)):
-            rows_ = np.flatnonzero((goal[stag, own[:, holder]] == 0) & stuck[ally])
-            if len(rows_):
-                nxt[rows_] = self.make_room(own[rows_, holder], own[rows_, ally], stag[rows_],
-                                            hare[rows_], enemies[rows_])  # fmt: skip
+        if holds.any():
+            for holder, ally, nxt, ally_next in ((1, 0, second, first), (0, 1, first, second)):
+                stuck = ~holds[:, ally] & (ally_next == own[:, ally])
+                rows_ = np.flatnonzero(holds[:, holder] & stuck)
+                if len(rows_):
+                    r = rows_
+                    nxt[r] = self.make_room(own[r, holder], own[r, ally], stag[r], hare[r],
+                                            enemies[r])  # fmt: skip
         actions[rows, 0] = self.action_to(own[:, 0], first)
         actions[rows, 1] = self.action_to(own[:, 1], second)
         return actions
