@@ -47,9 +47,12 @@ class PolicyCrash(Exception):
         self.finished, self.done = finished, done
 
 
+_BLUE_ROBOTS, _RED_ROBOTS = np.array([0, 0, 1, 1]), np.array([2, 3, 2, 3])
+
+
 def two_vs_one(attack: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(blue has 2 vs 1, red has 2 vs 1) for positions shaped (B, 4)."""
-    att = attack[cells[:, [0, 0, 1, 1]], cells[:, [2, 3, 2, 3]]]  # b1r1 b1r2 b2r1 b2r2
+    att = attack[cells[:, _BLUE_ROBOTS], cells[:, _RED_ROBOTS]]  # b1r1 b1r2 b2r1 b2r2
     blue = (att[:, 0] & att[:, 2]) | (att[:, 1] & att[:, 3])
     red = (att[:, 0] & att[:, 1]) | (att[:, 2] & att[:, 3])
     return blue, red
@@ -58,14 +61,14 @@ def two_vs_one(attack: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.nd
 def resolve_moves(move: np.ndarray, cells: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """Simultaneous moves with the SPEC's conflict rule, for (B, 4) cells and actions."""
     target = move[cells, actions]
-    swap = (target[:, :, None] == cells[:, None, :]) & (target[:, None, :] == cells[:, :, None])
-    stay = (target == cells) | swap.any(axis=2)
-    for _ in range(5):  # each pass adds a stayer, so four passes settle it
-        effective = np.where(stay, cells, target)
-        # the same target as another robot, or the cell of a robot that stays
-        blocked = ((target[:, :, None] == effective[:, None, :]) & _OFF_DIAGONAL).any(axis=2)
-        now = stay | blocked
-        if np.array_equal(now, stay):
+    onto = target[:, :, None] == cells[:, None, :]  # [b, i, j]: i's target is j's cell
+    swap = (onto & onto.transpose(0, 2, 1)).any(axis=2)
+    same = ((target[:, :, None] == target[:, None, :]) & _OFF_DIAGONAL).any(axis=2)
+    stay = (target == cells) | swap | same
+    for _ in range(4):  # each pass adds a stayer, so four passes settle it
+        # the target is the cell of a robot that stays (i itself only when it stays anyway)
+        now = stay | (onto & stay[:, None, :]).any(axis=2)
+        if not (now ^ stay).any():
             break
         stay = now
     return np.where(stay, cells, target)
@@ -179,23 +182,25 @@ def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok,
     """Call a policy and check its answer; on failure raise PolicyCrash with finished matches."""
     n = obs.batch
     try:
-        raw = policy.act(obs)
-        detail, row = None, int(np.flatnonzero(active)[0])
-        acts = np.asarray(raw)
+        acts = np.asarray(policy.act(obs))
+        detail, row = None, None
         if acts.shape != (n, 2):
             detail = f"returned actions of shape {acts.shape}, expected ({n}, 2)"
         elif acts.dtype.kind not in "iu":
             detail = f"returned actions of type {acts.dtype}, expected integers 0-4"
-        else:
+        elif n and (acts.min() < 0 or acts.max() > 4):
+            # out of range somewhere: an error only where the match is still being played
             bad = active[:, None] & ((acts < 0) | (acts > 4))
             if bad.any():
                 row = int(np.flatnonzero(bad.any(axis=1))[0])
                 detail = f"returned action {int(acts[bad][0])}, expected integers 0-4"
+            acts = np.where(active[:, None], acts, 0)
     except Exception as exc:  # a plugin's bug must not take the finished matches with it
         text = " ".join(str(exc).split())  # one line, whatever the plugin's message
         text = text if len(text) <= 200 else text[:197] + "..."
-        detail, row = f"raised {type(exc).__name__}: {text}", int(np.flatnonzero(active)[0])
+        detail, row = f"raised {type(exc).__name__}: {text}", None
     if detail is not None:
+        row = int(np.flatnonzero(active)[0]) if row is None else row
         done = ~active
         finished = BatchResult(
             outcome.copy(),
@@ -205,4 +210,4 @@ def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok,
             np.stack(history) if history else None,
         )
         raise PolicyCrash(team, row, f"at step {obs.step} {detail}", finished, done)
-    return np.where(active[:, None], acts, 0).astype(np.int64)  # finished matches: ignored
+    return acts.astype(np.int64, copy=False)
