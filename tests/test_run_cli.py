@@ -321,3 +321,19 @@ def test_usage_errors_are_one_line_with_exit_2(args, needle):
     assert done.returncode == 2
     lines = [x for x in done.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and needle in lines[0] and "--help" in lines[0], done.stderr
+
+
+def test_resume_refuses_a_map_that_changed(tmp_path, plugins):
+    import shutil
+
+    from arena_cli.mapfile import resolve_map
+
+    mine = tmp_path / "mine.yaml"
+    shutil.copy(resolve_map("open"), mine)
+    out = tmp_path / "cut"
+    result = run("--blue", "interrupt:2", "--red", "random", "--map", str(mine), "--rounds", "3",
+                 "--matches", "20", "--out", str(out), "--quiet")  # fmt: skip
+    assert result.exit_code == 130
+    mine.write_text(mine.read_text().replace("description:", "description: edited,"))
+    result = run("--resume", str(out))
+    assert result.exit_code == 2 and "changed since the run started" in result.output

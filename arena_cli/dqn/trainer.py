@@ -25,6 +25,7 @@ from arena_cli.dqn.network import QNetwork
 from arena_cli.dqn.replay import PrioritizedReplay
 from arena_cli.dqn.rewards import reward
 from arena_cli.engine import play_batch, resolve_moves, spawn, two_vs_one
+from arena_cli.errors import UsageError
 from arena_cli.goals import choose_stag
 from arena_cli.mapfile import load_map
 from arena_cli.policy import Observation
@@ -122,8 +123,6 @@ def train(
     if resume is not None:
         meta0, loaded, data = checkpoint.load(resume)
         if meta0["model"] != cfg.model or tuple(meta0["hidden"]) != cfg.hidden_sizes():
-            from arena_cli.errors import UsageError
-
             raise UsageError(
                 f"--resume {resume}: it holds {meta0['model']} with layers "
                 f"{meta0['hidden']}; train it with the same --model and --hidden"
@@ -199,7 +198,6 @@ def train(
                 eval_2v1_rate=eval_rate, wall_time_s=round(wall, 2),
                 env_steps_per_s=round((steps - int(meta.get("resumed_from", 0))) / wall, 1),
                 trained_utc=datetime.now(UTC).isoformat(timespec="seconds"))  # fmt: skip
-    meta["sha256_note"] = "the file's sha256 is recorded by runs that play it"
     checkpoint.save(out, meta, network, optimizer)
     return meta
 
