@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -178,7 +179,8 @@ def read_reference(base: Baseline, m: Matchup) -> dict[tuple[int, int], tuple[in
     return table
 
 
-def compare(base: Baseline, workers: int = 1, on_matchup=None) -> list[Verdict]:
+def compare(base: Baseline, workers: int = 1,
+            on_matchup: Callable[[Matchup], None] | None = None) -> list[Verdict]:  # fmt: skip
     verdicts = []
     for m in base.matchups:
         ref = read_reference(base, m)
@@ -216,7 +218,8 @@ def compare(base: Baseline, workers: int = 1, on_matchup=None) -> list[Verdict]:
     return verdicts
 
 
-def update(base: Baseline, workers: int = 1, on_matchup=None) -> None:
+def update(base: Baseline, workers: int = 1,
+           on_matchup: Callable[[Matchup], None] | None = None) -> None:  # fmt: skip
     """Record a fresh reference run of every matchup into the file and the CSVs beside it."""
     items = base.raw["matchups"]
     for m, item in zip(base.matchups, items, strict=True):

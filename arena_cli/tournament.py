@@ -12,7 +12,7 @@ import json
 import multiprocessing
 import shutil
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
@@ -342,7 +342,7 @@ def play_chunks(
     progress: Callable[[int, int], None] | None = None,
     done: int = 0,
     total: int = 0,
-):
+) -> Iterator[ChunkOutcome]:
     """Yield each chunk's outcome: in this process, or in `workers` spawned processes."""
     if workers == 1 or len(todo) <= 1:
         for chunk in todo:

@@ -24,7 +24,8 @@ the heap-based A*.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -99,13 +100,13 @@ class AStarPolicy(BasePolicy):
                 f"(rules: {', '.join(STAG_RULES)})"
             )
 
-    def reset(self, arena: Arena, team: str, rngs) -> None:
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
         self.safe = arena.spec.attack_range + 1 if self.safe_option is None else self.safe_option
         arena.goal_path  # noqa: B018 - build the table once, before the first step
         self.stag = np.full(len(rngs), -1, dtype=np.int64)
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         return {"safe": self.safe_option, "stag": self.stag_rule}
 
     def act(self, obs: Observation) -> np.ndarray:
@@ -138,7 +139,8 @@ class AStarPolicy(BasePolicy):
         actions[rows, 1] = self.action_to(own[:, 1], second)
         return actions
 
-    def make_room(self, holder, ally, stag, hare, enemies) -> np.ndarray:
+    def make_room(self, holder: np.ndarray, ally: np.ndarray, stag: np.ndarray, hare: np.ndarray,
+                  enemies: np.ndarray) -> np.ndarray:  # fmt: skip
         """A neighbouring goal cell for the holder, away from its ally (or its own cell)."""
         arena = self.arena
         options = arena.move[holder]  # (M, 5); option 0 is the holder's own cell
@@ -155,7 +157,8 @@ class AStarPolicy(BasePolicy):
         hits = self.arena.move[start] == nxt[:, None]  # stop comes first when nxt == start
         return hits.argmax(axis=1)
 
-    def next_cells(self, start, stag, hare, enemies, ally_next) -> np.ndarray:
+    def next_cells(self, start: np.ndarray, stag: np.ndarray, hare: np.ndarray,
+                   enemies: np.ndarray, ally_next: np.ndarray) -> np.ndarray:  # fmt: skip
         """Each robot's next cell on its plan, for (M,) starts; batched where it can be.
 
         `ally_next` (M,): a cell this robot must not plan into, or -1.
