@@ -440,6 +440,25 @@ def check_command(
     out.print("nothing got worse")
 
 
+@app.command("check-policy")
+@handled
+def check_policy_command(
+    spec: Annotated[str, typer.Argument(help="The policy spec to check, e.g. greedy:2.")],
+    map_name: MapOption = "icra2019",
+    opponent: Annotated[str, typer.Option(help="The red policy it plays.")] = "random",
+) -> None:
+    """Check a policy for plugin authors: it plays, is deterministic, and batch-independent."""
+    from arena_cli.conformance import check_policy
+
+    report = check_policy(spec, map_name, opponent=opponent)
+    for problem in report.problems:
+        err.print(f"[red]problem:[/] {problem}", markup=True)
+    if not report.ok:
+        raise fail(f"{spec}: {len(report.problems)} problem(s)", 1)
+    out.print(f"{spec}: ok: plays, deterministic, batch-independent; "
+              f"{report.ms_per_step:.2f} ms a step")  # fmt: skip
+
+
 @app.command("bench")
 @handled
 def bench_command(
