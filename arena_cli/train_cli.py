@@ -86,7 +86,7 @@ def train_command(
         meta = train(cfg, out, log, resume, progress)
     typer.echo(
         f"{cfg.model} ({meta['reward']}) on {meta['map_name']}: {meta['steps_trained']:,} steps "
-        f"in {meta['wall_time_s']:.0f} s ({meta['env_steps_per_s']:,.0f} env steps/s, "
+        f"in {meta['wall_time_s']:.1f} s ({meta['env_steps_per_s']:,.0f} env steps/s, "
         f"{meta['updates'] / meta['wall_time_s']:,.0f} updates/s); greedy 2 vs 1 rate "
         f"{meta['eval_2v1_rate']:.1%} against {cfg.opponent}"
     )
