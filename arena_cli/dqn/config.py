@@ -91,8 +91,10 @@ PAPER = dict(gamma=0.99, target_update=1000, alpha=0.6, eps_start=0.8, eps_end=0
              eps_fraction=1.0, lr=0.01, buffer_size=1_000_000, hidden="64,64,64",
              steps=2_000_000, batch_size=32, envs=16, learning_starts=1000)  # fmt: skip
 # Tuned on this 2-core machine for the best greedy 2 vs 1 rate per minute: the defaults.
-# Tried (model1, greedy 2 vs 1 rate vs stop on the 200 fixed evaluation seeds): gamma 0.95
-# 13.5%, 0.99 with lr 5e-4 7%, 0.9 16.5% (chosen), 0.6 9.5%, 0.3 12.5%, dueling 8%.
+# Tried, each `arena train --model model1 --seed 0 ...` (the final eval_2v1_rate on the 200 fixed
+# evaluation seeds): --gamma 0.95 --eps-fraction 0.4 --steps 2000000: 13.5%;
+# --gamma 0.99 --lr 0.0005 --eps-fraction 0.4 --steps 2000000: 7%; the defaults (gamma 0.9): 16.5%;
+# --gamma 0.6: 9.5%; --gamma 0.3: 9%; --gamma 0.95 --dueling --hidden 64,64,64: 8%.
 FAST: dict[str, Any] = {}
 PRESETS = {"paper": PAPER, "fast": FAST}
 
