@@ -5,14 +5,12 @@ PATH is a checkpoint file, or the name of a shipped one (`dqn:model1.pt`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from arena_cli.arena import Arena
 from arena_cli.errors import CheckpointError, SpecError
 from arena_cli.policy import BasePolicy, Observation
 
@@ -65,9 +63,6 @@ class DQNPolicy(BasePolicy):
         keys = ("model", "reward", "map_name", "map_sha256", "steps_trained", "seed")
         return {"checkpoint": str(self.path), "sha256": self.sha256,
                 **{k: self.meta.get(k) for k in keys}}  # fmt: skip
-
-    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
-        super().reset(arena, team, rngs)
 
     def act(self, obs: Observation) -> np.ndarray:
         from arena_cli.dqn.features import observe
