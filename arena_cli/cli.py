@@ -74,6 +74,9 @@ def handled(func: Callable[..., Any]) -> Callable[..., Any]:
             return func(*args, **kwargs)
         except ArenaError as exc:
             raise fail(str(exc).replace("[", r"\["), exc.exit_code) from None
+        except OSError as exc:  # a folder that cannot be written, a disk that is full
+            where = f"{exc.filename}: " if exc.filename else ""
+            raise fail(f"{where}{exc.strerror or exc}".replace("[", r"\["), 1) from None
 
     return wrapper
 

@@ -62,7 +62,7 @@ def train_command(
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
     log = log or out.with_suffix(".csv")
-    from arena_cli.dqn.trainer import train
+    from arena_cli.dqn.trainer import TrainingInterrupted, train
 
     err = Console(stderr=True)
     columns = (
@@ -83,7 +83,13 @@ def train_command(
                        reward=reward, eps=p.epsilon,
                        eval="-" if p.eval_rate is None else f"{p.eval_rate:.0%}")  # fmt: skip
 
-        meta = train(cfg, out, log, resume, progress)
+        try:
+            meta = train(cfg, out, log, resume, progress)
+        except TrainingInterrupted as stop:
+            typer.echo(f"error: interrupted after {stop.steps:,} steps; saved {stop.out}; "
+                       f"continue with arena train --resume {stop.out} (and the same options)",
+                       err=True)  # fmt: skip
+            raise typer.Exit(130) from None
     typer.echo(
         f"{cfg.model} ({meta['reward']}) on {meta['map_name']}: {meta['steps_trained']:,} steps "
         f"in {meta['wall_time_s']:.1f} s ({meta['env_steps_per_s']:,.0f} env steps/s, "

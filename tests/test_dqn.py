@@ -320,3 +320,35 @@ def test_shipped_checkpoints_load_and_record_how_they_were_trained():
         assert meta["model"] == model and meta["map_name"] == "icra2019"
         assert meta["seed"] == 0 and meta["steps_trained"] >= 1_000_000
         assert meta["reward"] == ("sparse" if model == "model3" else "r2")
+
+
+def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL)
+    out, log = tmp_path / "m.pt", tmp_path / "m.csv"
+    cmd = [sys.executable, "-m", "arena_cli", "train", "--map", str(small), "--envs", "16",
+           "--hidden", "16", "--learning-starts", "500", "--log-every", "2000",
+           "--eval-matches", "5", "--quiet"]  # fmt: skip
+    proc = subprocess.Popen([*cmd, "--steps", "100000000", "--out", str(out), "--log", str(log)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not log.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr and "Traceback" not in stderr
+    meta, _, _ = checkpoint.load(out)
+    assert meta["interrupted"] is True and meta["steps_trained"] >= 2000
+    more = meta["steps_trained"] + 1000
+    done = subprocess.run([*cmd, "--steps", str(more), "--resume", str(out), "--out",
+                           str(tmp_path / "m2.pt")], capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more

@@ -100,6 +100,129 @@ def greedy_eval(arena: Arena, network: QNetwork, meta: dict, cfg: TrainConfig) -
     return float(result.blue_success.mean())
 
 
+class TrainingInterrupted(KeyboardInterrupt):
+    """Ctrl-C during training: the checkpoint so far was saved, for --resume."""
+
+    def __init__(self, out: Path, steps: int) -> None:
+        super().__init__(out, steps)
+        self.out, self.steps = out, steps
+
+
+class Trainer:
+    """The state of one training run; `run` advances it, `save` writes it at any moment."""
+
+    def __init__(self, cfg: TrainConfig, log: Path, resume: Path | None) -> None:
+        cfg.check()
+        torch.set_num_threads(cfg.threads)  # small nets: threads cost more than they give
+        torch.manual_seed(cfg.seed)
+        self.cfg, self.log = cfg, log
+        self.rng = np.random.default_rng(cfg.seed)
+        self.spec = load_map(cfg.map)
+        self.arena = build_arena(self.spec)
+        self.arena.goal_path  # noqa: B018 - the stag rule's table, built before the clock starts
+        self.n_actions, self.obs_dim = N_ACTIONS[cfg.model], 8
+        self.agents = 1 if cfg.model == "model2" else 2
+        self.network = QNetwork(self.obs_dim, self.n_actions, cfg.hidden_sizes(), cfg.dueling)
+        self.optimizer = torch.optim.Adam(self.network.parameters(), lr=cfg.lr, fused=True)
+        self.steps = self.episodes = self.updates = 0
+        if resume is not None:
+            self._load(resume)
+        self.target = copy.deepcopy(self.network)
+        self.target.eval()
+        self.env = LockstepEnv(self.arena, cfg, self.rng)
+        self.replay = PrioritizedReplay(cfg.buffer_size, self.obs_dim, cfg.alpha)
+        self.meta = _meta(cfg, self.spec, self.obs_dim, self.n_actions, self.steps,
+                          self.episodes, self.updates)  # fmt: skip
+        self.rows: list[list] = []
+        self.eval_rate: float | None = None
+        self.huber = nn.SmoothL1Loss(reduction="none")
+        self.started = time.perf_counter()
+
+    def _load(self, resume: Path) -> None:
+        meta, loaded, data = checkpoint.load(resume)
+        if meta["model"] != self.cfg.model or tuple(meta["hidden"]) != self.cfg.hidden_sizes():
+            raise UsageError(
+                f"--resume {resume}: it holds {meta['model']} with layers "
+                f"{meta['hidden']}; train it with the same --model and --hidden"
+            )
+        self.network.load_state_dict(loaded.state_dict())
+        if "optimizer" in data:
+            self.optimizer.load_state_dict(data["optimizer"])
+        self.steps, self.episodes = int(meta["steps_trained"]), int(meta.get("episodes", 0))
+        self.updates = int(meta.get("updates", 0))
+
+    def run(self, progress: Callable[[Progress], None] | None = None) -> None:
+        cfg, env, rng, agents, obs_dim = self.cfg, self.env, self.rng, self.agents, self.obs_dim
+        obs = env.observe()
+        returns = np.zeros(env.n, dtype=np.float64)
+        finished: list[float] = []
+        losses: list[float] = []
+        tds: list[float] = []
+        last_target = self.steps
+        next_log = (self.steps // cfg.log_every + 1) * cfg.log_every
+        loop = 0
+        while self.steps < cfg.steps:
+            eps = _epsilon(cfg, self.steps)
+            with torch.inference_mode():
+                q = self.network(torch.from_numpy(obs.reshape(-1, obs_dim))).numpy()
+            greedy = q.argmax(axis=1).reshape(env.n, agents)
+            explore = rng.random((env.n, agents)) < eps
+            chosen = np.where(explore, rng.integers(0, self.n_actions, size=(env.n, agents)),
+                              greedy)  # fmt: skip
+            blue = np.stack([chosen[:, 0] // 5, chosen[:, 0] % 5], 1) if agents == 1 else chosen
+            next_obs, rewards, terminal, done, _ = env.step(blue)
+            if agents == 1:
+                self.replay.add(obs[:, 0], chosen[:, 0], rewards.sum(axis=1), next_obs[:, 0],
+                                terminal)  # fmt: skip
+                returns += rewards.sum(axis=1) / 2  # per robot, comparable across models
+            else:
+                self.replay.add(obs.reshape(-1, obs_dim), chosen.reshape(-1), rewards.reshape(-1),
+                                next_obs.reshape(-1, obs_dim), np.repeat(terminal, 2))  # fmt: skip
+                returns += rewards.mean(axis=1)
+            finished.extend(returns[done].tolist())
+            returns[done] = 0.0
+            self.episodes += int(done.sum())
+            obs = env.observe()
+            self.steps += env.n
+            loop += 1
+            if (self.steps >= cfg.learning_starts and loop % cfg.train_every == 0
+                    and len(self.replay) > 0):  # fmt: skip
+                beta = cfg.beta_start + (1.0 - cfg.beta_start) * min(1.0, self.steps / cfg.steps)
+                loss, td = _update(self.network, self.target, self.optimizer, self.replay, cfg,
+                                   beta, rng, self.huber)  # fmt: skip
+                losses.append(loss)
+                tds.append(td)
+                self.updates += 1
+            if self.steps - last_target >= cfg.target_update:
+                self.target.load_state_dict(self.network.state_dict())
+                last_target = self.steps
+            if self.steps >= next_log or self.steps >= cfg.steps:
+                next_log += cfg.log_every
+                self.meta.update(steps_trained=self.steps)
+                self.eval_rate = greedy_eval(self.arena, self.network, self.meta, cfg)
+                mean_reward = float(np.mean(finished)) if finished else float("nan")
+                self.rows.append([self.steps, self.episodes, _f(mean_reward), _f(_mean(losses)),
+                                  _f(_mean(tds)), _f(eps), _f(self.eval_rate), self.updates,
+                                  _f(time.perf_counter() - self.started)])  # fmt: skip
+                atomic.write_csv(self.log, LOG_COLUMNS, self.rows)
+                finished, losses, tds = [], [], []
+            if progress and (loop % 50 == 0 or self.steps >= cfg.steps):
+                recent = float(np.mean(finished)) if finished else float("nan")
+                progress(Progress(self.steps, cfg.steps, self.episodes, recent, eps,
+                                  self.eval_rate))  # fmt: skip
+
+    def save(self, out: Path, interrupted: bool = False) -> dict:
+        wall = time.perf_counter() - self.started
+        self.meta.update(steps_trained=self.steps, episodes=self.episodes, updates=self.updates,
+                         eval_2v1_rate=self.eval_rate, wall_time_s=round(wall, 2),
+                         env_steps_per_s=round((self.steps - int(self.meta["resumed_from"]))
+                                               / max(wall, 1e-9), 1),
+                         trained_utc=datetime.now(UTC).isoformat(timespec="seconds"),
+                         interrupted=interrupted)  # fmt: skip
+        checkpoint.save(out, self.meta, self.network, self.optimizer)
+        return self.meta
+
+
 def train(
     cfg: TrainConfig,
     out: Path,
@@ -107,99 +230,17 @@ def train(
     resume: Path | None = None,
     progress: Callable[[Progress], None] | None = None,
 ) -> dict:
-    """Train, write the checkpoint and the CSV log, and return the checkpoint's metadata."""
-    cfg.check()
-    torch.set_num_threads(cfg.threads)  # small nets: threads cost more than they give
-    torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
-    spec = load_map(cfg.map)
-    arena = build_arena(spec)
-    arena.goal_path  # noqa: B018 - the stag rule's table, built before the clock starts
-    n_actions, obs_dim = N_ACTIONS[cfg.model], 8
-    network = QNetwork(obs_dim, n_actions, cfg.hidden_sizes(), cfg.dueling)
-    optimizer = torch.optim.Adam(network.parameters(), lr=cfg.lr, fused=True)  # CPU-fused: fastest
-    steps, episodes, updates = 0, 0, 0
-    rows: list[list] = []
-    if resume is not None:
-        meta0, loaded, data = checkpoint.load(resume)
-        if meta0["model"] != cfg.model or tuple(meta0["hidden"]) != cfg.hidden_sizes():
-            raise UsageError(
-                f"--resume {resume}: it holds {meta0['model']} with layers "
-                f"{meta0['hidden']}; train it with the same --model and --hidden"
-            )
-        network.load_state_dict(loaded.state_dict())
-        if "optimizer" in data:
-            optimizer.load_state_dict(data["optimizer"])
-        steps, episodes = int(meta0["steps_trained"]), int(meta0.get("episodes", 0))
-        updates = int(meta0.get("updates", 0))
-    target = copy.deepcopy(network)
-    target.eval()
-    env = LockstepEnv(arena, cfg, rng)
-    agents = 1 if cfg.model == "model2" else 2
-    replay = PrioritizedReplay(cfg.buffer_size, obs_dim, cfg.alpha)
-    meta = _meta(cfg, spec, obs_dim, n_actions, steps, episodes, updates)
+    """Train, write the checkpoint and the CSV log, and return the checkpoint's metadata.
 
-    obs = env.observe()
-    returns = np.zeros(env.n, dtype=np.float64)
-    finished: list[float] = []
-    losses: list[float] = []
-    tds: list[float] = []
-    last_target, next_log = steps, (steps // cfg.log_every + 1) * cfg.log_every
-    eval_rate: float | None = None
-    started = time.perf_counter()
-    loop = 0
-    huber = nn.SmoothL1Loss(reduction="none")
-    while steps < cfg.steps:
-        eps = _epsilon(cfg, steps)
-        with torch.inference_mode():
-            q = network(torch.from_numpy(obs.reshape(-1, obs_dim))).numpy()
-        greedy = q.argmax(axis=1).reshape(env.n, agents)
-        explore = rng.random((env.n, agents)) < eps
-        chosen = np.where(explore, rng.integers(0, n_actions, size=(env.n, agents)), greedy)
-        blue = np.stack([chosen[:, 0] // 5, chosen[:, 0] % 5], 1) if agents == 1 else chosen
-        next_obs, rewards, terminal, done, _ = env.step(blue)
-        if agents == 1:
-            replay.add(obs[:, 0], chosen[:, 0], rewards.sum(axis=1), next_obs[:, 0], terminal)
-            returns += rewards.sum(axis=1) / 2  # per robot, comparable across models
-        else:
-            replay.add(obs.reshape(-1, obs_dim), chosen.reshape(-1), rewards.reshape(-1),
-                       next_obs.reshape(-1, obs_dim), np.repeat(terminal, 2))  # fmt: skip
-            returns += rewards.mean(axis=1)
-        finished.extend(returns[done].tolist())
-        returns[done] = 0.0
-        episodes += int(done.sum())
-        obs = env.observe()
-        steps += env.n
-        loop += 1
-        if steps >= cfg.learning_starts and loop % cfg.train_every == 0 and len(replay) > 0:
-            beta = cfg.beta_start + (1.0 - cfg.beta_start) * min(1.0, steps / cfg.steps)
-            loss, td = _update(network, target, optimizer, replay, cfg, beta, rng, huber)
-            losses.append(loss)
-            tds.append(td)
-            updates += 1
-        if steps - last_target >= cfg.target_update:
-            target.load_state_dict(network.state_dict())
-            last_target = steps
-        if steps >= next_log or steps >= cfg.steps:
-            next_log += cfg.log_every
-            meta.update(steps_trained=steps)
-            eval_rate = greedy_eval(arena, network, meta, cfg)
-            mean_reward = float(np.mean(finished)) if finished else float("nan")
-            rows.append([steps, episodes, _f(mean_reward), _f(_mean(losses)), _f(_mean(tds)),
-                         _f(eps), _f(eval_rate), updates,
-                         _f(time.perf_counter() - started)])  # fmt: skip
-            atomic.write_csv(log, LOG_COLUMNS, rows)
-            finished, losses, tds = [], [], []
-        if progress and (loop % 50 == 0 or steps >= cfg.steps):
-            recent = float(np.mean(finished)) if finished else float("nan")
-            progress(Progress(steps, cfg.steps, episodes, recent, eps, eval_rate))
-    wall = time.perf_counter() - started
-    meta.update(steps_trained=steps, episodes=episodes, updates=updates,
-                eval_2v1_rate=eval_rate, wall_time_s=round(wall, 2),
-                env_steps_per_s=round((steps - int(meta.get("resumed_from", 0))) / wall, 1),
-                trained_utc=datetime.now(UTC).isoformat(timespec="seconds"))  # fmt: skip
-    checkpoint.save(out, meta, network, optimizer)
-    return meta
+    On Ctrl-C the checkpoint so far is saved, and TrainingInterrupted says where.
+    """
+    trainer = Trainer(cfg, log, resume)
+    try:
+        trainer.run(progress)
+    except KeyboardInterrupt:
+        trainer.save(out, interrupted=True)
+        raise TrainingInterrupted(out, trainer.steps) from None
+    return trainer.save(out)
 
 
 def _update(network, target, optimizer, replay, cfg, beta, rng, huber) -> tuple[float, float]:
