@@ -352,3 +352,19 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
                            str(tmp_path / "m2.pt")], capture_output=True, text=True)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more
+
+
+def test_training_is_deterministic_under_a_seed(tmp_path):
+    from arena_cli.dqn.trainer import train
+
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL)
+    cfg = TrainConfig(map=str(small), steps=6000, envs=16, learning_starts=500, log_every=3000,
+                      hidden="16,16", eval_matches=10, seed=3)  # fmt: skip
+    weights = []
+    for name in ("a", "b"):
+        train(cfg, tmp_path / f"{name}.pt", tmp_path / f"{name}.csv")
+        weights.append(checkpoint.load(tmp_path / f"{name}.pt")[1].state_dict())
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert ((tmp_path / "a.csv").read_text().split(",elapsed_s")[0]
+            == (tmp_path / "b.csv").read_text().split(",elapsed_s")[0])  # fmt: skip
