@@ -102,6 +102,7 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
         Line2D([], [], color="grey", ls="-", label="robot 1 path"),
         Line2D([], [], color="grey", ls="--", label="robot 2 path"),
         Line2D([], [], marker="o", ls="", mfc="white", mec="grey", label="blue at the end"),
+        Line2D([], [], marker="x", ls=":", color=RED, label="red's paths and ends"),
         Line2D([], [], marker="*", ls="", color="grey", ms=12, label="blue's 2 vs 1 on it"),
         Line2D([], [], marker="*", ls="", color=RED, ms=12, label="red's 2 vs 1 on it"),
         Line2D([], [], color="grey", ls=(0, (4, 3)), label="stag's attack range"),
