@@ -12,7 +12,7 @@ from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
 
-from arena_cli.errors import SpecError, UnknownPolicyError
+from arena_cli.errors import ArenaError, SpecError, UnknownPolicyError
 from arena_cli.policy import Policy
 
 GROUP = "arena.policies"
@@ -103,7 +103,7 @@ def make_policy(spec: str) -> Policy:
     factory = known[name].load()
     try:
         policy = factory(arg)
-    except SpecError:
+    except ArenaError:  # already one line of ours (a bad option, a missing checkpoint)
         raise
     except Exception as exc:
         raise SpecError(f"policy {spec}: {type(exc).__name__}: {exc}") from None

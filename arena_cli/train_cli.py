@@ -62,7 +62,9 @@ def train_command(
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
     log = log or out.with_suffix(".csv")
-    from arena_cli.dqn.trainer import TrainingInterrupted, train
+    from arena_cli.dqn.trainer import Trainer, TrainingInterrupted, train_to_end
+
+    trainer = Trainer(cfg, log, resume)  # checks the map and the opponent before the bar
 
     err = Console(stderr=True)
     columns = (
@@ -84,7 +86,7 @@ def train_command(
                        eval="-" if p.eval_rate is None else f"{p.eval_rate:.0%}")  # fmt: skip
 
         try:
-            meta = train(cfg, out, log, resume, progress)
+            meta = train_to_end(trainer, out, progress)
         except TrainingInterrupted as stop:
             typer.echo(f"error: interrupted after {stop.steps:,} steps; saved {stop.out}; "
                        f"continue with arena train --resume {stop.out} (and the same options)",

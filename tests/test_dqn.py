@@ -287,7 +287,9 @@ def test_train_resume_continues_to_the_total_steps(tmp_path):
 @pytest.mark.parametrize("args,needle", [(["--model", "model9"], "--model"),
                                          (["--out", "x.txt"], ".pt"),
                                          (["--preset", "slow"], "--preset"),
-                                         (["--gamma", "2"], "--gamma")])  # fmt: skip
+                                         (["--gamma", "2"], "--gamma"),
+                                         (["--map", "nope"], "unknown map"),
+                                         (["--opponent", "nope"], "unknown policy")])  # fmt: skip
 def test_train_bad_options_give_one_line(args, needle):
     result = runner.invoke(app, ["train", *args, "--steps", "10"])
     assert result.exit_code == 2

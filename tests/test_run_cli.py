@@ -167,6 +167,8 @@ def test_resume_refuses_a_complete_run_and_extra_options(focus_run):
         (["--red", "scripted:dance"], "scripted"),
         (["--red", ":x"], "no name"),
         (["--map", "missing.yaml"], "not found"),
+        (["--red", "dqn:model9.pt"], "checkpoint model9.pt not found (shipped checkpoints"),
+        (["--red", "dqn"], "needs a checkpoint"),
     ],
 )
 def test_bad_options_give_one_line_and_exit_2(tmp_path, args, needle):

@@ -234,7 +234,12 @@ def train(
 
     On Ctrl-C the checkpoint so far is saved, and TrainingInterrupted says where.
     """
-    trainer = Trainer(cfg, log, resume)
+    return train_to_end(Trainer(cfg, log, resume), out, progress)
+
+
+def train_to_end(trainer: Trainer, out: Path, progress: Callable[[Progress], None] | None = None
+                 ) -> dict:  # fmt: skip
+    """Run a prepared trainer to its last step and save; on Ctrl-C save and say so."""
     try:
         trainer.run(progress)
     except KeyboardInterrupt:
