@@ -34,7 +34,7 @@ class Measure:
         return data
 
 
-def _median_of(fn: Callable[[], float], repeats: int) -> list[float]:
+def _samples(fn: Callable[[], float], repeats: int) -> list[float]:
     fn()  # warm up: tables, caches, imports
     return [fn() for _ in range(repeats)]
 
@@ -52,7 +52,7 @@ def engine_throughput(matches: int, repeats: int, map_name: str = "icra2019") ->
         result = play_batch(arena, blue, red, seeds)
         return 4 * int(result.steps.sum()) / (time.perf_counter() - t)
 
-    samples = _median_of(once, repeats)
+    samples = _samples(once, repeats)
     value = statistics.median(samples)
     name = f"engine, random vs random, {matches} in lockstep"
     return Measure(name, value, "robot-steps/s", repeats,
@@ -82,7 +82,7 @@ def minigrid_throughput(repeats: int) -> Measure | None:
             env.step(int(a))
         return n / (time.perf_counter() - t)
 
-    samples = _median_of(once, repeats)
+    samples = _samples(once, repeats)
     return Measure("minigrid EmptyEnv 32x32, random actions", statistics.median(samples),
                    "steps/s", repeats, samples=samples)  # fmt: skip
 
@@ -136,7 +136,7 @@ def _round_seconds(blue: str, red: str, repeats: int, matches: int, map_name: st
         play_batch(arena, blue_p, red_p, seeds)
         return time.perf_counter() - t
 
-    return _median_of(once, repeats)
+    return _samples(once, repeats)
 
 
 def round_time(blue: str, red: str, repeats: int, matches: int = 100,

@@ -177,6 +177,8 @@ def run(
 
 
 def _play_with_progress(tournament: Any, workers: int, quiet: bool) -> Any:
+    import signal
+
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -186,34 +188,29 @@ def _play_with_progress(tournament: Any, workers: int, quiet: bool) -> Any:
         TimeRemainingColumn,
     )
 
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # SIGTERM ends a run as Ctrl-C does: finished matches are kept
+
     columns = (
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("matches"), TextColumn("{task.fields[rate]:>8.1f}/s"),
         TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
     )  # fmt: skip
-    import signal
-
-    def stop(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt  # SIGTERM ends a run as Ctrl-C does: finished matches are kept
-
+    s = tournament.settings
     previous = signal.signal(signal.SIGTERM, stop)
     try:
-        return _play(tournament, workers, quiet, columns, Progress)
+        with Progress(*columns, console=err, disable=quiet, transient=True) as progress:
+            task = progress.add_task(f"{s.blue} vs {s.red}", total=s.rounds * s.matches,
+                                     rate=0.0)  # fmt: skip
+
+            def update(done: int, total: int) -> None:
+                elapsed = progress.tasks[task].elapsed or 0.0
+                rate = done / elapsed if elapsed > 0 else 0.0
+                progress.update(task, completed=done, total=total, rate=rate)
+
+            return tournament.play(workers=workers, progress=update)
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-def _play(tournament: Any, workers: int, quiet: bool, columns: tuple, progress_cls: Any) -> Any:
-    s = tournament.settings
-    with progress_cls(*columns, console=err, disable=quiet, transient=True) as progress:
-        task = progress.add_task(f"{s.blue} vs {s.red}", total=s.rounds * s.matches, rate=0.0)
-
-        def update(done: int, total: int) -> None:
-            elapsed = progress.tasks[task].elapsed or 0.0
-            rate = done / elapsed if elapsed > 0 else 0.0
-            progress.update(task, completed=done, total=total, rate=rate)
-
-        return tournament.play(workers=workers, progress=update)
 
 
 def _print_summary(tournament: Any, summary: list[Any]) -> None:

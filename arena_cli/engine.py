@@ -93,6 +93,12 @@ def spawn(arena: Arena, rng: np.random.Generator) -> np.ndarray:
     )
 
 
+def match_spawn(arena: Arena, seed: int, sequences: list | None = None) -> np.ndarray:
+    """The spawn of the match with this seed (its first SeedSequence child draws it)."""
+    sequences = match_sequences(seed) if sequences is None else sequences
+    return spawn(arena, np.random.default_rng(sequences[0]))
+
+
 def _pair(zone: np.ndarray, rng: np.random.Generator) -> tuple[int, int]:
     """Two distinct cells of a zone, every ordered pair equally likely."""
     first, second = rng.integers(len(zone)), rng.integers(len(zone) - 1)
@@ -124,8 +130,8 @@ def play_batch(
     seqs = [match_sequences(int(s)) for s in seeds]
     if spawns is None:
         cells = np.zeros((n, 4), dtype=np.int64)
-        for row, seq in enumerate(seqs):
-            cells[row] = spawn(arena, np.random.default_rng(seq[0]))
+        for row, (seed, seq) in enumerate(zip(seeds, seqs, strict=True)):
+            cells[row] = match_spawn(arena, int(seed), seq)
     else:
         cells = np.asarray(spawns, dtype=np.int64).reshape(n, 4)
     blue.reset(arena, "blue", LazyGenerators([s[1] for s in seqs]))
@@ -155,11 +161,18 @@ def play_batch(
                 known[team] = np.where(seen, cells[:, enemy], known[team])
             obs = Observation(step, team, cells[:, own].copy(), known[team].copy(), active.copy(),
                               arena, seen)  # fmt: skip
-            acts.append(
-                _checked_actions(
-                    policy, obs, team, active, outcome, steps, blue_ok, red_ok, history
+            try:
+                acts.append(_checked_actions(policy, obs, active))
+            except _BadActions as bad:
+                finished = BatchResult(
+                    outcome.copy(),
+                    steps.copy(),
+                    blue_ok.copy(),
+                    red_ok.copy(),
+                    np.stack(history) if history else None,
                 )
-            )
+                raise PolicyCrash(team, bad.row, f"at step {step} {bad.detail}", finished,
+                                  ~active) from None  # fmt: skip
         actions = np.concatenate(acts, axis=1)
         moved = resolve_moves(arena.move, cells, actions)
         cells = np.where(active[:, None], moved, cells)
@@ -178,12 +191,18 @@ def play_batch(
     return BatchResult(outcome, steps, blue_ok, red_ok, np.stack(history) if trace else None)
 
 
-def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok, history):
-    """Call a policy and check its answer; on failure raise PolicyCrash with finished matches."""
+class _BadActions(Exception):
+    def __init__(self, row: int, detail: str) -> None:
+        super().__init__(detail)
+        self.row, self.detail = row, detail
+
+
+def _checked_actions(policy: Policy, obs: Observation, active: np.ndarray) -> np.ndarray:
+    """Call a policy and check its answer; raise _BadActions naming the first bad match."""
     n = obs.batch
+    detail, row = None, None
     try:
         acts = np.asarray(policy.act(obs))
-        detail, row = None, None
         if acts.shape != (n, 2):
             detail = f"returned actions of shape {acts.shape}, expected ({n}, 2)"
         elif acts.dtype.kind not in "iu":
@@ -198,16 +217,7 @@ def _checked_actions(policy, obs, team, active, outcome, steps, blue_ok, red_ok,
     except Exception as exc:  # a plugin's bug must not take the finished matches with it
         text = " ".join(str(exc).split())  # one line, whatever the plugin's message
         text = text if len(text) <= 200 else text[:197] + "..."
-        detail, row = f"raised {type(exc).__name__}: {text}", None
+        detail = f"raised {type(exc).__name__}: {text}"
     if detail is not None:
-        row = int(np.flatnonzero(active)[0]) if row is None else row
-        done = ~active
-        finished = BatchResult(
-            outcome.copy(),
-            steps.copy(),
-            blue_ok.copy(),
-            red_ok.copy(),
-            np.stack(history) if history else None,
-        )
-        raise PolicyCrash(team, row, f"at step {obs.step} {detail}", finished, done)
+        raise _BadActions(int(np.flatnonzero(active)[0]) if row is None else row, detail)
     return acts.astype(np.int64, copy=False)

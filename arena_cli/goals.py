@@ -55,9 +55,7 @@ def choose_stag(
     return np.where(keep, previous, best)
 
 
-def stag_and_hare(
-    arena: Arena, own: np.ndarray, enemies: np.ndarray, index: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def stag_and_hare(enemies: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(stag cells, hare cells), each (B,), for stag indices from `choose_stag`."""
     rows = np.arange(len(enemies))
     return enemies[rows, index], enemies[rows, 1 - index]

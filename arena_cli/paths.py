@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from arena_cli.arena import Arena
-from arena_cli.engine import OUTCOMES, play_batch, spawn, two_vs_one
+from arena_cli.engine import OUTCOMES, match_spawn, play_batch, two_vs_one
 from arena_cli.errors import UsageError
 from arena_cli.registry import make_policy
-from arena_cli.seeds import match_seed, match_sequences
+from arena_cli.seeds import match_seed
 
 ROBOTS = ("blue1", "blue2", "red1", "red2")
 
@@ -53,7 +53,7 @@ def parse_spawn(arena: Arena, text: str) -> np.ndarray:
 def seeded_spawn(arena: Arena, seed: int) -> tuple[int, np.ndarray]:
     """The spawn of `arena run --seed S`'s first match (round 0, match 0)."""
     s = match_seed(seed, 0, 0)
-    return s, spawn(arena, np.random.default_rng(match_sequences(s)[0]))
+    return s, match_spawn(arena, s)
 
 
 def play_paths(

@@ -19,17 +19,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from arena_cli import __version__, atomic
-from arena_cli.arena import build_arena
-from arena_cli.engine import OBSERVABILITY, OUTCOMES, PolicyCrash, play_batch, spawn
+from arena_cli.arena import Arena, build_arena
+from arena_cli.engine import OBSERVABILITY, OUTCOMES, PolicyCrash, match_spawn, play_batch
 from arena_cli.errors import PolicyFailure, RunDirError, UsageError
 from arena_cli.mapfile import MapSpec, parse_map, resolve_map
 from arena_cli.policy import Policy
 from arena_cli.registry import describe_policy, make_policy
 from arena_cli.results import MatchRecord, SummaryRow, write_outputs
-from arena_cli.seeds import match_seed, match_sequences
+from arena_cli.seeds import match_seed
 
 BATCH = 100
 CHUNKS_DIR = ".chunks"
@@ -100,6 +98,13 @@ def plan_chunks(settings: RunSettings) -> list[Chunk]:
 
 # Per-process caches, so a worker loads a map or a checkpoint once, not once per chunk.
 _POLICIES: dict[tuple[str, str], Policy] = {}
+_ARENAS: dict[tuple[bytes, str], Arena] = {}
+
+
+def _arena(map_raw: bytes, map_source: str) -> Arena:
+    if (map_raw, map_source) not in _ARENAS:  # parsing costs ~2 ms, every chunk would pay it
+        _ARENAS[(map_raw, map_source)] = build_arena(parse_map(map_raw, map_source))
+    return _ARENAS[(map_raw, map_source)]
 
 
 def _policy(team: str, spec: str) -> Policy:
@@ -123,7 +128,7 @@ def play_chunk(
     on_step: Callable[[int], None] | None = None,
 ) -> ChunkOutcome:
     """Play one chunk's matches in lockstep (runs in a worker process or in-process)."""
-    arena = build_arena(parse_map(map_raw, map_source))
+    arena = _arena(map_raw, map_source)
     seeds = [match_seed(settings.seed, chunk.round, m) for m in range(chunk.start, chunk.stop)]
     blue, red = _policy("blue", settings.blue), _policy("red", settings.red)
     try:
@@ -224,7 +229,7 @@ class Tournament:
         spec = parse_map(raw, str(path))
         arena = build_arena(spec)  # fails now, on the map, rather than in a worker
         # a map on which no spawn avoids a 2 vs 1 fails here, before any file is written
-        spawn(arena, np.random.default_rng(match_sequences(match_seed(settings.seed, 0, 0))[0]))
+        match_spawn(arena, match_seed(settings.seed, 0, 0))
         policies = fresh_policies(settings)
         out = Path(out) if out is not None else default_out(settings)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):

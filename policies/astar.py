@@ -118,7 +118,7 @@ class AStarPolicy(BasePolicy):
         index = choose_stag(self.arena, own, enemies, self.stag_rule, self.stag[rows],
                             SWITCH_MARGIN)  # fmt: skip
         self.stag[rows] = index
-        stag, hare = stag_and_hare(self.arena, own, enemies, index)
+        stag, hare = stag_and_hare(enemies, index)
         # A robot already in range holds its cell, so its ally must plan around it.
         holds = self.arena.goal_path[stag[:, None], own] == 0  # (M, 2)
         first = self.next_cells(

@@ -26,7 +26,7 @@ from arena_cli.dqn.replay import PrioritizedReplay
 from arena_cli.dqn.rewards import reward
 from arena_cli.engine import play_batch, resolve_moves, spawn, two_vs_one
 from arena_cli.errors import UsageError
-from arena_cli.goals import choose_stag
+from arena_cli.goals import choose_stag, stag_and_hare
 from arena_cli.mapfile import load_map
 from arena_cli.policy import Observation
 from arena_cli.registry import make_policy
@@ -71,9 +71,7 @@ class LockstepEnv:
         red_obs = Observation(self.clock, "red", cells[:, 2:], cells[:, :2],
                               np.ones(self.n, bool), arena)  # fmt: skip
         red = np.asarray(self.opponent.act(red_obs), dtype=np.int64)
-        index = choose_stag(arena, cells[:, :2], cells[:, 2:])
-        rows = np.arange(self.n)
-        stag, hare = cells[rows, 2 + index], cells[rows, 3 - index]
+        stag, hare = stag_and_hare(cells[:, 2:], choose_stag(arena, cells[:, :2], cells[:, 2:]))
         moved = resolve_moves(arena.move, cells, np.concatenate([blue, red], axis=1))
         rewards = reward(arena, self.kind, moved[:, :2], stag, hare)
         success, _ = two_vs_one(arena.attack, moved)
