@@ -55,7 +55,9 @@ def outcomes(
     loss = np.zeros((m, JOINT, JOINT), dtype=bool)
     for rows, solve in ((np.flatnonzero(apart), _apart), (np.flatnonzero(~apart), _together)):
         if len(rows):
-            blue, red = solve(arena, cells[rows])
+            blue, red = solve(arena, cells[rows])  # each (rows, 25 blue, 25 red)
+            if team is Team.RED:  # ours first
+                blue, red = blue.transpose(0, 2, 1), red.transpose(0, 2, 1)
             mine, theirs = (blue, red) if team is Team.BLUE else (red, blue)
             success[rows], loss[rows] = mine, theirs & ~mine
     return success, loss
