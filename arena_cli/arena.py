@@ -16,8 +16,11 @@ from typing import Any
 import numpy as np
 
 from arena_cli.codes import ACTION_DELTAS
+from arena_cli.lidar_options import Overrides
 from arena_cli.mapfile import MapSpec
 from arena_cli.readonly import read_only
+
+CAMERA_FOV_DEG = 90.0  # observability `camera`: the field of view, centred on the heading
 
 
 class _shared(cached_property):  # noqa: N801 - used as a decorator, like cached_property
@@ -147,6 +150,19 @@ class Arena:
         return read_only(out)
 
     @_shared
+    def camera_cone(self) -> np.ndarray:
+        """(4, N, N): [h, c, e] = from c, heading h (up, down, left, right), e is in sight
+        within vision range and within CAMERA_FOV_DEG / 2 of the heading."""
+        half = np.cos(np.radians(CAMERA_FOV_DEG / 2)) - 1e-9  # the cone's edges count as in
+        c = self.cells.astype(np.float64)
+        dx = c[None, :, 0] - c[:, None, 0]
+        dy = c[None, :, 1] - c[:, None, 1]
+        out = np.empty((4, self.n_cells, self.n_cells), dtype=bool)
+        for h, (ux, uy) in enumerate(((0, -1), (0, 1), (-1, 0), (1, 0))):  # y grows down
+            out[h] = self.vision & ((dx * ux + dy * uy) >= half * self.dist)
+        return read_only(out)
+
+    @_shared
     def neighbours(self) -> tuple[tuple[int, ...], ...]:
         """Each cell's free 4-neighbours, as Python ints: for searches that walk cell by cell."""
         # in action order (up, down, left, right), so searches break ties as the fast path does
@@ -168,20 +184,21 @@ class Arena:
         return int(np.argmin(((self.cells + 0.5 - centre) ** 2).sum(axis=1)))
 
 
-_CACHE: dict[str, Arena] = {}
+_CACHE: dict[tuple[str, Overrides], Arena] = {}
 
 
 def build_arena(spec: MapSpec) -> Arena:
-    """The arena of a map, built once per process and map content."""
-    key = spec.sha256
+    """The arena of a map, built once per process and map content (and lidar settings)."""
+    key = (spec.sha256, spec.lidar)
     if key not in _CACHE:
         _CACHE[key] = Arena(spec)
     return _CACHE[key]
 
 
-def cached_arena(sha256: str) -> Arena | None:
-    """The arena already built in this process for the map with this content hash, if any."""
-    return _CACHE.get(sha256)
+def cached_arena(sha256: str, lidar: Overrides = ()) -> Arena | None:
+    """The arena already built in this process for the map with this content hash and these
+    `--lidar` settings, if any."""
+    return _CACHE.get((sha256, lidar))
 
 
 def line_of_sight_table(walls: np.ndarray, cells: np.ndarray, wanted: np.ndarray) -> np.ndarray:

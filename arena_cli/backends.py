@@ -35,6 +35,9 @@ from arena_cli.settings import Execution
 
 OnStep = Callable[[Chunk, int], None]  # (chunk, matches of it finished so far)
 
+#: How long `--scheduler` may take to answer before arena gives up on it.
+SCHEDULER_TIMEOUT_S = 5.0
+
 
 class Backend(Protocol):
     def play(
@@ -117,7 +120,7 @@ class DaskCluster:
             ) from None
         if self.scheduler is not None:
             try:
-                return Client(self.scheduler, timeout="5s"), None
+                return Client(self.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s"), None
             except (OSError, TimeoutError, ValueError) as exc:
                 raise UsageError(
                     f"--scheduler {self.scheduler}: cannot reach the Dask "

@@ -149,7 +149,13 @@ def plan_times(
 
 
 def _round_seconds(
-    blue: str, red: str, repeats: int, matches: int, map_name: str, first_seed: int
+    blue: str,
+    red: str,
+    repeats: int,
+    matches: int,
+    map_name: str,
+    first_seed: int,
+    observability: str = "full",
 ) -> list[float]:
     """Seconds per `matches`-match round, over fresh seeds each repeat (policies loaded once)."""
     arena = build_arena(load_map(map_name))
@@ -160,7 +166,7 @@ def _round_seconds(
         seeds = list(range(base[0], base[0] + matches))
         base[0] += matches
         t = time.perf_counter()
-        play_batch(arena, blue_p, red_p, seeds)
+        play_batch(arena, blue_p, red_p, seeds, observability=observability)
         return time.perf_counter() - t
 
     return _samples(once, repeats)
@@ -180,6 +186,33 @@ def round_time(
         target="<= 2",
         met=value <= 2.0,
         samples=samples,
+    )
+
+
+def observability_cost(
+    observability: str, repeats: int, matches: int = 100, map_name: str = "icra2019"
+) -> Measure:
+    """A round of astar vs scripted:focus under `observability` against the same round under
+    full knowledge, alternated in one run: the median of the per-repeat ratios."""
+    blue, red = "astar", "scripted:focus"
+    _round_seconds(blue, red, 1, 4, map_name, 0, observability)  # the sensing tables, once
+    ratios, times = [], []
+    for k in range(repeats):
+        first = 30_000 + k * matches
+        full = _round_seconds(blue, red, 1, matches, map_name, first)[0]
+        seen = _round_seconds(blue, red, 1, matches, map_name, first, observability)[0]
+        ratios.append(seen / full)
+        times.append(seen)
+    value = statistics.median(ratios)
+    return Measure(
+        f"{matches}-match round {blue} vs {red} under {observability} / under full "
+        f"(median of ratios; {statistics.median(times):.2f} s a round)",
+        value,
+        "x",
+        repeats,
+        target="<= 3" if observability == "lidar" else "",
+        met=value <= 3 if observability == "lidar" else None,
+        samples=ratios,
     )
 
 
@@ -410,6 +443,8 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
     add(batched)
     add(round_time("random", "random", reps))
     add(round_time("astar", "scripted:focus", reps))
+    add(observability_cost("lidar", reps))
+    add(observability_cost("camera", reps))
     if "model1.pt" in shipped_checkpoints():
         add(dqn_inference("dqn:model1.pt", reps))
         add(round_time("astar", "dqn:model1.pt", reps))

@@ -44,7 +44,17 @@ from arena_cli.settings import Execution, RunSettings
 from arena_cli.stats import holm, mcnemar_one_sided, paired_difference_ci
 
 TEAMS = ("blue", "red")
-SETTING_KEYS = ("blue", "red", "map", "rounds", "matches", "seed", "max_steps", "observability")
+SETTING_KEYS = (
+    "blue",
+    "red",
+    "map",
+    "rounds",
+    "matches",
+    "seed",
+    "max_steps",
+    "observability",
+    "lidar",
+)
 MATCHUP_KEYS = {"name", "reference", *SETTING_KEYS}
 FILE_KEYS = {"level", "min_effect", "matchups"}
 REFERENCE_COLUMNS = ("round", "match", "seed", "blue_success", "red_success", "outcome")
@@ -194,7 +204,7 @@ def play_matchups(
     results = {}
     for m in base.matchups:
         s = m.settings
-        source = read_map(s.map)
+        source = read_map(s.map, s.lidar)
         timeout = execution.policy_timeout
         described = describe_specs([s.blue, s.red], [source], timeout)  # a bad spec: one line
         matchup = Matchup(

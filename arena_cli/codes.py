@@ -70,3 +70,5 @@ class Observability(StrEnum):
 
     FULL = "full"
     FUSED = "fused"
+    LIDAR = "lidar"
+    CAMERA = "camera"

@@ -39,7 +39,7 @@ from arena_cli.runner import (
     start_folder,
     working_directory,
 )
-from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int
+from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int, check_lidar
 from arena_cli.tournament import MATCH_COLUMNS, Format, PairingTally, Tournament, TournamentSettings
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
@@ -61,6 +61,7 @@ class DuelSettings:
     seed: int = 0
     max_steps: int | None = None
     observability: Observability = Observability.FULL
+    lidar: str = ""  # `--lidar`: settings over each map's (lidar observability)
     batch: int = BATCH
 
     def __post_init__(self) -> None:
@@ -105,6 +106,7 @@ class DuelSettings:
         check_int("--seed", self.seed, 0, MAX_SEED)
         if self.max_steps is not None:
             check_int("--max-steps", self.max_steps, 1, MAX_STEPS)
+        check_lidar(self.lidar)
 
     @property
     def planned_pairs(self) -> int:
@@ -116,11 +118,12 @@ class DuelSettings:
             (self.a, self.b),
             Format.ROUND_ROBIN,
             self.maps,
-            self.planned_pairs,
-            self.seed,
-            self.max_steps,
-            self.observability,
-            self.batch,
+            pairs=self.planned_pairs,
+            seed=self.seed,
+            max_steps=self.max_steps,
+            observability=self.observability,
+            lidar=self.lidar,
+            batch=self.batch,
             bootstrap=1,
         )
 
@@ -131,6 +134,8 @@ class DuelSettings:
             sprt=None if self.sprt is None else list(self.sprt),
             observability=self.observability.value,
         )
+        if not self.lidar:  # left out, so duels without it keep their fingerprints
+            del data["lidar"]
         return data
 
     def fingerprint(self) -> str:
@@ -203,7 +208,7 @@ class Duel(Tournament):
         settings.check()
         execution.check()
         check_backend(execution)
-        sources = [read_map(name) for name in settings.maps]
+        sources = [read_map(name, settings.lidar) for name in settings.maps]
         policies = describe_specs([settings.a, settings.b], sources, execution.policy_timeout)
         if out is None:
             from arena_cli.runs import default_out, slug
@@ -234,7 +239,7 @@ class Duel(Tournament):
         settings = DuelSettings.from_json(info.get("settings"), where)
         check_resumable(info, where, settings.fingerprint(), out)
         with working_directory(info.get("cwd")):
-            sources = recorded_maps(info, where, list(settings.maps))
+            sources = recorded_maps(info, where, list(settings.maps), settings.lidar)
             recorded_policies(
                 info, where, {"a": settings.a, "b": settings.b}, sources, execution.policy_timeout
             )

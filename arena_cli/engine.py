@@ -18,7 +18,7 @@ from arena_cli.arena import Arena
 from arena_cli.codes import N_ACTIONS, Observability, Outcome, Team
 from arena_cli.errors import MapError
 from arena_cli.limits import DEFAULT_POLICY_TIMEOUT_S
-from arena_cli.observers import make_observer
+from arena_cli.observers import make_observers
 from arena_cli.policy import Observation, Policy
 from arena_cli.readonly import read_only
 from arena_cli.seeds import LazyGenerators, match_sequences
@@ -117,19 +117,25 @@ class BadActions(Exception):
         self.row, self.detail = row, detail
 
 
+def _first(active: np.ndarray) -> int:
+    """The first match still being played (the one a failure report names)."""
+    return int(np.flatnonzero(active)[0]) if active.any() else 0
+
+
 def checked_actions(policy: Policy, obs: Observation, timeout: float | None) -> np.ndarray:
     """Call a policy's `act` (guarded) and check its answer; raise BadActions if it fails."""
     n, active = obs.batch, obs.active
-    first_active = int(np.flatnonzero(active)[0]) if active.any() else 0
     try:
         acts = guard.call(lambda: np.asarray(policy.act(obs)), timeout=timeout)
     except guard.PolicyCallError as exc:
-        raise BadActions(first_active, exc.detail) from None
+        raise BadActions(_first(active), exc.detail) from None
     if acts.shape != (n, 2):
-        raise BadActions(first_active, f"returned actions of shape {acts.shape}, expected ({n}, 2)")
+        raise BadActions(
+            _first(active), f"returned actions of shape {acts.shape}, expected ({n}, 2)"
+        )
     if acts.dtype.kind not in "iu":
         raise BadActions(
-            first_active, f"returned actions of type {acts.dtype}, expected integers 0-4"
+            _first(active), f"returned actions of type {acts.dtype}, expected integers 0-4"
         )
     if n and (acts.min() < 0 or acts.max() >= N_ACTIONS):
         # out of range somewhere: an error only where the match is still being played
@@ -167,7 +173,9 @@ class Lockstep:
         max_steps: int,
         observability: Observability | str = Observability.FULL,
         trace: bool = False,
+        seeds: np.ndarray | None = None,
     ) -> None:
+        """`seeds` (B,): the match seeds, which `lidar` observability draws its noise from."""
         n = len(cells)
         self.arena, self.max_steps = arena, int(max_steps)
         self.cells = np.array(cells, dtype=np.int64).reshape(n, 4)
@@ -178,7 +186,7 @@ class Lockstep:
         self.steps = np.zeros(n, dtype=np.int64)
         self.blue_success = np.zeros(n, dtype=bool)
         self.red_success = np.zeros(n, dtype=bool)
-        self.observers = {team: make_observer(observability, arena, team, n) for team in Team}
+        self.observers = make_observers(observability, arena, n, seeds)
         self.history: list[np.ndarray] | None = [self.cells] if trace else None
 
     @property
@@ -187,7 +195,7 @@ class Lockstep:
 
     def observe(self, team: Team | str) -> Observation:
         team = Team(team)
-        enemy_cells, visible, known = self.observers[team].observe(self.cells)
+        enemy_cells, visible, known = self.observers[team].observe(self.cells, self.t, self.active)
         return Observation(
             self.clock,
             team.value,
@@ -219,8 +227,8 @@ class Lockstep:
             self.history.append(self.cells)
         return StepResult(blue, red, ended, timed_out)
 
-    def restart(self, rows: np.ndarray, cells: np.ndarray) -> None:
-        """Begin new matches in `rows` from (len(rows), 4) spawn cells."""
+    def restart(self, rows: np.ndarray, cells: np.ndarray, seeds: np.ndarray | None = None) -> None:
+        """Begin new matches in `rows` from (len(rows), 4) spawn cells (and their seeds)."""
         self.cells = self.cells.copy()
         self.cells[rows] = cells
         self.t[rows] = 0
@@ -229,7 +237,7 @@ class Lockstep:
         self.steps[rows] = 0
         self.blue_success[rows] = self.red_success[rows] = False
         for observer in self.observers.values():
-            observer.restart(rows, cells)
+            observer.restart(rows, cells, seeds)
 
     def result(self) -> BatchResult:
         trace = np.stack(self.history) if self.history is not None else None
@@ -271,7 +279,14 @@ def play_batch(
             cells[row] = match_spawn(arena, int(seed), seq)
     else:
         cells = np.asarray(spawns, dtype=np.int64).reshape(n, 4)
-    batch = Lockstep(arena, cells, max_steps=max_steps, observability=observability, trace=trace)
+    batch = Lockstep(
+        arena,
+        cells,
+        max_steps=max_steps,
+        observability=observability,
+        trace=trace,
+        seeds=np.asarray(seeds, dtype=np.uint64),
+    )
     policies = ((Team.BLUE, blue), (Team.RED, red))
     with guard.interrupt_handlers(only_default=True):
         for (team, policy), k in zip(policies, (1, 2), strict=True):

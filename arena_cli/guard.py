@@ -19,6 +19,7 @@ status "interrupted" and exit code 130.
 
 from __future__ import annotations
 
+import _signal
 import contextlib
 import ctypes
 import os
@@ -96,7 +97,7 @@ def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
     if threading.get_ident() in _inside and _alarm_is_free() and not _stop_since:
         # inside a policy, which may swallow it: raise it again until the call ends
         _stop_since.append(time.monotonic())
-        if signal.getsignal(signal.SIGALRM) is not _on_alarm:
+        if _raw_handler() is not _on_alarm:
             signal.signal(signal.SIGALRM, _on_alarm)
         signal.setitimer(signal.ITIMER_REAL, _REPEAT_S, _REPEAT_S)
     raise KeyboardInterrupt
@@ -182,10 +183,16 @@ def _alarm_is_free() -> bool:
     own on it (then the watchdog thread raises them, as in other threads)."""
     if not hasattr(signal, "SIGALRM"):
         return False
-    handler = signal.getsignal(signal.SIGALRM)
+    handler = _raw_handler()
     if handler is _on_alarm:
         return True
     return handler in (signal.SIG_DFL, None) and signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def _raw_handler() -> Any:
+    """SIGALRM's handler as the interpreter holds it: `signal.getsignal` wraps the defaults in
+    an enum on every call, which cost a tenth of a random-vs-random step."""
+    return _signal.getsignal(signal.SIGALRM)
 
 
 def _leave(ident: int, fired: list[bool], armed: bool, in_main: bool) -> None:
@@ -205,7 +212,7 @@ def _late(timeout: float | None) -> str:
 def _arm(ident: int, timeout: float, fired: list[bool], in_main: bool) -> None:
     _timed[ident] = (timeout, time.monotonic() + timeout)
     if in_main:
-        if signal.getsignal(signal.SIGALRM) is not _on_alarm:
+        if _raw_handler() is not _on_alarm:
             signal.signal(signal.SIGALRM, _on_alarm)  # once per process; idle when unarmed
         signal.setitimer(signal.ITIMER_REAL, timeout, 1.0)  # then every second, if ignored
     else:

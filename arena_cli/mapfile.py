@@ -18,6 +18,7 @@ import numpy as np
 
 from arena_cli import safeyaml
 from arena_cli.errors import ArenaWarning, MapError, UnknownMapError
+from arena_cli.lidar_options import Overrides, check_overrides
 from arena_cli.limits import (
     MAX_CELL_SIZE_M,
     MAX_FILE_BYTES,
@@ -38,6 +39,7 @@ KNOWN_KEYS = (
     "attack_range",
     "vision_range",
     "max_steps",
+    "lidar",
     "layout",
 )
 NAME_RE = re.compile(r"[a-z0-9_-]+")
@@ -59,6 +61,7 @@ class MapSpec:
     red_spawn: np.ndarray
     source: str  # the path the file was read from, as given (for messages)
     sha256: str  # of the file's bytes: the map's content hash
+    lidar: Overrides = ()  # the file's `lidar:` settings, then any `--lidar` laid over them
 
     @property
     def width(self) -> int:
@@ -153,6 +156,7 @@ def parse_map(raw: bytes, source: str) -> MapSpec:
         "max_steps": int(doc.number("max_steps", 200, MAX_STEPS, integer=True)),
         "cell_size_m": doc.number("cell_size_m", 0.25, MAX_CELL_SIZE_M),
     }
+    lidar = doc.check_lidar()
     rows = doc.layout_rows()
     walls, blue_mask, red_mask = doc.check_cells(rows)
     doc.check_size(walls)
@@ -166,6 +170,7 @@ def parse_map(raw: bytes, source: str) -> MapSpec:
         red_spawn=read_only(_cells(red_mask)),
         source=source,
         sha256=hashlib.sha256(raw).hexdigest(),
+        lidar=lidar,
         **numbers,
     )
 
@@ -239,6 +244,20 @@ class _Document:
                 f"{limit:,g}, got {_short(value)}"
             )
         return float(value)
+
+    def check_lidar(self) -> Overrides:
+        section = self.data.get("lidar")
+        if section is None:
+            return ()
+        if not isinstance(section, dict):
+            raise MapError(
+                f"{self.key_at('lidar')}: lidar must be a mapping of settings, e.g. "
+                "'lidar: {beams: 400, dropout: 0.05}'"
+            )
+        try:
+            return check_overrides(section)
+        except ValueError as exc:
+            raise MapError(f"{self.key_at('lidar')}: {exc}") from None
 
     def layout_rows(self) -> list[str]:
         layout = self.data["layout"]

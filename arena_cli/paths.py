@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from arena_cli.arena import Arena
-from arena_cli.codes import ROBOTS, Observability, Outcome
+from arena_cli.codes import ROBOTS, Observability, Outcome, Team
 from arena_cli.engine import PolicyCrash, match_spawn, play_batch, two_vs_one
 from arena_cli.errors import PolicyFailure, UsageError
+from arena_cli.exposure import Exposure, hare_exposure
 from arena_cli.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.registry import make_policy
 from arena_cli.seeds import match_seed
@@ -22,6 +25,25 @@ class PathRun:
     positions: np.ndarray  # (steps + 1, 4, 2) int (x, y)
     outcome: str
     steps: int
+    exposure: Exposure  # blue's robot-steps in the hare's range
+    colour: str | None = None  # as asked for with SPEC@COLOUR; None: the palette's next
+
+
+def split_colour(text: str, is_colour: Callable[[str], bool]) -> tuple[str, str | None]:
+    """(spec, colour) from "SPEC@COLOUR"; a spec without one (or a file whose name holds an
+    @) comes back whole. `is_colour` says what the figure's library can draw."""
+    spec, at, colour = text.rpartition("@")
+    if not at or not spec:
+        return text, None
+    if is_colour(colour):
+        return spec, colour
+    files = [text, text.partition(":")[2]]  # the spec, or its argument, names a file a@b.pt
+    if any(name and Path(name).is_file() for name in files):
+        return text, None
+    raise UsageError(
+        f"--blue {text}: {colour!r} is not a colour; give a name (green, gold, red) or "
+        "#rrggbb after the @"
+    )
 
 
 def parse_spawn(arena: Arena, text: str) -> np.ndarray:
@@ -65,6 +87,7 @@ def play_paths(
     steps: int | None,
     observability: Observability | str = Observability.FULL,
     timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+    colours: list[str | None] | None = None,
 ) -> list[PathRun]:
     """One match per blue policy, all from the same spawn and the same match seed."""
     runs = []
@@ -89,7 +112,13 @@ def play_paths(
                 f"{spec} against {red_spec} (seed {seed})"
             ) from None
         outcome = Outcome(int(result.outcome[0])).label
-        runs.append(PathRun(spec, result.positions(arena, 0), outcome, int(result.steps[0])))
+        exposure = hare_exposure(arena, result.trace, result.steps, Team.BLUE)
+        colour = colours[len(runs)] if colours else None
+        runs.append(
+            PathRun(
+                spec, result.positions(arena, 0), outcome, int(result.steps[0]), exposure, colour
+            )
+        )
     return runs
 
 

@@ -10,9 +10,30 @@ from arena_cli import atomic
 from arena_cli.arena import Arena
 from arena_cli.paths import PathRun
 
-# Paper's figure: green (plain A*), yellow (safer), red (variant A*); red is a team colour here.
+# Paper's figure: green (r1), yellow (r2), red (variant A*); `--blue SPEC@COLOUR` picks them.
 PALETTE = ("#2ca02c", "#e6a700", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f")
 BLUE, RED = "#1f4fd6", "#d62728"
+ENEMY_SPARES = ("#222222", "#8c564b", "#17becf")  # the enemy team's colour if red is taken
+
+
+def _close(a: str, b: str) -> bool:
+    from matplotlib.colors import to_rgb
+
+    return sum((x - y) ** 2 for x, y in zip(to_rgb(a), to_rgb(b), strict=True)) < 0.12
+
+
+def run_colours(runs: list[PathRun]) -> tuple[list[str], str]:
+    """Each run's colour (its own, else the palette's next unused) and the enemy team's: red,
+    unless a path is drawn in a red, then a spare no path uses."""
+    chosen = [r.colour for r in runs if r.colour]
+    free = iter([c for c in PALETTE if not any(_close(c, k) for k in chosen)] or PALETTE)
+    colours = [r.colour or next(free, PALETTE[i % len(PALETTE)]) for i, r in enumerate(runs)]
+    enemy = RED
+    if any(_close(c, RED) for c in colours):
+        enemy = next(
+            (e for e in ENEMY_SPARES if not any(_close(c, e) for c in colours)), ENEMY_SPARES[0]
+        )
+    return colours, enemy
 
 
 def _figure():
@@ -56,8 +77,9 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
     spawn = runs[0].positions[0] + 0.5
     handles = []
     titles = []
+    colours, enemy = run_colours(runs)
     for i, run in enumerate(runs):
-        colour = PALETTE[i % len(PALETTE)]
+        colour = colours[i]
         pos = run.positions + 0.5
         # a small offset per policy keeps paths that share cells side by side, not hidden
         shift = 0.14 * (i - (len(runs) - 1) / 2)
@@ -75,7 +97,13 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
         for robot in (2, 3):  # enemies that move leave a thin trail
             if (run.positions[:, robot] != run.positions[0, robot]).any():
                 ax.plot(
-                    pos[:, robot, 0], pos[:, robot, 1], ":", color=RED, lw=1.2, alpha=0.7, zorder=2
+                    pos[:, robot, 0],
+                    pos[:, robot, 1],
+                    ":",
+                    color=enemy,
+                    lw=1.2,
+                    alpha=0.7,
+                    zorder=2,
                 )
         final = pos[-1]
         ax.scatter(
@@ -88,7 +116,7 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
             zorder=5,
             marker="o",
         )
-        ax.scatter(final[2:, 0], final[2:, 1], s=40, color=RED, alpha=0.5, zorder=4, marker="x")
+        ax.scatter(final[2:, 0], final[2:, 1], s=40, color=enemy, alpha=0.5, zorder=4, marker="x")
         stag = _stag(arena, run)
         if stag is not None:
             ring = Circle(
@@ -102,6 +130,17 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
                 zorder=2,
             )
             ax.add_patch(ring)
+            hare = Circle(
+                tuple(final[5 - stag]),
+                arena.spec.attack_range,
+                fill=False,
+                ec=enemy,
+                ls=(0, (1, 2)),
+                lw=1.0,
+                alpha=0.6,
+                zorder=2,
+            )
+            ax.add_patch(hare)
         if run.outcome in ("blue", "draw"):
             target = _two_vs_one_target(arena, run, team="blue")
             for robot in (0, 1):
@@ -130,12 +169,13 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
                 [final[caught, 1]],
                 s=380,
                 marker="*",
-                color=RED,
+                color=enemy,
                 edgecolors=colour,
                 linewidths=1.5,
                 zorder=6,
             )
-        handles.append(Line2D([], [], color=colour, lw=2.2, label=f"{run.spec}"))
+        share = f"{100 * run.exposure.share:.0f}% of robot-steps in the hare's range"
+        handles.append(Line2D([], [], color=colour, lw=2.2, label=f"{run.spec} ({share})"))
         titles.append(f"{run.spec}: {run.outcome} after {run.steps} steps")
 
     # spawn markers: robot 1 a square, robot 2 a triangle
@@ -145,7 +185,7 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
             [spawn[robot, 1]],
             marker=marker,
             s=120,
-            color=BLUE if robot < 2 else RED,
+            color=BLUE if robot < 2 else enemy,
             edgecolors="black",
             linewidths=0.8,
             zorder=7,
@@ -156,12 +196,13 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
         Line2D([], [], color="grey", ls="-", label="robot 1 path"),
         Line2D([], [], color="grey", ls="--", label="robot 2 path"),
         Line2D([], [], marker="o", ls="", mfc="white", mec="grey", label="blue at the end"),
-        Line2D([], [], marker="x", ls=":", color=RED, label="red's paths and ends"),
+        Line2D([], [], marker="x", ls=":", color=enemy, label="red's paths and ends"),
         Line2D([], [], marker="*", ls="", color="grey", ms=12, label="blue's 2 vs 1 on it"),
-        Line2D([], [], marker="*", ls="", color=RED, ms=12, label="red's 2 vs 1 on it"),
+        Line2D([], [], marker="*", ls="", color=enemy, ms=12, label="red's 2 vs 1 on it"),
         Line2D([], [], color="grey", ls=(0, (4, 3)), label="stag's attack range"),
+        Line2D([], [], color=enemy, ls=(0, (1, 2)), label="hare's attack range"),
         Line2D([], [], marker="s", ls="", color=BLUE, label="blue team"),
-        Line2D([], [], marker="s", ls="", color=RED, label=f"red team ({red_spec})"),
+        Line2D([], [], marker="s", ls="", color=enemy, label=f"red team ({red_spec})"),
     ]
     ax.legend(
         handles=legend,

@@ -10,13 +10,14 @@ makes a fresh policy object for every chunk it plays.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from arena_cli.arena import Arena, build_arena, cached_arena
 from arena_cli.engine import match_spawn
-from arena_cli.errors import ArenaWarning
+from arena_cli.errors import ArenaWarning, UsageError
+from arena_cli.lidar_options import Overrides, merged, parse_option
 from arena_cli.mapfile import MapSpec, parse_map, read_map_bytes, resolve_map, shipped_maps, shown
 from arena_cli.registry import describe_policy, make_policy
 from arena_cli.seeds import match_seed
@@ -31,13 +32,17 @@ class MapSource:
     path: str  # absolute path, so a run resumes from any working directory
     sha256: str
     name: str
+    lidar: Overrides = ()  # the map file's lidar settings with `--lidar` laid over them
 
     def spec(self) -> MapSpec:
         return self.arena().spec
 
     def arena(self) -> Arena:
-        """The arena, built once per process and map content."""
-        return cached_arena(self.sha256) or build_arena(parse_map(self.raw, self.source))
+        """The arena, built once per process and map content (and lidar settings)."""
+        cached = cached_arena(self.sha256, self.lidar)
+        if cached is not None:
+            return cached
+        return build_arena(replace(parse_map(self.raw, self.source), lidar=self.lidar))
 
     def describe(self) -> dict[str, Any]:
         shipped = next(
@@ -46,20 +51,27 @@ class MapSource:
         return {"name": self.name, "source": self.path, "shipped": shipped, "sha256": self.sha256}
 
 
-def read_map(name_or_path: str) -> MapSource:
-    """Find, read and validate a map (MapError with one line), and check a spawn exists."""
+def read_map(name_or_path: str, lidar: str = "") -> MapSource:
+    """Find, read and validate a map (MapError with one line), and check a spawn exists.
+
+    `lidar`: `--lidar` text, laid over the map file's own lidar settings (UsageError if bad).
+    """
     path = resolve_map(name_or_path)
     raw = read_map_bytes(path)
     spec = parse_map(raw, shown(path, name_or_path))
-    source = MapSource(raw, spec.source, str(path.resolve()), spec.sha256, spec.name)
+    try:
+        overrides = merged(spec.lidar, parse_option(lidar))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    source = MapSource(raw, spec.source, str(path.resolve()), spec.sha256, spec.name, overrides)
     # a map on which no spawn avoids a 2 vs 1 fails here, before any file is written
     match_spawn(source.arena(), match_seed(0, 0, 0))
     return source
 
 
-def read_map_at(path: str, where: str) -> MapSource:
+def read_map_at(path: str, where: str, lidar: str = "") -> MapSource:
     """A map recorded by absolute path in a run's files (for resume)."""
-    return read_map(path if Path(path).is_file() else where)
+    return read_map(path if Path(path).is_file() else where, lidar)
 
 
 def describe_specs(

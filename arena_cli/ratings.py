@@ -39,7 +39,10 @@ Fit
 ---
 ``scipy.optimize.minimize(method="trust-exact")`` with the analytic gradient and Hessian of
 the (normalized) negative log-posterior: Newton steps in a trust region, a handful of
-iterations from a cold start, fewer from the warm start the bootstrap uses.
+iterations from a cold start. The bootstrap's thousand refits run as one batch instead
+(``_fit_batch``: Newton steps with a backtracking line search on all resamples at once,
+started from the point estimate), since a thousand optimizer calls cost seconds; the
+objective is strictly convex, so both find the same optimum.
 
 Bootstrap
 ---------
@@ -72,6 +75,9 @@ from scipy.special import expit
 from arena_cli.sprt import PAIR_SCORES, pair_cells
 
 ELO_PER_NATURAL = 400.0 / math.log(10.0)  # Elo points per unit of natural log-odds
+_MAX_NEWTON = 200  # Newton steps of a bootstrap fit (a handful are needed from a warm start)
+_MAX_HALVINGS = 40  # halvings of a Newton step in its line search
+_MAX_STEP = 4.0  # longest Newton step of one rating, in natural log-odds (about 700 Elo)
 PRIOR_GAMES = 0.01  # virtual drawn matches per policy against a rating-0 opponent
 _GTOL = 1e-10  # gradient tolerance of the normalized objective (about 1e-6 Elo on real data)
 
@@ -240,9 +246,11 @@ def bootstrap_ratings(
         minlength=resamples * n_players * n_players,
     )
     wins = flat.reshape(resamples, n_players, n_players)
-    # Warm-start every refit from the point estimate: same optimum, fewer Newton steps.
-    start = bradley_terry(n_players, score_matrix(n_players, pairs), prior)
-    return np.stack([bradley_terry(n_players, w, prior, initial=start) for w in wins])
+    # Every refit starts from the point estimate and runs as one batch of Newton steps: the
+    # same optima as one fit at a time, without a thousand optimizer calls.
+    start = bradley_terry(n_players, score_matrix(n_players, pairs), prior) / ELO_PER_NATURAL
+    elo = _fit_batch(wins, prior, start) * ELO_PER_NATURAL
+    return elo - elo.mean(axis=1, keepdims=True)
 
 
 def percentile_intervals(samples: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
@@ -344,3 +352,53 @@ def _fit(wins: np.ndarray, prior: float, x0: np.ndarray) -> np.ndarray:
     if not result.success and np.max(np.abs(result.jac)) > 1e-7:
         raise RuntimeError(f"Bradley-Terry fit did not converge: {result.message}")
     return result.x
+
+
+def _fit_batch(wins: np.ndarray, prior: float, x0: np.ndarray) -> np.ndarray:
+    """`_fit` for a stack of score matrices (R, P, P) at once: Newton's method with a
+    backtracking line search, row by row; the objective is strictly convex (the prior), so
+    it converges to the one optimum from any start. Returns theta (R, P) in natural units."""
+    r, n = wins.shape[0], wins.shape[1]
+    games = wins + wins.transpose(0, 2, 1)
+    scale = 1.0 / (wins.sum(axis=(1, 2)) + prior * n)
+    theta = np.broadcast_to(x0, (r, n)).copy()
+    diag = np.arange(n)
+
+    def value(t: np.ndarray) -> np.ndarray:
+        d = t[:, :, None] - t[:, None, :]
+        ties = np.logaddexp(0.0, -t) + np.logaddexp(0.0, t)
+        return (wins * np.logaddexp(0.0, -d)).sum(axis=(1, 2)) + 0.5 * prior * ties.sum(axis=1)
+
+    f = value(theta)
+    for _ in range(_MAX_NEWTON):
+        d = theta[:, :, None] - theta[:, None, :]
+        g = wins * expit(-d)
+        grad = g.sum(axis=1) - g.sum(axis=2) + prior * (expit(theta) - 0.5)
+        live = np.max(np.abs(grad), axis=1) * scale >= _GTOL
+        if not live.any():
+            break
+        p = expit(d)
+        c = games * p * (1.0 - p)
+        hess = -c
+        q = expit(theta)
+        hess[:, diag, diag] = c.sum(axis=2) + prior * q * (1.0 - q)
+        hess[:, diag, diag] += 1e-12  # never exactly singular, even where sigmoids saturate
+        step = np.linalg.solve(hess, grad[:, :, None])[:, :, 0] * live[:, None]
+        # a damped step: far from the optimum (a perfect score, a poor start) the curvature
+        # is nearly flat and a full Newton step would fly off to where sigmoids saturate
+        longest = np.abs(step).max(axis=1)
+        step *= np.minimum(1.0, _MAX_STEP / np.maximum(longest, 1e-300))[:, None]
+        slope = (grad * step).sum(axis=1)
+        t = np.ones(r)
+        for _ in range(_MAX_HALVINGS):
+            trial = theta - t[:, None] * step
+            f_trial = value(trial)
+            # (the slack: near the optimum a full step changes f by less than its rounding)
+            short = live & ~(f_trial <= f - 1e-4 * t * slope + 1e-12 * np.abs(f))  # NaN: short
+            if not short.any():
+                break
+            t = np.where(short, t / 2, t)
+        theta, f = trial, f_trial
+    else:
+        raise RuntimeError("Bradley-Terry bootstrap fits did not converge")
+    return theta

@@ -450,11 +450,12 @@ class _Painter:
                 colour = _rgb(STYLE[TRAILS[robot]])
                 if robot in (0, 2):  # robot 1: a solid line with round joints
                     draw.line([a, b], fill=colour, width=width)
+                    # the disc covers exactly the pixels the line covers across (centres are
+                    # whole pixels; Pillow puts an even width's extra pixel right and below):
+                    # a disc of width/2 either side stood out half a pixel, a tick every cell
+                    lo, hi = (width - 1) // 2, width // 2
                     for cx, cy in (a, b):
-                        draw.ellipse(
-                            [cx - width / 2, cy - width / 2, cx + width / 2, cy + width / 2],
-                            fill=colour,
-                        )
+                        draw.ellipse([cx - lo, cy - lo, cx + hi, cy + hi], fill=colour)
                 else:  # robot 2: one dash a move, its gap at the cell centre
                     d0, d1 = 0.22, 0.78
                     p0 = (a[0] + d0 * (b[0] - a[0]), a[1] + d0 * (b[1] - a[1]))

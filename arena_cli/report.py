@@ -199,29 +199,40 @@ class RunReport:
     replays: Sequence[ReplayPick] = ()
     arena: Arena | None = None
     title: str | None = None  # default: "arena run: BLUE vs RED on MAP"
+    # lines shown above the players: how they were made, or why one is missing
+    replay_notes: Sequence[str] = ()
 
 
 @dataclass(frozen=True)
 class Standing:
-    """One row of a tournament's standings. Rates are fractions 0-1."""
+    """One row of a tournament's standings (standings.csv).
+
+    `score` is points, as standings.csv holds them: 1 a win, 0.5 a draw or a timeout, out of
+    `matches`. The rating and its interval are None when no pair was complete (standings.csv
+    leaves them empty). `two_v_one_rate` is a fraction 0-1.
+    """
 
     rank: int
     policy: str
-    rating: float
-    ci_low: float
-    ci_high: float
+    rating: float | None
+    ci_low: float | None
+    ci_high: float | None
     score: float
     matches: int
     two_v_one_rate: float  # the column "2v1_rate"
 
     @classmethod
     def from_row(cls, row: Mapping[str, Any]) -> Standing:
+        def rating(key: str) -> float | None:
+            text = str(row[key]).strip()
+            return None if text == "" else float(text)
+
         return cls(
             rank=int(float(row["rank"])),
             policy=str(row["policy"]),
-            rating=float(row["rating"]),
-            ci_low=float(row["ci_low"]),
-            ci_high=float(row["ci_high"]),
+            rating=rating("rating"),
+            ci_low=rating("ci_low"),
+            ci_high=rating("ci_high"),
             score=float(row["score"]),
             matches=int(float(row["matches"])),
             two_v_one_rate=float(row["2v1_rate"]),
@@ -250,9 +261,16 @@ class Pairing:
 
     @classmethod
     def from_row(cls, row: Mapping[str, Any]) -> Pairing:
-        f = {k: float(row[k]) for k in ("a_score", "b_score", "a_2v1_rate", "b_2v1_rate")}
+        """From a pairings.csv row as tournament.py writes it.
+
+        That file's a_score and b_score are points (a's and b's share of the pairing's
+        `matches` points), so they are divided by `matches` here; the rates are fractions.
+        """
         n = {k: int(float(row[k])) for k in ("pairs", "matches", "draws", "timeouts")}
-        return cls(map=str(row["map"]), a=str(row["a"]), b=str(row["b"]), **f, **n)
+        games = n["matches"]
+        scores = {k: float(row[k]) / games if games else 0.0 for k in ("a_score", "b_score")}
+        rates = {k: float(row[k]) for k in ("a_2v1_rate", "b_2v1_rate")}
+        return cls(map=str(row["map"]), a=str(row["a"]), b=str(row["b"]), **scores, **rates, **n)
 
 
 @dataclass(frozen=True)
@@ -356,11 +374,13 @@ def run_report_html(report: RunReport) -> str:
     if len(rounds) > 1:
         body.append(_figure(_outcomes_figure(rounds), "Outcomes per round."))
     head = ""
+    if report.replays or report.replay_notes:
+        body.append("<h2>Replays</h2>")
+        body += [f'<p class="note">{_e(note)}</p>' for note in report.replay_notes]
     if report.replays:
         if report.arena is None:
             raise ValueError("a run report with replays needs the arena to draw them on")
         head = player_assets()
-        body.append("<h2>Replays</h2>")
         body.append(
             '<p class="note">Click a player, then use space to play and pause, the '
             "arrow keys to step.</p>"
@@ -512,8 +532,9 @@ def tournament_report_html(report: TournamentReport) -> str:
         body += ["<h2>Settings</h2>", _settings_table(report.settings)]
     body += [
         "<h2>Standings</h2>",
-        '<p class="note">Rating with its interval (ci_low, ci_high); score is the share '
-        "of points won; 2v1_rate the share of matches in which the policy got the 2 vs 1.</p>",
+        '<p class="note">Rating (Bradley-Terry, on the Elo scale) with its 95% interval '
+        "(ci_low, ci_high); score is points out of matches (1 a win, 0.5 a draw or a "
+        "timeout); 2v1_rate the share of matches in which the policy got the 2 vs 1.</p>",
         _table(
             STANDINGS_HEADER,
             [
@@ -521,10 +542,10 @@ def tournament_report_html(report: TournamentReport) -> str:
                     [
                         str(s.rank),
                         s.policy,
-                        f"{s.rating:.1f}",
-                        f"{s.ci_low:.1f}",
-                        f"{s.ci_high:.1f}",
-                        _num(s.score),
+                        _rating(s.rating),
+                        _rating(s.ci_low),
+                        _rating(s.ci_high),
+                        f"{s.score:g}",
                         str(s.matches),
                         _pct(s.two_v_one_rate),
                     ],
@@ -601,7 +622,9 @@ def crosstable_png(table: Crosstable) -> bytes:
     values = np.array([[np.nan if v is None else 100 * v for v in row] for row in table.score])
     labels = [f"{k + 1}. {_short(p, 26)}" for k, p in enumerate(table.policies)]
     side = max(4.0, 0.45 * n + 1.6)
-    fig = _new_figure(side + 2.6, side)
+    # no layout engine: the tight bounding box at saving is enough here, and a tournament
+    # draws this figure every time it ends (the layout pass cost a fifth of its time)
+    fig = _new_figure(side + 2.6, side, layout=None)
     ax = fig.subplots()
     cmap = _colormap()
     image = ax.imshow(np.ma.masked_invalid(values), cmap=cmap, vmin=0, vmax=100)
@@ -687,8 +710,8 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f}%"
 
 
-def _num(x: float) -> str:
-    return f"{x:.1f}" if abs(x) >= 100 else f"{x:.3f}"  # a share 0-1, or a points total
+def _rating(x: float | None) -> str:
+    return "–" if x is None else f"{x:.1f}"  # None: no complete pair, so no rating
 
 
 def _table(
@@ -721,11 +744,11 @@ def _settings_table(rows: Iterable[tuple[str, str]]) -> str:
     return f'<div class="table-wrap"><table class="settings"><tbody>{body}</tbody></table></div>'
 
 
-def _new_figure(width: float, height: float) -> Any:
+def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Any:
     # a bare Figure, not pyplot: no global state, no GUI backend, safe in any thread
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width, height), layout="constrained")
+    return Figure(figsize=(width, height), layout=layout)
 
 
 def _png(fig: Any) -> bytes:

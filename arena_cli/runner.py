@@ -234,7 +234,9 @@ def check_resumable(info: dict[str, Any], where: str, fingerprint: str, out: Pat
         raise RunDirError(f"{out} holds a complete {kind}; there is nothing to resume")
 
 
-def recorded_maps(info: dict[str, Any], where: str, names: list[str]) -> list[MapSource]:
+def recorded_maps(
+    info: dict[str, Any], where: str, names: list[str], lidar: str = ""
+) -> list[MapSource]:
     """The maps a job's info file records, read again and checked against their sha256."""
     recorded = info.get("maps", [info.get("map")]) if "maps" in info else [info.get("map")]
     if not isinstance(recorded, list) or len(recorded) != len(names):
@@ -243,7 +245,7 @@ def recorded_maps(info: dict[str, Any], where: str, names: list[str]) -> list[Ma
     for item, name in zip(recorded, names, strict=True):
         if not isinstance(item, dict) or not isinstance(item.get("sha256"), str):
             raise RunDirError(f"{where}: no record of map {name}")
-        source = read_map_at(str(item.get("source", "")), name)
+        source = read_map_at(str(item.get("source", "")), name, lidar)
         if source.sha256 != item["sha256"]:
             raise RunDirError(
                 f"{where}: map {item.get('source')} changed since the run started "

@@ -86,7 +86,7 @@ class Run(FolderJob):
         settings.check()
         execution.check()
         check_backend(execution)
-        source = read_map(settings.map)
+        source = read_map(settings.map, settings.lidar)
         settings = replace(settings, max_steps=settings.max_steps or source.spec().max_steps)
         policies = describe_specs([settings.blue, settings.red], [source], execution.policy_timeout)
         out = (
@@ -124,7 +124,7 @@ class Run(FolderJob):
                 f"{where}: max_steps is not recorded; it is not a run.json that arena wrote"
             )
         with working_directory(info.get("cwd")):
-            (source,) = recorded_maps(info, where, [settings.map])
+            (source,) = recorded_maps(info, where, [settings.map], settings.lidar)
             recorded_policies(
                 info,
                 where,

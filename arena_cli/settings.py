@@ -50,7 +50,18 @@ class RunSettings:
     )
     observability: Observability = field(
         default=Observability.FULL,
-        metadata=_meta("full: every position; fused: enemies as last seen by either robot."),
+        metadata=_meta(
+            "full: every position; fused: enemies as last seen by either robot; lidar: as "
+            "the simulated lidar and its fusion estimate them; camera: as seen in each "
+            "robot's forward 90-degree cone."
+        ),
+    )
+    lidar: str = field(
+        default="",
+        metadata=_meta(
+            "Lidar settings over the map's, NAME=VALUE pairs: beams, range, robot_radius, "
+            "noise_scale, dropout (e.g. beams=400,dropout=0.05); used by lidar observability."
+        ),
     )
     trace: bool = field(default=False, metadata=_meta("Also write trace.jsonl."))
     batch: int = field(default=BATCH, metadata=_meta("Matches per chunk.", 1, MAX_BATCH))
@@ -70,6 +81,9 @@ class RunSettings:
         for f in fields(self):
             value = getattr(self, f.name)
             option = "--" + f.name.replace("_", "-")
+            if f.name == "lidar":
+                check_lidar(value)
+                continue
             if f.name in ("blue", "red", "map"):
                 if not isinstance(value, str) or not value.strip():
                     raise UsageError(f"{option} must be a non-empty text, got {value!r}")
@@ -94,6 +108,8 @@ class RunSettings:
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["observability"] = self.observability.value
+        if not self.lidar:  # left out, so runs without it keep their fingerprints
+            del data["lidar"]
         return data
 
     def fingerprint(self) -> str:
@@ -121,6 +137,19 @@ class RunSettings:
         except TypeError as exc:
             raise UsageError(f"{where}: {exc}") from None
         return settings
+
+
+def check_lidar(value: Any, option: str = "--lidar") -> str:
+    """`--lidar` text whose pairs are known settings within their limits, or UsageError."""
+    from arena_cli.lidar_options import parse_option
+
+    if not isinstance(value, str):
+        raise UsageError(f"{option} must be NAME=VALUE pairs, got a {type(value).__name__}")
+    try:
+        parse_option(value)
+    except ValueError as exc:
+        raise UsageError(str(exc).replace("--lidar", option)) from None
+    return value
 
 
 def check_int(option: str, value: Any, low: float | None, high: float | None) -> int:

@@ -50,7 +50,7 @@ from arena_cli.runner import (
     start_folder,
     working_directory,
 )
-from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int
+from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int, check_lidar
 
 MATCH_COLUMNS = (
     "map",
@@ -113,6 +113,7 @@ class TournamentSettings:
     seed: int = 0
     max_steps: int | None = None  # None: each map's own
     observability: Observability = Observability.FULL
+    lidar: str = ""  # `--lidar`: settings over each map's (lidar observability)
     batch: int = BATCH
     bootstrap: int = BOOTSTRAP  # resamples for the rating intervals
 
@@ -149,6 +150,7 @@ class TournamentSettings:
             check_int("--max-steps", self.max_steps, 1, MAX_STEPS)
         check_int("--batch", self.batch, 1, MAX_BATCH)
         check_int("--bootstrap", self.bootstrap, 1, 100_000)
+        check_lidar(self.lidar)
         if 2 * self.pairs * len(self.pairings()) * len(self.maps) > MAX_TOTAL_MATCHES:
             raise UsageError(f"this tournament would play over {MAX_TOTAL_MATCHES:,} matches")
 
@@ -170,6 +172,8 @@ class TournamentSettings:
             specs=list(self.specs),
             maps=list(self.maps),
         )
+        if not self.lidar:  # left out, so tournaments without it keep their fingerprints
+            del data["lidar"]
         return data
 
     def fingerprint(self) -> str:
@@ -295,7 +299,7 @@ class Tournament(FolderJob):
         settings.check()
         execution.check()
         check_backend(execution)
-        sources = [read_map(name) for name in settings.maps]
+        sources = [read_map(name, settings.lidar) for name in settings.maps]
         policies = describe_specs(list(settings.specs), sources, execution.policy_timeout)
         out = Path(out) if out is not None else default_out(settings)
         check_new_folder(out, cls.command)
@@ -322,7 +326,7 @@ class Tournament(FolderJob):
         settings = TournamentSettings.from_json(info.get("settings"), where)
         check_resumable(info, where, settings.fingerprint(), out)
         with working_directory(info.get("cwd")):
-            sources = recorded_maps(info, where, list(settings.maps))
+            sources = recorded_maps(info, where, list(settings.maps), settings.lidar)
             recorded_policies(
                 info, where, {s: s for s in settings.specs}, sources, execution.policy_timeout
             )

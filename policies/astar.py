@@ -48,6 +48,7 @@ from arena_cli.codes import Team
 from arena_cli.errors import SpecError
 from arena_cli.goals import StagRule, choose_stag, stag_and_hare
 from arena_cli.policy import BasePolicy, Observation, parse_options
+from arena_cli.search import EnemySearch
 from arena_cli.tactics import choose, near
 
 SWITCH_MARGIN = 2  # steps by which another enemy must beat the current stag to take over
@@ -141,8 +142,10 @@ class AStarPolicy(BasePolicy):
         self.came = np.full((n, 2), -1, dtype=np.int64)  # our robots' cells one step ago
         self.blocked = np.zeros((n, 2), dtype=np.int64)  # steps a move was tried and blocked
         self.heading = np.zeros((n, 2), dtype=np.int64)  # and their actions then
+        self.search = EnemySearch(arena, team, n)  # enemies not located yet
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
+        self.search.reset_rows(rows)
         self.stag[rows] = -1  # a new match: no stag chosen yet
         self.seen[rows] = -1
         self.still[rows] = 0
@@ -157,7 +160,8 @@ class AStarPolicy(BasePolicy):
         rows = np.flatnonzero(obs.active)
         if len(rows) == 0:
             return actions
-        own, enemies = obs.own_cells[rows], obs.enemy_cells[rows]
+        # an enemy not located yet is planned against where the search would look for it
+        own, enemies = obs.own_cells[rows], self.search.targets(obs, rows)
         index = self.choose_stag(own, enemies, self.stag[rows])
         self.stag[rows] = index
         stag, hare = stag_and_hare(enemies, index)

@@ -10,6 +10,7 @@ from arena_cli.arena import Arena
 from arena_cli.codes import Action
 from arena_cli.errors import SpecError
 from arena_cli.policy import BasePolicy, Observation
+from arena_cli.search import EnemySearch
 
 _BLOCK = 64  # steps of actions drawn at once per match
 
@@ -84,12 +85,17 @@ class ScriptedPolicy(BasePolicy):
             )
         super().__init__(arg)
 
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
+        super().reset(arena, team, rngs)
+        self.search = EnemySearch(arena, team, len(rngs))  # enemies not located yet
+
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
-        pass  # it keeps nothing between steps
+        self.search.reset_rows(rows)
 
     def act(self, obs: Observation) -> np.ndarray:
         path = self.arena.path
-        own, enemy = obs.own_cells, obs.enemy_cells
+        # an enemy not located yet is walked to where the search would look for it
+        own, enemy = obs.own_cells, self.search.targets(obs, np.arange(obs.batch))
         d = path[own[:, :, None], enemy[:, None, :]]  # (B, robot, enemy)
         if self.arg == "chase":
             target = np.take_along_axis(enemy, d.argmin(axis=2), axis=1)

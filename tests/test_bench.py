@@ -18,3 +18,11 @@ def test_plan_times_cover_every_position():
 
 def test_round_time_plays_a_round():
     assert round_time("random", "stop", repeats=1, matches=10).value > 0
+
+
+def test_observability_cost_is_a_ratio_of_real_rounds():
+    from arena_cli.bench import observability_cost
+
+    m = observability_cost("lidar", repeats=2, matches=10)
+    assert m.unit == "x" and len(m.samples) == 2 and all(r > 0 for r in m.samples)
+    assert m.target == "<= 3" and m.met == (m.value <= 3)

@@ -76,6 +76,21 @@ def test_dense_rewards_on_hand_made_positions():
     assert sparse.tolist() == [0, 1]
 
 
+def test_terminal_payoff_is_paid_only_on_the_winning_step():
+    a = STRIP
+    stag, hare = ids((5, 1)), ids((11, 1))
+    own = np.repeat(ids((4, 1), (6, 1))[None, :], 2, axis=0)  # both on the stag: 3 each
+    stag, hare = np.repeat(stag, 2), np.repeat(hare, 2)
+    won = np.array([True, False])
+    for kind in ("sparse", "r1", "r2"):
+        every = reward(a, kind, own, stag, hare)
+        terminal = reward(a, kind, own, stag, hare, won)
+        assert terminal[0].tolist() == pytest.approx(every[0].tolist(), abs=1e-5), kind
+        # the losing row keeps its shaping but not the payoff of Table I
+        assert terminal[1].tolist() == pytest.approx((every[1] - 3).tolist(), abs=1e-5), kind
+    assert reward(a, "sparse", own, stag, hare, won)[1].tolist() == [0, 0]
+
+
 def test_distance_in_rewards_is_the_path_with_walls():
     a = make_arena(
         """
@@ -331,6 +346,27 @@ def test_short_seeded_training_beats_an_untrained_network(tmp_path):
     assert result.exit_code == 0 and curves.read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.parametrize("payoff", ["every-step", "terminal"])
+def test_the_trainer_pays_the_terminal_payoff_only_when_the_episode_is_won(tmp_path, payoff):
+    from arena_cli.dqn.trainer import TrainingEnv
+
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL)
+    cfg = TrainConfig(map=str(small), envs=32, reward="sparse", payoff=payoff)
+    arena = build_arena(load_map(str(small)))
+    rng = np.random.default_rng(3)
+    env = TrainingEnv(arena, cfg, rng, None)
+    paid_early = paid_at_end = 0
+    for _ in range(200):
+        _, rewards, terminal, _ = env.step(rng.integers(0, 5, size=(32, 2)))
+        paid = rewards.sum(axis=1) != 0
+        paid_early += int((paid & ~terminal).sum())
+        paid_at_end += int((paid & terminal).sum())
+    assert paid_at_end > 0
+    # the paper's payoff is paid whenever robots attack, the terminal one on the winning step only
+    assert (paid_early > 0) == (payoff == "every-step"), paid_early
+
+
 def test_checkpoint_is_a_zip_of_plain_data(tmp_path):
     path = tmp_path / "m.pt"
     make_checkpoint(path)
@@ -432,6 +468,10 @@ def test_shipped_checkpoints_load_and_record_how_they_were_trained():
         assert meta["model"] == model and meta["map_name"] == "icra2019"
         assert meta["seed"] == 0 and meta["steps_trained"] >= 1_000_000
         assert meta["reward"] == ("sparse" if model == "model3" else "r2")
+    for name, kind in (("model1-terminal", "r1"), ("model1-terminal-r2", "r2")):
+        meta, _, _ = checkpoint.load(resolve_checkpoint(f"{name}.pt"))
+        assert meta["model"] == "model1" and meta["payoff"] == "terminal"
+        assert meta["reward"] == kind and meta["steps_trained"] >= 1_000_000
 
 
 def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):

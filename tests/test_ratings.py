@@ -14,6 +14,7 @@ from arena_cli.ratings import (
     PRIOR_GAMES,
     SpawnPair,
     SpawnPairs,
+    _fit_batch,
     bootstrap_ratings,
     bradley_terry,
     likelihood_of_superiority,
@@ -164,6 +165,23 @@ def test_swapping_every_result_negates_ratings(wins):
     np.testing.assert_allclose(
         bradley_terry(len(wins), wins.T), -bradley_terry(len(wins), wins), atol=1e-3
     )
+
+
+@settings(max_examples=30, deadline=None)
+@given(stack=st.lists(score_matrices, min_size=1, max_size=6), start=st.integers(0, 2))
+def test_the_batched_bootstrap_fit_finds_each_matrix_own_optimum(stack, start):
+    """The bootstrap fits all resamples in one batch of Newton steps; each row must be the
+    rating that fitting its score matrix alone gives (perfect and zero scores included)."""
+    n = len(stack[0])
+    stack = [w for w in stack if len(w) == n]
+    wins = np.stack(stack)
+    x0 = [np.zeros(n), bradley_terry(n, stack[0]) / ELO_PER_NATURAL, np.linspace(-3, 3, n)][start]
+    batch = _fit_batch(wins, PRIOR_GAMES, x0) * ELO_PER_NATURAL
+    batch -= batch.mean(axis=1, keepdims=True)
+    for row, w in zip(batch, stack, strict=True):
+        # both stop at the same gradient tolerance, which leaves a few hundredths of an Elo
+        # in the flat direction of a near-perfect score
+        np.testing.assert_allclose(row, bradley_terry(n, w), atol=0.1)
 
 
 # --- bootstrap, intervals, LOS --------------------------------------------------------------

@@ -1048,9 +1048,10 @@ def test_duel_refuses_bounds_it_cannot_compute(tmp_path, args, needle):
 
 @pytest.mark.parametrize("command", ["run", "tournament", "check"])
 def test_a_dask_scheduler_that_does_not_answer_is_refused_before_anything_is_written(
-    tmp_path, command
+    tmp_path, command, monkeypatch
 ):
     pytest.importorskip("dask.distributed")
+    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
     out = tmp_path / "o"
     dask = ["--backend", "dask", "--scheduler", "tcp://127.0.0.1:9"]
     if command == "run":

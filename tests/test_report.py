@@ -275,7 +275,7 @@ def tournament(policies: list[str] | None = None, maps=("icra2019", "open")) -> 
             200.0 - 50 * k,
             150.0 - 50 * k,
             250.0 - 50 * k,
-            1 - (k + 0.5) / n,
+            (1 - (k + 0.5) / n) * 40 * (n - 1),
             40 * (n - 1),
             0.5 - 0.03 * k,
         )
@@ -335,19 +335,24 @@ def test_crosstable_from_pairings_weights_maps_by_matches():
 
 
 def test_standings_and_pairings_parse_from_csv_text():
-    s = Standing.from_row(
-        {
-            "rank": "2",
-            "policy": "astar:safe=0",
-            "rating": "-12.5",
-            "ci_low": "-40",
-            "ci_high": "15",
-            "score": "0.48",
-            "matches": "120",
-            "2v1_rate": "0.41",
-        }
-    )
+    row = {
+        "rank": "2",
+        "policy": "astar:safe=0",
+        "rating": "-12.5",
+        "ci_low": "-40",
+        "ci_high": "15",
+        "score": "57.5",
+        "matches": "120",
+        "2v1_rate": "0.41",
+    }
+    s = Standing.from_row(row)
     assert s.rank == 2 and s.two_v_one_rate == 0.41 and s.rating == -12.5
+    # no complete pair yet: standings.csv leaves the rating and its interval empty
+    s = Standing.from_row({**row, "rating": "", "ci_low": "", "ci_high": ""})
+    assert (s.rating, s.ci_low, s.ci_high) == (None, None, None)
+    page = tournament_report_html(TournamentReport([s], []))
+    assert parse(page).tables["standings"]["rows"][0][2:5] == ["–", "–", "–"]
+    # pairings.csv holds points (tournament.py's writer): a's 6 of the 10 matches' points
     p = Pairing.from_row(
         {
             "map": "open",
@@ -355,15 +360,16 @@ def test_standings_and_pairings_parse_from_csv_text():
             "b": "y",
             "pairs": "5",
             "matches": "10",
-            "a_score": "0.6",
-            "b_score": "0.4",
+            "a_score": "6",
+            "b_score": "4",
             "a_2v1_rate": "0.5",
             "b_2v1_rate": "0.3",
             "draws": "1",
             "timeouts": "2",
         }
     )
-    assert (p.pairs, p.matches, p.a_score, p.timeouts) == (5, 10, 0.6, 2)
+    assert (p.pairs, p.matches, p.a_score, p.b_score, p.timeouts) == (5, 10, 0.6, 0.4, 2)
+    assert Pairing.from_row({**p.__dict__, "matches": "0", "a_score": "0"}).a_score == 0.0
 
 
 # -- in a real browser ---------------------------------------------------------------------------

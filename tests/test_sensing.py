@@ -501,10 +501,12 @@ def test_settings_replace_keeps_frozen_dataclasses_hashable():
 def test_evaluation_reports_json_figures(icra):
     import json
 
+    from arena_cli.engine import match_spawn
     from arena_cli.sensing.evaluate import evaluate
 
     arena, det = icra
-    report = json.loads(json.dumps(evaluate(arena, det, range(40))))
+    cells = np.array([match_spawn(arena, s) for s in range(40)])
+    report = json.loads(json.dumps(evaluate(arena, det, range(40), cells)))
     for who in ("single_robot", "fused_pair"):
         r = report[who]
         assert 0.9 <= r["precision"] <= 1 and 0.8 <= r["recall"] <= 1

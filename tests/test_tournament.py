@@ -240,7 +240,7 @@ def test_rules10_duel_without_a_decision_at_max_pairs_exits_3(tmp_path):
 
 @pytest.mark.parametrize(
     "a,b,sprt,ranges",
-    [("scripted:focus", "random", "0,20", 1), ("astar", "scripted:focus", "0,30", 2)],
+    [("scripted:focus", "random", "0,20", 1), ("astar", "astar:stag=nearest", "-10,10", 2)],
 )
 def test_rules10_duel_decides_at_the_same_chunk_on_any_workers(tmp_path, a, b, sprt, ranges):
     outs = []
@@ -322,8 +322,9 @@ def test_rules10_the_dask_backend_gives_the_same_files_as_the_local_one(small, t
         assert (run_dask / name).read_bytes() == (run_local / name).read_bytes()
 
 
-def test_rules10_an_unreachable_scheduler_is_one_line(tmp_path):
+def test_rules10_an_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
+    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
     result = invoke(
         "run",
         "--blue",

@@ -6,7 +6,18 @@ import typer
 
 
 def register(app: typer.Typer) -> None:
-    from arena_cli.commands import bench, check, maps, paths, policies, run, tournament, train
+    from arena_cli.commands import (
+        bench,
+        check,
+        maps,
+        paths,
+        policies,
+        replay,
+        run,
+        sense,
+        tournament,
+        train,
+    )
 
-    for module in (run, tournament, maps, policies, paths, check, bench, train):
+    for module in (run, tournament, maps, policies, paths, replay, sense, check, bench, train):
         module.register(app)

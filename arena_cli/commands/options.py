@@ -33,6 +33,7 @@ def execution_option(name: str) -> Any:
 
 MapOption = Annotated[str, typer.Option("--map", help="A shipped map's name or a map file.")]
 ObservabilityOption = Annotated[Observability, run_option("observability")]
+LidarOption = Annotated[str, run_option("lidar", metavar="NAME=VALUE,...")]
 WorkersOption = Annotated[int, execution_option("workers")]
 PolicyTimeoutOption = Annotated[float, execution_option("policy_timeout")]
 BackendOption = Annotated[Backend, execution_option("backend")]

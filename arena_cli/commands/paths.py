@@ -8,7 +8,13 @@ from typing import Annotated
 import typer
 
 from arena_cli.codes import Observability
-from arena_cli.commands.options import MapOption, ObservabilityOption, PolicyTimeoutOption, default
+from arena_cli.commands.options import (
+    LidarOption,
+    MapOption,
+    ObservabilityOption,
+    PolicyTimeoutOption,
+    default,
+)
 from arena_cli.limits import MAX_SEED, MAX_STEPS
 from arena_cli.mapfile import DEFAULT_MAP
 from arena_cli.settings import Execution
@@ -21,7 +27,13 @@ def register(app: typer.Typer) -> None:
 
 
 def plot_paths_command(
-    blue: Annotated[list[str], typer.Option(help="Blue policy spec; repeat to compare.")],
+    blue: Annotated[
+        list[str],
+        typer.Option(
+            help="Blue policy spec, SPEC or SPEC@COLOUR (a colour name or #rrggbb); repeat "
+            "to compare."
+        ),
+    ],
     out_png: Annotated[Path, typer.Option("--out", help="The PNG to write (a .csv beside it).")],
     red: Annotated[str, typer.Option(help="Red policy spec.")] = "stop",
     map_name: MapOption = DEFAULT_MAP,
@@ -39,30 +51,40 @@ def plot_paths_command(
         int | None, typer.Option(help="Steps at most [default: the map's].", min=1, max=MAX_STEPS)
     ] = None,
     observability: ObservabilityOption = Observability.FULL,
+    lidar: LidarOption = "",
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
 ) -> None:
     """Draw the paths that blue policies take from one spawn against a red policy (PNG + CSV)."""
+    from matplotlib.colors import is_color_like
+
     from arena_cli import atomic
     from arena_cli.console import say
     from arena_cli.errors import UsageError
-    from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn
+    from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn, split_colour
     from arena_cli.prepare import read_map
+
+    specs, colours = zip(*(split_colour(text, is_color_like) for text in blue), strict=True)
 
     if spawn is not None and seed is not None:
         raise UsageError("give --seed or --spawn, not both")
     if out_png.suffix.lower() != ".png":
         raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
-    arena = read_map(map_name).arena()
+    arena = read_map(map_name, lidar).arena()
     if spawn is not None:
         match, cells = 0, parse_spawn(arena, spawn)
     else:
         match, cells = seeded_spawn(arena, seed or 0)
-    runs = play_paths(arena, blue, red, cells, match, steps, observability, policy_timeout)
+    runs = play_paths(
+        arena, list(specs), red, cells, match, steps, observability, policy_timeout, list(colours)
+    )
     from arena_cli.plots import plot_paths
 
     plot_paths(arena, runs, red, out_png)
     csv_path = out_png.with_suffix(".csv")
     atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), path_rows(runs))
     for r in runs:
-        say(f"{r.spec}: {r.outcome} after {r.steps} steps")
+        say(
+            f"{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "
+            f"{r.exposure.robot_steps} robot-steps ({r.exposure.share:.1%}) in the hare's range"
+        )
     say(f"wrote {out_png} and {csv_path}")

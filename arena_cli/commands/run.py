@@ -11,6 +11,7 @@ import typer
 from arena_cli.codes import Observability
 from arena_cli.commands.options import (
     BackendOption,
+    LidarOption,
     ObservabilityOption,
     PolicyTimeoutOption,
     SchedulerOption,
@@ -30,6 +31,7 @@ SETTING_OPTIONS = [
     "seed",
     "max_steps",
     "observability",
+    "lidar",
     "out_dir",
     "trace",
 ]
@@ -51,6 +53,7 @@ def run(
     seed: Annotated[int, run_option("seed")] = default(RunSettings, "seed"),
     max_steps: Annotated[int | None, run_option("max_steps")] = None,
     observability: ObservabilityOption = default(RunSettings, "observability"),
+    lidar: LidarOption = default(RunSettings, "lidar"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -88,6 +91,7 @@ def run(
             seed=seed,
             max_steps=max_steps,
             observability=Observability(observability),
+            lidar=lidar,
             trace=trace,
         )
         job = Run.start(settings, execution, out_dir, ["arena", *sys.argv[1:]])

@@ -12,6 +12,7 @@ import typer
 from arena_cli.codes import Observability
 from arena_cli.commands.options import (
     BackendOption,
+    LidarOption,
     ObservabilityOption,
     PolicyTimeoutOption,
     SchedulerOption,
@@ -73,6 +74,7 @@ def tournament_command(
     seed: SeedOption = default(TournamentSettings, "seed"),
     max_steps: MaxStepsOption = None,
     observability: ObservabilityOption = Observability.FULL,
+    lidar: LidarOption = "",
     bootstrap: Annotated[
         int, typer.Option(help="Bootstrap resamples for the rating intervals.", min=1, max=100_000)
     ] = default(TournamentSettings, "bootstrap"),
@@ -102,6 +104,7 @@ def tournament_command(
                 "seed",
                 "max_steps",
                 "observability",
+                "lidar",
                 "bootstrap",
                 "out_dir",
             ],
@@ -121,6 +124,7 @@ def tournament_command(
             seed,
             max_steps,
             Observability(observability),
+            lidar=lidar,
             bootstrap=bootstrap,
         )
         job = Tournament.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
@@ -215,6 +219,7 @@ def duel_command(
     seed: SeedOption = default(DuelSettings, "seed"),
     max_steps: MaxStepsOption = None,
     observability: ObservabilityOption = Observability.FULL,
+    lidar: LidarOption = "",
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -247,6 +252,7 @@ def duel_command(
                 "seed",
                 "max_steps",
                 "observability",
+                "lidar",
                 "out_dir",
             ],
         )
@@ -271,6 +277,7 @@ def duel_command(
             seed,
             max_steps,
             Observability(observability),
+            lidar,
         )
         job = Duel.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
     with _live(quiet) as show:

@@ -15,7 +15,7 @@ import typer
 
 from arena_cli.codes import Observability
 from arena_cli.commands.options import PolicyTimeoutOption, default, given_on_command_line
-from arena_cli.dqn import Model, Reward
+from arena_cli.dqn import Model, Payoff, Reward
 from arena_cli.dqn.config import Preset, TrainConfig
 from arena_cli.settings import Execution
 
@@ -62,9 +62,11 @@ def train_command(
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     model: Annotated[Model, _opt("model")] = _d("model"),
     reward: Annotated[Reward | None, _opt("reward")] = _d("reward"),
+    payoff: Annotated[Payoff, _opt("payoff")] = _d("payoff"),
     map: Annotated[str, _opt("map")] = _d("map"),  # noqa: A002 - the option's name
     opponent: Annotated[str, _opt("opponent")] = _d("opponent"),
     observability: Annotated[Observability, _opt("observability")] = _d("observability"),
+    lidar: Annotated[str, _opt("lidar")] = _d("lidar"),
     steps: Annotated[int, _opt("steps")] = _d("steps"),
     seed: Annotated[int, _opt("seed")] = _d("seed"),
     envs: Annotated[int, _opt("envs")] = _d("envs"),

@@ -21,6 +21,14 @@ class Reward(StrEnum):
     SPARSE = "sparse"
 
 
+class Payoff(StrEnum):
+    """When the stag hunt payoff is paid: every step robots attack (the paper), or once, at
+    the 2 vs 1 that ends the episode."""
+
+    EVERY_STEP = "every-step"
+    TERMINAL = "terminal"
+
+
 MODELS = tuple(m.value for m in Model)
 REWARDS = tuple(r.value for r in Reward)
 DEFAULT_REWARD = {Model.MODEL1: Reward.R2, Model.MODEL2: Reward.R2, Model.MODEL3: Reward.SPARSE}

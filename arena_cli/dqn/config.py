@@ -11,10 +11,11 @@ from enum import StrEnum
 from typing import Any
 
 from arena_cli.codes import Observability
-from arena_cli.dqn import DEFAULT_REWARD, N_ACTIONS, Model, Reward
+from arena_cli.dqn import DEFAULT_REWARD, N_ACTIONS, Model, Payoff, Reward
 from arena_cli.errors import UsageError
 from arena_cli.limits import MAX_ENVS, MAX_TRAIN_BYTES, MAX_TRAIN_STEPS, gib
 from arena_cli.mapfile import DEFAULT_MAP
+from arena_cli.settings import check_lidar
 
 
 def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:  # noqa: A002
@@ -36,10 +37,18 @@ class TrainConfig:
     reward: Reward | None = param(
         None, "r1, r2, r2-printed or sparse [default: r2; sparse for model3]"
     )
+    payoff: Payoff = param(
+        Payoff.EVERY_STEP,
+        "When the stag hunt payoff is paid: every-step (the paper's: whenever robots attack) "
+        "or terminal (once, at the team's 2 vs 1)",
+    )
     map: str = param(DEFAULT_MAP, "Map name or file to train on.")
     opponent: str = param("stop", "Policy spec of the enemies (stop: static, as in the paper).")
     observability: Observability = param(
-        Observability.FULL, "What the learner knows of the enemies (full, fused)."
+        Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
+    )
+    lidar: str = param(
+        "", "Lidar settings over the map's, NAME=VALUE pairs (e.g. beams=400,dropout=0.05)."
     )
     steps: int = param(
         1_200_000, "Environment steps to train for (in total, with --resume).", 1, MAX_TRAIN_STEPS
@@ -80,7 +89,11 @@ class TrainConfig:
     eval_matches: int = param(200, "Matches of the greedy evaluation on fixed seeds.", 1, 1_000_000)
 
     def __post_init__(self) -> None:
-        for name, kind in (("model", Model), ("observability", Observability)):
+        for name, kind in (
+            ("model", Model),
+            ("observability", Observability),
+            ("payoff", Payoff),
+        ):
             _coerce(self, name, kind)
         if self.reward is not None:
             _coerce(self, "reward", Reward)
@@ -103,6 +116,7 @@ class TrainConfig:
                 raise UsageError(f"{option} must be a number, got {value!r}")
             if not low <= value <= high:
                 raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
+        check_lidar(self.lidar)
         for name in ("lr", "grad_clip"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"--{name.replace('_', '-')} must be positive")

@@ -12,7 +12,9 @@ move, so that an action is judged against the goal it was taken for.
   *approaching* the hare, the opposite of its stated purpose. Kept to reproduce the paper.
 - sparse: nothing but the stag hunt payoff (Model 3).
 
-The stag hunt payoff (the paper's Table I) is added to every reward whenever robots attack:
+The stag hunt payoff (the paper's Table I) is added to every reward whenever robots attack
+(payoff "every-step", the paper's) or only on the step whose 2 vs 1 wins the episode (payoff
+"terminal": paid every step, holding a paying position is worth more than finishing the hunt):
 both attack the stag: 3 each; one attacks the stag and its ally the hare: 0 and 2; both
 attack the hare: 1 each. Not in the table, so chosen here: a robot that attacks while its ally
 attacks nothing gets 0 on the stag and 1 on the hare. A robot attacking both enemies counts as
@@ -49,10 +51,21 @@ def stag_hunt(arena: Arena, own: np.ndarray, stag: np.ndarray, hare: np.ndarray)
 
 
 def reward(
-    arena: Arena, kind: str, own: np.ndarray, stag: np.ndarray, hare: np.ndarray
+    arena: Arena,
+    kind: str,
+    own: np.ndarray,
+    stag: np.ndarray,
+    hare: np.ndarray,
+    won: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(B, 2) float32 rewards of both robots, for (B, 2) own cells and (B,) stag, hare cells."""
+    """(B, 2) float32 rewards of both robots, for (B, 2) own cells and (B,) stag, hare cells.
+
+    `won` (B,) bool, for the terminal payoff: the rows where this step's 2 vs 1 is the team's
+    own; the payoff is paid there only (None: every step, the paper's).
+    """
     payoff = stag_hunt(arena, own, stag, hare)
+    if won is not None:
+        payoff = np.where(np.asarray(won)[:, None], payoff, np.float32(0.0))
     if kind == "sparse":
         return payoff
     d_stag = arena.path[own, stag[:, None]].astype(np.float32)

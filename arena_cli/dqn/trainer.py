@@ -21,8 +21,8 @@ from torch import nn
 
 from arena_cli import __version__, atomic, guard
 from arena_cli.arena import Arena
-from arena_cli.codes import Team
-from arena_cli.dqn import N_ACTIONS, OBS_LAYOUT, Model, checkpoint
+from arena_cli.codes import Observability, Team
+from arena_cli.dqn import N_ACTIONS, OBS_LAYOUT, Model, Payoff, checkpoint
 from arena_cli.dqn.config import TrainConfig
 from arena_cli.dqn.features import observe
 from arena_cli.dqn.greedy import decode, evaluate, greedy_choice
@@ -74,8 +74,16 @@ class TrainingEnv:
             cells,
             max_steps=cfg.max_steps or arena.spec.max_steps,
             observability=cfg.observability,
+            seeds=self._sensing_seeds(self.n),
         )
         self.kind = cfg.resolved_reward()
+
+    def _sensing_seeds(self, n: int) -> np.ndarray | None:
+        """Seeds for the lidar's noise; drawn only under lidar, so that the other
+        observabilities train exactly as before."""
+        if Observability(self.cfg.observability) is not Observability.LIDAR:
+            return None
+        return self.rng.integers(0, 2**63, size=n).astype(np.uint64)
 
     def _rngs(self, n: int) -> list[np.random.Generator]:
         return [np.random.default_rng(int(s)) for s in self.rng.integers(0, 2**63, size=n)]
@@ -93,12 +101,17 @@ class TrainingEnv:
         # the goal a move is judged against is the one chosen before it (the planner's rule)
         stag, hare = stag_and_hare(before[:, 2:], choose_stag(arena, before[:, :2], before[:, 2:]))
         result = batch.step(np.concatenate([blue, red], axis=1))
-        rewards = reward(arena, self.kind, batch.cells[:, :2], stag, hare)
+        won = result.blue_2v1 if self.cfg.payoff is Payoff.TERMINAL else None
+        rewards = reward(arena, self.kind, batch.cells[:, :2], stag, hare, won)
         terminal, done = result.ended, result.ended | result.timed_out
         next_obs = self.observe()
         rows = np.flatnonzero(done)
         if len(rows):
-            batch.restart(rows, np.stack([spawn(arena, self.rng) for _ in rows]))
+            batch.restart(
+                rows,
+                np.stack([spawn(arena, self.rng) for _ in rows]),
+                self._sensing_seeds(len(rows)),
+            )
             self.opponent.restart(rows, self._rngs(len(rows)))
         return next_obs, rewards, terminal, done
 
@@ -146,7 +159,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.cfg, self.log, self.timeout = cfg, log, timeout
         self.rng = np.random.default_rng(cfg.seed)
-        self.arena = read_map(cfg.map).arena()
+        self.arena = read_map(cfg.map, cfg.lidar).arena()
         self.spec = self.arena.spec
         self.arena.goal_path  # noqa: B018 - the stag rule's table, built before the clock starts
         self.n_actions, self.obs_dim = N_ACTIONS[cfg.model], 8
@@ -396,6 +409,7 @@ def _meta(cfg, spec, obs_dim, n_actions, steps, episodes, updates) -> dict:
                 "dueling": cfg.dueling,
                 "double": cfg.double,
                 "reward": cfg.resolved_reward(),
+                "payoff": cfg.payoff,
                 "map_name": spec.name,
                 "map_sha256": spec.sha256,
                 "opponent": cfg.opponent,

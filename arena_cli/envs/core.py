@@ -137,7 +137,11 @@ class TeamEpisodes:
             cells = np.zeros((self.n, 4), dtype=np.int64)
             cells[rows] = spawns
             self.batch = Lockstep(
-                self.arena, cells, max_steps=self.max_steps, observability=self.observability
+                self.arena,
+                cells,
+                max_steps=self.max_steps,
+                observability=self.observability,
+                seeds=self.seeds.astype(np.uint64),
             )
             order = np.argsort(rows)
             rngs = self._opponent_rngs([match_seeds[i] for i in order])
@@ -146,7 +150,7 @@ class TeamEpisodes:
             )
             return
         assert self.opponent is not None
-        self.batch.restart(rows, spawns)
+        self.batch.restart(rows, spawns, np.asarray(match_seeds, dtype=np.uint64))
         self.opponent.restart(rows, self._opponent_rngs(match_seeds))
 
     def observe(self) -> np.ndarray:

@@ -88,7 +88,11 @@ class ArenaParallelEnv(ParallelEnv):
         self.match_seed = match
         cells = match_spawn(self.arena, match)[None, :]
         self.batch = Lockstep(
-            self.arena, cells, max_steps=self.max_steps, observability=self.observability
+            self.arena,
+            cells,
+            max_steps=self.max_steps,
+            observability=self.observability,
+            seeds=np.array([match], dtype=np.uint64),
         )
         self.agents = list(AGENTS)
         info = {"positions": positions(self.arena, self.batch.cells, 0), "match_seed": match}

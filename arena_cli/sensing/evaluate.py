@@ -1,6 +1,7 @@
 """Detector evaluation over random spawns: precision, recall and position error.
 
-For every spawn (the engine's `match_spawn` of seeds), all four robots scan once. A
+For every spawn (the caller gives the cells: `arena sense --eval` uses the engine's spawns
+of consecutive match seeds), all four robots scan once. A
 detection counts for one robot after its ally is removed (a kept circle within `ally_gate`
 of the ally's cell: the team knows where its robots are); for the fused pair, after
 `fusion.team_candidates` (own robots removed, both robots' detections merged). Predictions
@@ -17,27 +18,21 @@ cells.
 * error: distance from a matched enemy in vision to its prediction (cells), mean and 95th
   percentile; all three also by distance band (fused: the nearer robot's distance).
 
-Run ``python -m arena_cli.sensing.evaluate --map icra2019 --spawns 1000`` for a JSON report
-of the default detector and its variants.
+`arena sense --eval --matches 1000` writes a JSON report of the default detector and its
+variants (`VARIANTS`).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 from collections.abc import Sequence
-from dataclasses import asdict, replace
+from dataclasses import asdict
 
 import numpy as np
 
-from arena_cli.arena import Arena, build_arena
-from arena_cli.engine import match_spawn
-from arena_cli.mapfile import load_map
-from arena_cli.sensing.detect import Detector, DetectSettings
+from arena_cli.arena import Arena
+from arena_cli.sensing.detect import Detector
 from arena_cli.sensing.fusion import FusionSettings, team_candidates
 from arena_cli.sensing.lidar import (
-    LidarSettings,
-    lidar_tables,
     match_noise_key,
     scan_keys,
     true_ranges,
@@ -47,11 +42,6 @@ BANDS = (0.0, 4.0, 8.0, 16.0, 24.0, 32.0)
 _OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 _ALLY = np.array([1, 0, 3, 2])
 _ENEMIES = np.array([[2, 3], [2, 3], [0, 1], [0, 1]])
-
-
-def spawn_cells(arena: Arena, seeds: Sequence[int]) -> np.ndarray:
-    """(B, 4) spawn cells of the matches with these seeds."""
-    return np.array([match_spawn(arena, int(s)) for s in seeds], dtype=np.int64)
 
 
 def _match(pred: np.ndarray, truth: np.ndarray, radius: float):
@@ -155,15 +145,17 @@ def evaluate(
     arena: Arena,
     detector: Detector,
     seeds: Sequence[int],
+    cells: np.ndarray,
     *,
     fusion: FusionSettings | None = None,
     match_radius: float = 1.0,
     bands: Sequence[float] = BANDS,
     step: int = 0,
 ) -> dict:
-    """Precision, recall and error of one robot and of the fused pair (JSON-able dict)."""
+    """Precision, recall and error of one robot and of the fused pair (JSON-able dict), over
+    the (S, 4) spawn `cells` of the matches with these seeds (whose noise the scans take)."""
     fusion = FusionSettings() if fusion is None else fusion
-    cells = spawn_cells(arena, seeds)
+    cells = np.asarray(cells, dtype=np.int64)
     b = len(cells)
     keys = scan_keys(np.array([match_noise_key(s) for s in seeds], dtype=np.uint64), step)
     observer = cells.reshape(-1)
@@ -256,40 +248,3 @@ VARIANTS = {
     "paper-grown-wall-filter": {"background": False, "wall_filter": True, "wall_margin": -0.25},
     "grown-wall-filter": {"wall_margin": -0.25},
 }
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map", default="icra2019")
-    ap.add_argument("--spawns", type=int, default=1000)
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--variants", default=",".join(VARIANTS))
-    ap.add_argument("--beams", type=int, default=None)
-    ap.add_argument("--noise-scale", type=float, default=None)
-    ap.add_argument("--brief", action="store_true", help="headline figures only, no bands")
-    args = ap.parse_args(argv)
-    arena = build_arena(load_map(args.map))
-    lidar = LidarSettings.for_map(arena.spec)
-    if args.beams is not None:
-        lidar = replace(lidar, beams=args.beams)
-    if args.noise_scale is not None:
-        lidar = replace(lidar, noise_scale=args.noise_scale)
-    tables = lidar_tables(arena, lidar)
-    seeds = range(args.first_seed, args.first_seed + args.spawns)
-    base = DetectSettings.for_map(arena.spec)
-    out = {}
-    for name in args.variants.split(","):
-        det = Detector(tables, replace(base, **VARIANTS[name]))
-        rep = evaluate(arena, det, seeds)
-        if args.brief:
-            rep = {
-                k: {kk: vv for kk, vv in v.items() if kk != "bands"}
-                for k, v in rep.items()
-                if k in ("single_robot", "fused_pair")
-            }
-        out[name] = rep
-    print(json.dumps(out, indent=1))
-
-
-if __name__ == "__main__":
-    main()

@@ -1,24 +1,21 @@
 """Drawing of one scan, like the paper's lidar figure: walls, beams, points, segments, circles.
 
-``python -m arena_cli.sensing.figure --map icra2019 --seed 3 --robot 0 --out scan.png`` draws
-the scan of robot 0 (blue1) of the match with seed 3 at step 0. matplotlib is imported inside
-the functions only, so importing this module costs nothing.
+`arena sense --map icra2019 --seed 3 --robot 0 --out scan.png` draws the scan of robot 0
+(blue1) of the match with seed 3 at step 0. matplotlib is imported inside the functions only,
+so importing this module costs nothing.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from arena_cli.arena import Arena, build_arena
-from arena_cli.engine import match_spawn
-from arena_cli.mapfile import load_map
+from arena_cli.arena import Arena
 from arena_cli.sensing.detect import KEPT, MAP, WALL, DetectionStages, Detector, DetectSettings
 from arena_cli.sensing.fusion import FusionSettings, TrackState, fuse
-from arena_cli.sensing.lidar import LidarTables, lidar_tables, match_noise_key, scan, scan_keys
+from arena_cli.sensing.lidar import LidarTables, match_noise_key, scan, scan_keys
 
 _OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 
@@ -160,14 +157,20 @@ def save_scan_figure(
     *,
     step: int = 0,
     extra: Sequence[tuple[Detector, str]] = (),
+    cells: np.ndarray,
 ) -> Path:
-    """A PNG of one robot's scan (and optionally the same scan under other detectors)."""
+    """A PNG of one robot's scan (and optionally the same scan under other detectors) of the
+    four robots on `cells` (4,), with the noise of the match with this seed."""
+    import io
+
     import matplotlib
+
+    from arena_cli import atomic
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cells = match_spawn(arena, seed)
+    cells = np.asarray(cells, dtype=np.int64)
     mk = np.array([match_noise_key(seed)], dtype=np.uint64)
     keys = scan_keys(mk, step)
     panels = [(detector, _describe(detector.settings)), *extra]
@@ -200,8 +203,10 @@ def save_scan_figure(
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.06 if len(panels) == 1 else 0.03, 1, 1))
     out = Path(out)
-    fig.savefig(out, dpi=130)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=130)
     plt.close(fig)
+    atomic.write_bytes(out, buffer.getvalue())
     return out
 
 
@@ -211,36 +216,3 @@ def _describe(ds: DetectSettings) -> str:
         n for n, on in (("wall filter", ds.wall_filter), ("map filter", ds.map_filter)) if on
     ]
     return f"{mode}, {' + '.join(filters) if filters else 'no filter'}"
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map", default="icra2019")
-    ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--robot", type=int, default=0)
-    ap.add_argument("--out", default="scan.png")
-    ap.add_argument(
-        "--paper",
-        action="store_true",
-        help="add panels: paper pipeline with and without the wall filter",
-    )
-    args = ap.parse_args(argv)
-    arena = build_arena(load_map(args.map))
-    tables = lidar_tables(arena)
-    det = Detector(tables)
-    extra = []
-    if args.paper:
-        paper = Detector(tables, DetectSettings.paper())
-        extra = [
-            (paper, _describe(paper.settings)),
-            (paper.with_settings(wall_filter=False), "every point (paper), no filter"),
-        ]
-    print(
-        save_scan_figure(
-            args.out, arena, det, args.seed, args.robot, extra=[(d, lbl) for d, lbl in extra]
-        )
-    )
-
-
-if __name__ == "__main__":
-    main()

@@ -341,11 +341,12 @@ class MatchSensing:
         self._cells[teams] = -1
 
     def step(
-        self, cells: np.ndarray, step: int, active: np.ndarray | None = None
+        self, cells: np.ndarray, step: int | np.ndarray, active: np.ndarray | None = None
     ) -> tuple[TeamEstimate, TeamEstimate, Detections]:
         """Sense and fuse one step: (blue's estimate, red's estimate, the raw detections).
 
-        cells: (B, 4) true cell ids; step: the step index (it picks the noise); active: (B,)
+        cells: (B, 4) true cell ids; step: the step index, or (B,) each match's (it picks the
+        noise); active: (B,)
         bool, the matches still played (default all): only they scan, the others' estimates
         and state stay as they were. The detections' `scan` indexes the active matches'
         scans (4 per match, in order).
@@ -357,7 +358,9 @@ class MatchSensing:
         sub = cells[rows]
         observer = sub.reshape(-1)
         others = sub[:, self._others].reshape(4 * b, 3)
-        keys = scan_keys(self.match_keys[rows], step)
+        # a match's own step (an array, one per match) keeps its noise the same in any batch
+        steps = np.asarray(step)
+        keys = scan_keys(self.match_keys[rows], steps[rows] if steps.ndim else steps)
         det = self.detector.sense(observer, others, keys)
         teams = np.stack([2 * rows, 2 * rows + 1], axis=1).reshape(-1)
         old = TrackState(self.state.xy[teams], self.state.known[teams], self.state.age[teams])

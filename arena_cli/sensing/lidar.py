@@ -43,6 +43,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from arena_cli.arena import Arena
+from arena_cli.lidar_options import TUNABLES
 
 # --- RPLIDAR A3 (Slamtec RPLIDAR A3M1 datasheet rev 1.0, enhanced mode) ---------------------
 #: 16 000 samples/s at the typical 10 Hz scan rate: 1600 samples a turn, 0.225 degrees apart.
@@ -112,7 +113,9 @@ class LidarSettings:
 
     @classmethod
     def for_map(cls, spec, **overrides) -> LidarSettings:
-        """The A3 defaults for a map: metres over `spec.cell_size_m`, range = vision range."""
+        """The A3 defaults for a map (metres over `spec.cell_size_m`, range = vision range),
+        then the map's own `lidar` settings (`spec.lidar`: its file's, with `--lidar` laid
+        over them), then `overrides` (LidarSettings fields)."""
         cell = float(spec.cell_size_m)
         base = cls(
             max_range=float(spec.vision_range),
@@ -120,7 +123,8 @@ class LidarSettings:
             robot_radius=ROBOT_HALF_WIDTH_M / cell,
             noise_bands=tuple((limit / cell, frac) for limit, frac in A3_ACCURACY),
         )
-        return replace(base, **overrides)
+        chosen = {TUNABLES[name].field: value for name, value in getattr(spec, "lidar", ())}
+        return replace(base, **{**chosen, **overrides})
 
     @property
     def beam_step(self) -> float:
