@@ -37,6 +37,7 @@ from arena_cli import __version__, atomic, chunks, safeyaml
 from arena_cli.backends import backend_for
 from arena_cli.chunks import Job, Matchup
 from arena_cli.errors import ArenaError, UsageError
+from arena_cli.lidar_options import check_overrides, show
 from arena_cli.limits import MAX_FILE_BYTES
 from arena_cli.prepare import describe_specs, read_map
 from arena_cli.runner import pinned
@@ -173,8 +174,14 @@ def _matchup(item: Any, at: str) -> BaselineMatchup:
     for key in ("blue", "red"):
         if not isinstance(item.get(key), str):
             raise BaselineError(f"{at}: {key} must be a policy spec")
+    given = {k: item[k] for k in SETTING_KEYS if k in item}
+    if isinstance(given.get("lidar"), dict):  # written as a map file writes it
+        try:
+            given["lidar"] = show(check_overrides(given["lidar"]))
+        except ValueError as exc:
+            raise BaselineError(f"{at}: {exc}") from None
     try:
-        settings = RunSettings.from_json({k: item[k] for k in SETTING_KEYS if k in item}, at)
+        settings = RunSettings.from_json(given, at)
     except UsageError as exc:
         raise BaselineError(str(exc)) from None
     name = item.get("name")

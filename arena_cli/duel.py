@@ -11,8 +11,6 @@ stronger) or H0 (at most ELO0); at `max_pairs` without a decision the verdict is
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import math
 import os
 from collections.abc import Callable, Iterable, Iterator
@@ -39,7 +37,16 @@ from arena_cli.runner import (
     start_folder,
     working_directory,
 )
-from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int, check_lidar
+from arena_cli.settings import (
+    BATCH,
+    MAX_BATCH,
+    Execution,
+    canonical_lidar,
+    check_int,
+    check_lidar,
+    fingerprint_of,
+    without_unset_lidar,
+)
 from arena_cli.tournament import MATCH_COLUMNS, Format, PairingTally, Tournament, TournamentSettings
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
@@ -65,6 +72,7 @@ class DuelSettings:
     batch: int = BATCH
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         if isinstance(self.maps, list):
             object.__setattr__(self, "maps", tuple(self.maps))
         if isinstance(self.sprt, list):
@@ -106,7 +114,7 @@ class DuelSettings:
         check_int("--seed", self.seed, 0, MAX_SEED)
         if self.max_steps is not None:
             check_int("--max-steps", self.max_steps, 1, MAX_STEPS)
-        check_lidar(self.lidar)
+        check_lidar(self.lidar, self.observability)
 
     @property
     def planned_pairs(self) -> int:
@@ -134,13 +142,10 @@ class DuelSettings:
             sprt=None if self.sprt is None else list(self.sprt),
             observability=self.observability.value,
         )
-        if not self.lidar:  # left out, so duels without it keep their fingerprints
-            del data["lidar"]
-        return data
+        return without_unset_lidar(data)
 
     def fingerprint(self) -> str:
-        text = json.dumps(self.to_json(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return fingerprint_of(self.to_json())
 
     @classmethod
     def from_json(cls, data: Any, where: str) -> DuelSettings:

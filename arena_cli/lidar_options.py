@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from arena_cli.limits import MAX_RANGE
+from arena_cli.limits import LIDAR_BYTES_PER_CELL_BEAM, MAX_LIDAR_BYTES, MAX_RANGE, gib
 
 #: A sorted tuple of (name, value): hashable, so arenas and tables can be cached by it.
 Overrides = tuple[tuple[str, float | int], ...]
@@ -69,6 +69,34 @@ def _checked(name: str, t: Tunable, value: Any) -> float | int:
         shown = repr(value) if len(repr(value)) <= 40 else f"a {type(value).__name__}"
         raise ValueError(f"lidar {name} must be {kind}, {low} and {high}; got {shown}")
     return int(value) if t.integer else float(value)
+
+
+#: The RPLIDAR A3 datasheet's minimum operating range (metres): a `range` must reach past it.
+A3_MIN_RANGE_M = 0.2
+#: The datasheet's 1600 samples a turn, halved (every second sample): 0.45 degrees. It is at
+#: the engine's budget (about 5 ms for the 400 scans of a 100-match step, measured with
+#: scripts/bench_sensing.py); the full 1600 costs about 40 % more, 400 beams about 20 % less
+#: but one robot then finds 70 % instead of 88 % of the enemies beyond 6 m (24 cells).
+DEFAULT_BEAMS = 800
+
+
+def check_for_map(overrides: Overrides, free_cells: int, cell_size_m: float) -> None:
+    """Settings that fit this map: a range past the minimum range, and tables within memory
+    (ValueError with one line)."""
+    values = dict(overrides)
+    low = A3_MIN_RANGE_M / cell_size_m
+    if "range" in values and values["range"] <= low:
+        raise ValueError(
+            f"lidar range {values['range']:g} cells is within the lidar's minimum range "
+            f"({A3_MIN_RANGE_M:g} m, {low:g} cells at this map's cell size): it would see nothing"
+        )
+    need = LIDAR_BYTES_PER_CELL_BEAM * free_cells * int(values.get("beams", DEFAULT_BEAMS))
+    if need > MAX_LIDAR_BYTES:
+        raise ValueError(
+            f"lidar beams {values.get('beams', DEFAULT_BEAMS)} on {free_cells:,} free cells "
+            f"would need about {gib(need)} for the wall ranges, over the "
+            f"{gib(MAX_LIDAR_BYTES)} limit: use fewer beams"
+        )
 
 
 def parse_option(text: str) -> Overrides:

@@ -24,6 +24,10 @@ MAX_STEPS = 100_000  # a match's max_steps (the map's, --max-steps, plot-paths -
 # about 50 bytes per pair of free cells was measured on maps of 620 to 4,668 free cells.
 TABLE_BYTES_PER_PAIR = 64
 MAX_TABLE_BYTES = 4 * GIB
+# The lidar's precomputed wall ranges, while being built: about 16 float64 arrays of one value
+# per (free cell, beam) (measured: 930 MB peak for 640 cells x 8,192 beams).
+LIDAR_BYTES_PER_CELL_BEAM = 128
+MAX_LIDAR_BYTES = 2 * GIB
 
 # Runs.
 MAX_ROUNDS = 1_000_000

@@ -17,7 +17,7 @@ from typing import Any
 from arena_cli.arena import Arena, build_arena, cached_arena
 from arena_cli.engine import match_spawn
 from arena_cli.errors import ArenaWarning, UsageError
-from arena_cli.lidar_options import Overrides, merged, parse_option
+from arena_cli.lidar_options import Overrides, check_for_map, merged, parse_option
 from arena_cli.mapfile import MapSpec, parse_map, read_map_bytes, resolve_map, shipped_maps, shown
 from arena_cli.registry import describe_policy, make_policy
 from arena_cli.seeds import match_seed
@@ -61,8 +61,9 @@ def read_map(name_or_path: str, lidar: str = "") -> MapSource:
     spec = parse_map(raw, shown(path, name_or_path))
     try:
         overrides = merged(spec.lidar, parse_option(lidar))
+        check_for_map(overrides, spec.free_cells, spec.cell_size_m)
     except ValueError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(f"{spec.source}: {exc}" if not lidar else str(exc)) from None
     source = MapSource(raw, spec.source, str(path.resolve()), spec.sha256, spec.name, overrides)
     # a map on which no spawn avoids a 2 vs 1 fails here, before any file is written
     match_spawn(source.arena(), match_seed(0, 0, 0))

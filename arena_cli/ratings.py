@@ -77,6 +77,7 @@ from arena_cli.sprt import PAIR_SCORES, pair_cells
 ELO_PER_NATURAL = 400.0 / math.log(10.0)  # Elo points per unit of natural log-odds
 _MAX_NEWTON = 200  # Newton steps of a bootstrap fit (a handful are needed from a warm start)
 _MAX_HALVINGS = 40  # halvings of a Newton step in its line search
+_BATCH_VALUES = 2_000_000  # values in one block of bootstrap fits (~16 MB an array)
 _MAX_STEP = 4.0  # longest Newton step of one rating, in natural log-odds (about 700 Elo)
 PRIOR_GAMES = 0.01  # virtual drawn matches per policy against a rating-0 opponent
 _GTOL = 1e-10  # gradient tolerance of the normalized objective (about 1e-6 Elo on real data)
@@ -249,7 +250,12 @@ def bootstrap_ratings(
     # Every refit starts from the point estimate and runs as one batch of Newton steps: the
     # same optima as one fit at a time, without a thousand optimizer calls.
     start = bradley_terry(n_players, score_matrix(n_players, pairs), prior) / ELO_PER_NATURAL
-    elo = _fit_batch(wins, prior, start) * ELO_PER_NATURAL
+    # in blocks: a fit holds about ten temporaries the size of its (rows, P, P) stack
+    rows = max(1, _BATCH_VALUES // max(1, n_players * n_players))
+    elo = np.concatenate(
+        [_fit_batch(wins[i : i + rows], prior, start) for i in range(0, resamples, rows)]
+    )
+    elo *= ELO_PER_NATURAL
     return elo - elo.mean(axis=1, keepdims=True)
 
 

@@ -96,6 +96,8 @@ class RunInfo:
         """From a parsed run.json (settings, map, status, arena_version, ...)."""
         s = info.get("settings", {})
         extra: dict[str, str] = {}
+        if s.get("lidar"):
+            extra["lidar settings"] = str(s["lidar"])
         m = info.get("map", {})
         if isinstance(m, Mapping):
             for key in ("source", "sha256"):

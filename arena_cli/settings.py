@@ -67,6 +67,7 @@ class RunSettings:
     batch: int = field(default=BATCH, metadata=_meta("Matches per chunk.", 1, MAX_BATCH))
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         if not isinstance(self.observability, Observability):
             try:
                 object.__setattr__(self, "observability", Observability(self.observability))
@@ -82,7 +83,7 @@ class RunSettings:
             value = getattr(self, f.name)
             option = "--" + f.name.replace("_", "-")
             if f.name == "lidar":
-                check_lidar(value)
+                check_lidar(value, self.observability)
                 continue
             if f.name in ("blue", "red", "map"):
                 if not isinstance(value, str) or not value.strip():
@@ -108,14 +109,11 @@ class RunSettings:
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["observability"] = self.observability.value
-        if not self.lidar:  # left out, so runs without it keep their fingerprints
-            del data["lidar"]
-        return data
+        return without_unset_lidar(data)
 
     def fingerprint(self) -> str:
         """sha256 of the settings: chunks and run.json carry it, so an edit is noticed."""
-        text = json.dumps(self.to_json(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return fingerprint_of(self.to_json())
 
     @classmethod
     def from_json(cls, data: Any, where: str) -> RunSettings:
@@ -139,8 +137,23 @@ class RunSettings:
         return settings
 
 
-def check_lidar(value: Any, option: str = "--lidar") -> str:
-    """`--lidar` text whose pairs are known settings within their limits, or UsageError."""
+def fingerprint_of(settings: dict[str, Any]) -> str:
+    """sha256 of a job's settings as JSON (keys sorted): what its files carry."""
+    text = json.dumps(settings, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def without_unset_lidar(settings: dict[str, Any]) -> dict[str, Any]:
+    """The settings without an empty `lidar`, so that jobs from before `--lidar` existed, and
+    jobs without it, keep their fingerprints."""
+    if not settings.get("lidar"):
+        settings.pop("lidar", None)
+    return settings
+
+
+def check_lidar(value: Any, observability: Any, option: str = "--lidar") -> None:
+    """`--lidar` text whose pairs are known settings within their limits, given only with
+    lidar observability (the only one that reads it), or UsageError."""
     from arena_cli.lidar_options import parse_option
 
     if not isinstance(value, str):
@@ -149,7 +162,24 @@ def check_lidar(value: Any, option: str = "--lidar") -> str:
         parse_option(value)
     except ValueError as exc:
         raise UsageError(str(exc).replace("--lidar", option)) from None
-    return value
+    if value and str(observability) != Observability.LIDAR.value:
+        raise UsageError(
+            f"{option} sets the simulated lidar, which only --observability lidar reads "
+            f"(this is {observability}): drop {option} or add --observability lidar"
+        )
+
+
+def canonical_lidar(value: Any) -> Any:
+    """`--lidar` text in one spelling (sorted names, numbers as Python writes them), so the
+    same settings give the same fingerprint; text that does not parse is left for the check."""
+    from arena_cli.lidar_options import parse_option, show
+
+    if not isinstance(value, str):
+        return value
+    try:
+        return show(parse_option(value))
+    except ValueError:
+        return value
 
 
 def check_int(option: str, value: Any, low: float | None, high: float | None) -> int:

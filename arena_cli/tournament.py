@@ -17,8 +17,6 @@ The tournament is a FolderJob: resumable, the same files for any workers and bac
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import os
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field, fields
@@ -50,7 +48,16 @@ from arena_cli.runner import (
     start_folder,
     working_directory,
 )
-from arena_cli.settings import BATCH, MAX_BATCH, Execution, check_int, check_lidar
+from arena_cli.settings import (
+    BATCH,
+    MAX_BATCH,
+    Execution,
+    canonical_lidar,
+    check_int,
+    check_lidar,
+    fingerprint_of,
+    without_unset_lidar,
+)
 
 MATCH_COLUMNS = (
     "map",
@@ -118,6 +125,7 @@ class TournamentSettings:
     bootstrap: int = BOOTSTRAP  # resamples for the rating intervals
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         for name, kind in (("format", Format), ("observability", Observability)):
             value = getattr(self, name)
             if not isinstance(value, kind):
@@ -150,7 +158,7 @@ class TournamentSettings:
             check_int("--max-steps", self.max_steps, 1, MAX_STEPS)
         check_int("--batch", self.batch, 1, MAX_BATCH)
         check_int("--bootstrap", self.bootstrap, 1, 100_000)
-        check_lidar(self.lidar)
+        check_lidar(self.lidar, self.observability)
         if 2 * self.pairs * len(self.pairings()) * len(self.maps) > MAX_TOTAL_MATCHES:
             raise UsageError(f"this tournament would play over {MAX_TOTAL_MATCHES:,} matches")
 
@@ -172,13 +180,10 @@ class TournamentSettings:
             specs=list(self.specs),
             maps=list(self.maps),
         )
-        if not self.lidar:  # left out, so tournaments without it keep their fingerprints
-            del data["lidar"]
-        return data
+        return without_unset_lidar(data)
 
     def fingerprint(self) -> str:
-        text = json.dumps(self.to_json(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return fingerprint_of(self.to_json())
 
     @classmethod
     def from_json(cls, data: Any, where: str) -> TournamentSettings:

@@ -415,6 +415,17 @@ def test_train_resume_continues_to_the_total_steps(tmp_path):
         ],
     )
     assert bad.exit_code == 2 and "--hidden" in bad.output
+    # what the network learned from cannot change under it on resume
+    for change, needle in (
+        (["--payoff", "terminal"], "trained with --payoff every-step, not terminal"),
+        (["--reward", "r1"], "trained with --reward r2, not r1"),
+        (["--observability", "fused"], "trained with --observability full, not fused"),
+    ):
+        out = tmp_path / "d.pt"
+        args = [*base, "--steps", "8000", "--resume", str(first), *change, "--out", str(out)]
+        bad = runner.invoke(app, args)
+        assert bad.exit_code == 2 and needle in bad.output, bad.output
+        assert not out.exists()
 
 
 @pytest.mark.parametrize(

@@ -148,6 +148,14 @@ def test_sense_bad_input_is_one_line(tmp_path, monkeypatch, args, needle):
 
 
 ICRA_TEXT = Path(read_map("icra2019").path).read_text()
+#: The commands that play matches and take --lidar (sense, which draws scans, takes it too).
+LIDAR_COMMANDS = [
+    ["run", "--blue", "astar", "--red", "stop"],
+    ["tournament", "astar", "stop"],
+    ["duel", "astar", "stop"],
+    ["plot-paths", "--blue", "astar", "--red", "stop", "--out", "p.png"],
+    ["train", "--steps", "1000"],
+]
 
 
 def _map_with(tmp_path, section: str):
@@ -183,7 +191,7 @@ def test_lidar_settings_change_a_lidar_run_and_either_route_gives_the_same_files
         outs[name] = (tmp_path / name / "matches.csv").read_bytes()
     assert outs["file"] == outs["flag"] != outs["default"]
     settings = json.loads((tmp_path / "flag" / "run.json").read_text())["settings"]
-    assert settings["lidar"] == "dropout=0.3,beams=64"
+    assert settings["lidar"] == "beams=64,dropout=0.3"  # one spelling: one fingerprint
     assert "lidar" not in json.loads((tmp_path / "default" / "run.json").read_text())["settings"]
 
 
@@ -206,17 +214,8 @@ def test_a_bad_lidar_section_in_a_map_file_is_one_line(tmp_path, section, needle
     assert len(result.output.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ["run", "--blue", "astar", "--red", "stop"],
-        ["tournament", "astar", "stop"],
-        ["duel", "astar", "stop"],
-        ["plot-paths", "--blue", "astar", "--red", "stop", "--out", "p.png"],
-        ["train", "--steps", "1000"],
-        ["sense", "--out", "s.png"],
-    ],
-)
+@pytest.mark.parametrize("command", [*LIDAR_COMMANDS, ["sense", "--out", "s.png"]])
+@pytest.mark.parametrize("observability", [[], ["--observability", "lidar"]])
 @pytest.mark.parametrize(
     "value,needle",
     [
@@ -228,10 +227,12 @@ def test_a_bad_lidar_section_in_a_map_file_is_one_line(tmp_path, section, needle
     ],
 )
 def test_a_bad_lidar_option_is_one_line_on_every_command(
-    tmp_path, monkeypatch, command, value, needle
+    tmp_path, monkeypatch, command, value, needle, observability
 ):
     monkeypatch.chdir(tmp_path)
-    result = runner.invoke(app, [*command, "--lidar", value])
+    if command[0] == "sense" and observability:
+        pytest.skip("arena sense is always the lidar")
+    result = runner.invoke(app, [*command, *observability, "--lidar", value])
     assert result.exit_code == 2 and needle in result.output, result.output
     assert not list(tmp_path.iterdir())
 
@@ -248,3 +249,46 @@ def test_a_lidar_run_replays_from_its_seeds_with_its_own_lidar_settings(tmp_path
         # replayed with the default lidar instead, the match would not end as recorded
         assert result.exit_code == 0, result.output
         assert gif.read_bytes()[:6] == b"GIF89a"
+    result = runner.invoke(app, ["report", str(out)])
+    assert result.exit_code == 0, result.output
+    page = (out / "report.html").read_text()
+    assert "lidar settings" in page and "beams=64,dropout=0.3" in page
+
+
+@pytest.mark.parametrize("command", LIDAR_COMMANDS)
+def test_lidar_settings_without_lidar_observability_are_refused(tmp_path, monkeypatch, command):
+    # they would change nothing but the run's fingerprint
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, [*command, "--observability", "fused", "--lidar", "beams=400"])
+    assert result.exit_code == 2 and "only --observability lidar reads" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    "section,needle",
+    [
+        ("lidar:\n  range: 0.5\n", "within the lidar's minimum range"),
+        ("lidar:\n  beams: 8192\n", "need about 0.6 GiB for the wall ranges, over the 0.5 GiB"),
+    ],
+)
+def test_lidar_settings_that_cannot_work_on_the_map_are_refused(
+    tmp_path, monkeypatch, section, needle
+):
+    # a limit the test can reach on icra2019 (the real one takes a map of over 2,000 cells)
+    monkeypatch.setattr("arena_cli.lidar_options.MAX_LIDAR_BYTES", 512 << 20)
+    path = _map_with(tmp_path, section)
+    result = runner.invoke(app, ["run", "--blue", "astar", "--red", "stop", "--map", str(path)])
+    assert result.exit_code == 2 and needle in result.output, result.output
+    assert str(path) in result.output
+
+
+def test_a_baseline_matchup_takes_lidar_settings_as_a_map_file_writes_them(tmp_path):
+    base = tmp_path / "base.yaml"
+    matchup = "{name: a, blue: astar, red: stop, rounds: 1, matches: 5, observability: lidar"
+    base.write_text(f"matchups:\n- {matchup}, lidar: {{beams: 64, dropout: 0.1}}}}\n")
+    result = runner.invoke(app, ["check", str(base), "--update"])
+    assert result.exit_code == 0, result.output
+    assert runner.invoke(app, ["check", str(base), "--strict"]).exit_code == 0
+    base.write_text(f"matchups:\n- {matchup}, lidar: {{beams: 4}}}}\n")
+    result = runner.invoke(app, ["check", str(base)])
+    assert result.exit_code == 2 and "lidar beams must be an integer, at least 8" in result.output

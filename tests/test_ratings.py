@@ -288,3 +288,9 @@ def test_spawn_pairs_validate():
         SpawnPairs.from_records([SpawnPair(0, 0, 1, 0.7, 0.0)])
     with pytest.raises(ValueError):
         score_matrix(2, SpawnPairs.from_records([SpawnPair(0, 0, 2, 1.0, 0.0)]))
+
+
+def test_bootstrap_fits_in_blocks_give_the_same_samples(five, monkeypatch):
+    whole = bootstrap_ratings(5, five, resamples=60, seed=2)
+    monkeypatch.setattr("arena_cli.ratings._BATCH_VALUES", 7 * 25)  # blocks of 7 resamples
+    assert np.array_equal(bootstrap_ratings(5, five, resamples=60, seed=2), whole)

@@ -62,6 +62,7 @@ def plot_paths_command(
     from arena_cli.errors import UsageError
     from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn, split_colour
     from arena_cli.prepare import read_map
+    from arena_cli.settings import check_lidar
 
     specs, colours = zip(*(split_colour(text, is_color_like) for text in blue), strict=True)
 
@@ -69,6 +70,7 @@ def plot_paths_command(
         raise UsageError("give --seed or --spawn, not both")
     if out_png.suffix.lower() != ".png":
         raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
+    check_lidar(lidar, observability)
     arena = read_map(map_name, lidar).arena()
     if spawn is not None:
         match, cells = 0, parse_spawn(arena, spawn)

@@ -761,6 +761,7 @@ def tournament_report(folder: Path) -> Any:
         ("base seed", str(s.seed)),
         ("max steps", "each map's" if s.max_steps is None else str(s.max_steps)),
         ("observability", s.observability.value),
+        *([("lidar settings", s.lidar)] if s.lidar else []),
         ("bootstrap resamples", str(s.bootstrap)),
     ]
     for key in ("status", "matches_done", "arena_version", "started_utc", "finished_utc"):

@@ -15,7 +15,7 @@ from arena_cli.dqn import DEFAULT_REWARD, N_ACTIONS, Model, Payoff, Reward
 from arena_cli.errors import UsageError
 from arena_cli.limits import MAX_ENVS, MAX_TRAIN_BYTES, MAX_TRAIN_STEPS, gib
 from arena_cli.mapfile import DEFAULT_MAP
-from arena_cli.settings import check_lidar
+from arena_cli.settings import canonical_lidar, check_lidar
 
 
 def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:  # noqa: A002
@@ -89,6 +89,7 @@ class TrainConfig:
     eval_matches: int = param(200, "Matches of the greedy evaluation on fixed seeds.", 1, 1_000_000)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         for name, kind in (
             ("model", Model),
             ("observability", Observability),
@@ -116,7 +117,7 @@ class TrainConfig:
                 raise UsageError(f"{option} must be a number, got {value!r}")
             if not low <= value <= high:
                 raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
-        check_lidar(self.lidar)
+        check_lidar(self.lidar, self.observability)
         for name in ("lr", "grad_clip"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"--{name.replace('_', '-')} must be positive")

@@ -193,6 +193,27 @@ class Trainer:
                 f"--resume {resume}: it holds {meta['model']} with layers "
                 f"{meta['hidden']}; train it with the same --model and --hidden"
             )
+        # what it learned from must not change under it (checkpoints from before an option
+        # existed were trained with its default)
+        config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+        trained = {
+            "reward": meta.get("reward"),
+            "payoff": meta.get("payoff", Payoff.EVERY_STEP.value),
+            "observability": meta.get("observability", Observability.FULL.value),
+            "lidar": config.get("lidar", ""),
+        }
+        now = {
+            "reward": str(self.cfg.resolved_reward()),
+            "payoff": str(self.cfg.payoff),
+            "observability": str(self.cfg.observability),
+            "lidar": self.cfg.lidar,
+        }
+        for name, value in trained.items():
+            if value is not None and str(value) != now[name]:
+                raise UsageError(
+                    f"--resume {resume}: it was trained with --{name} {value or '(none)'}, "
+                    f"not {now[name] or '(none)'}; resume it with the same --{name}"
+                )
         self.network.load_state_dict(loaded.state_dict())
         if "optimizer" in data:
             self.optimizer.load_state_dict(data["optimizer"])

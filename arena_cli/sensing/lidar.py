@@ -43,13 +43,13 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from arena_cli.arena import Arena
-from arena_cli.lidar_options import TUNABLES
+from arena_cli.lidar_options import A3_MIN_RANGE_M, DEFAULT_BEAMS, TUNABLES
 
 # --- RPLIDAR A3 (Slamtec RPLIDAR A3M1 datasheet rev 1.0, enhanced mode) ---------------------
 #: 16 000 samples/s at the typical 10 Hz scan rate: 1600 samples a turn, 0.225 degrees apart.
 A3_SAMPLES_PER_TURN = 1600
-#: The datasheet's minimum operating range.
-A3_MIN_RANGE_M = 0.2
+# A3_MIN_RANGE_M, the datasheet's minimum operating range, lives with the user's settings
+# (arena_cli.lidar_options), which check a range against it.
 #: Operating range 25 m on white, 10 m on black objects: beyond the arena's 32-cell (8 m)
 #: vision range, which the paper uses as the lidar's range, so the map's vision range binds.
 A3_MAX_RANGE_M = 25.0
@@ -74,11 +74,8 @@ ROBOT_HALF_WIDTH_M = 0.225
 #: beams).
 DEFAULT_DROPOUT = 0.02
 
-#: The datasheet's 1600 samples a turn, halved (every second sample): 0.45 degrees. It is at
-#: the engine's budget (about 5 ms for the 400 scans of a 100-match step, measured with
-#: scripts/bench_sensing.py); the full 1600 costs about 40 % more, 400 beams about 20 % less
-#: but one robot then finds 70 % instead of 88 % of the enemies beyond 6 m (24 cells).
-DEFAULT_BEAMS = 800
+# DEFAULT_BEAMS (800: the datasheet's 1600 samples a turn, halved) lives with the user's
+# settings too (arena_cli.lidar_options), which estimate the tables' memory from it.
 
 #: Size of the pooled noise (normals and dropouts) that keyed scans take windows of.
 POOL_SIZE = 1 << 20
