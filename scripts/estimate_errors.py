@@ -1,0 +1,89 @@
+"""How far the enemy cells a team is given are from the truth, per observability.
+
+Plays `arena run`'s matches (rounds x 100 from --seed) of BLUE against RED and counts, over every
+step and enemy the team has located (`enemy_known`): the share given on a wrong cell, and on a
+cell more than one step from the truth. The team cannot tell its two enemies apart by sight, so
+each step compares the given pair with the true pair in whichever order fits better; `order
+changes` counts the steps at which that order changed within a match (a track swap).
+
+    python scripts/estimate_errors.py --blue astar --red scripted:focus --rounds 2
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from arena_cli.codes import Team
+from arena_cli.engine import Lockstep, match_spawn
+from arena_cli.prepare import read_map
+from arena_cli.registry import make_policy
+from arena_cli.seeds import match_seed
+
+
+def measure(blue: str, red: str, map_name: str, observability: str, seed: int, rounds: int):
+    arena = read_map(map_name).arena()
+    seeds = np.array(
+        [match_seed(seed, r, m) for r in range(rounds) for m in range(100)], dtype=np.uint64
+    )
+    lock = Lockstep(
+        arena,
+        np.stack([match_spawn(arena, int(s)) for s in seeds]),
+        max_steps=arena.spec.max_steps,
+        observability=observability,
+        seeds=seeds,
+    )
+    policies = {Team.BLUE: make_policy(blue), Team.RED: make_policy(red)}
+    for team, policy in policies.items():
+        policy.reset(arena.view(), team.value, [np.random.default_rng(int(s)) for s in seeds])
+    counts = {team: np.zeros(4, dtype=np.int64) for team in Team}  # located, wrong, far, swaps
+    order = {team: np.full(len(seeds), -1) for team in Team}
+    while lock.active.any():
+        actions = []
+        for team in Team:
+            obs = lock.observe(team)
+            truth = lock.cells[:, 2:] if team is Team.BLUE else lock.cells[:, :2]
+            known = np.ones_like(truth, bool) if obs.enemy_known is None else obs.enemy_known
+            same = arena.path[obs.enemy_cells, truth]
+            crossed = arena.path[obs.enemy_cells[:, ::-1], truth][:, ::-1]
+            both = known.all(axis=1) & lock.active
+            swap = both & (crossed.sum(axis=1) < same.sum(axis=1))
+            steps = np.where(swap[:, None], crossed, same)
+            live = known & lock.active[:, None]
+            decided = both & (crossed.sum(axis=1) != same.sum(axis=1))
+            now = swap.astype(int)
+            changed = decided & (order[team] >= 0) & (order[team] != now)
+            order[team] = np.where(decided, now, order[team])
+            counts[team] += [
+                live.sum(),
+                (live & (steps > 0)).sum(),
+                (live & (steps > 1)).sum(),
+                changed.sum(),
+            ]
+            actions.append(policies[team].act(obs))
+        lock.step(np.concatenate(actions, axis=1))
+    return counts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--blue", default="astar")
+    ap.add_argument("--red", default="scripted:focus")
+    ap.add_argument("--map", default="icra2019")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--observability", nargs="+", default=["fused", "lidar", "camera"])
+    args = ap.parse_args()
+    print("observability,team,located_enemy_steps,wrong_cell,more_than_one_step_off,order_changes")
+    for kind in args.observability:
+        counts = measure(args.blue, args.red, args.map, kind, args.seed, args.rounds)
+        for team, (located, wrong, far, swaps) in counts.items():
+            print(
+                f"{kind},{team.value},{located},{wrong / max(located, 1):.3f},"
+                f"{far / max(located, 1):.3f},{swaps}"
+            )
+
+
+if __name__ == "__main__":
+    main()
