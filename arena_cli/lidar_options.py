@@ -26,16 +26,16 @@ class Tunable:
     high: float
     low_open: bool  # the lower bound itself is not allowed
     high_open: bool
-    help: str
 
 
+#: Each setting and its limits; docs/rules.md section 5 says what each means and its default.
 TUNABLES: dict[str, Tunable] = {
-    "beams": Tunable("beams", True, 8, 8192, False, False, "beams a turn"),
-    "range": Tunable("max_range", False, 0, MAX_RANGE, True, False, "no return beyond (cells)"),
+    "beams": Tunable("beams", True, 8, 8192, False, False),
+    "range": Tunable("max_range", False, 0, MAX_RANGE, True, False),  # cells
     # under a cell, so a disc never covers a neighbouring cell's centre, where a lidar sits
-    "robot_radius": Tunable("robot_radius", False, 0, 1, True, True, "a robot's disc (cells)"),
-    "noise_scale": Tunable("noise_scale", False, 0, 10, False, False, "sigma per accuracy"),
-    "dropout": Tunable("dropout", False, 0, 1, False, True, "chance a beam returns nothing"),
+    "robot_radius": Tunable("robot_radius", False, 0, 1, True, True),  # cells
+    "noise_scale": Tunable("noise_scale", False, 0, 10, False, False),
+    "dropout": Tunable("dropout", False, 0, 1, False, True),
 }
 
 EXAMPLE = "beams=400,dropout=0.05"

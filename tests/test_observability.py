@@ -214,8 +214,12 @@ def test_a_bad_lidar_section_in_a_map_file_is_one_line(tmp_path, section, needle
     assert len(result.output.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("command", [*LIDAR_COMMANDS, ["sense", "--out", "s.png"]])
-@pytest.mark.parametrize("observability", [[], ["--observability", "lidar"]])
+@pytest.mark.parametrize(
+    "command",
+    # with and without lidar observability: a bad value is reported first either way
+    [*LIDAR_COMMANDS, *[[*c, "--observability", "lidar"] for c in LIDAR_COMMANDS]]
+    + [["sense", "--out", "s.png"]],
+)
 @pytest.mark.parametrize(
     "value,needle",
     [
@@ -227,12 +231,10 @@ def test_a_bad_lidar_section_in_a_map_file_is_one_line(tmp_path, section, needle
     ],
 )
 def test_a_bad_lidar_option_is_one_line_on_every_command(
-    tmp_path, monkeypatch, command, value, needle, observability
+    tmp_path, monkeypatch, command, value, needle
 ):
     monkeypatch.chdir(tmp_path)
-    if command[0] == "sense" and observability:
-        pytest.skip("arena sense is always the lidar")
-    result = runner.invoke(app, [*command, *observability, "--lidar", value])
+    result = runner.invoke(app, [*command, "--lidar", value])
     assert result.exit_code == 2 and needle in result.output, result.output
     assert not list(tmp_path.iterdir())
 
