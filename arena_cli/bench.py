@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from arena_cli.arena import build_arena
+from arena_cli.codes import Outcome
 from arena_cli.engine import play_batch
 from arena_cli.mapfile import load_map
 from arena_cli.policy import Observation
@@ -408,6 +409,39 @@ def vector_env_speedup(n: int, steps: int, repeats: int) -> tuple[Measure, Measu
     )
 
 
+def gif_time(repeats: int, map_name: str = "icra2019") -> Measure:
+    """Seconds `arena replay` spends writing the GIF of a 200-step match (201 frames)."""
+    import tempfile
+    from pathlib import Path
+
+    from arena_cli.replay import ReplayMatch, write_gif
+
+    arena = build_arena(load_map(map_name))
+    seeds = list(range(16))
+    result = play_batch(arena, make_policy("random"), make_policy("random"), seeds, trace=True)
+    row = int(np.argmax(result.steps))  # random against random: the longest is a timeout
+    outcome = Outcome(int(result.outcome[row])).label
+    match = ReplayMatch(result.positions(arena, row), outcome, "random", "random")
+
+    def once() -> float:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            write_gif(arena, match, Path(tmp) / "m.gif")
+            return time.perf_counter() - t
+
+    samples = _samples(once, repeats)
+    value = statistics.median(samples)
+    return Measure(
+        f"replay GIF of a {match.steps}-step match",
+        value,
+        "s",
+        repeats,
+        target="<= 5",
+        met=value <= 5,
+        samples=samples,
+    )
+
+
 def run_all(quick: bool, progress=None) -> list[Measure]:
     """Every measurement of `arena bench`, in one run."""
     from arena_cli.policies.dqn import shipped_checkpoints
@@ -457,6 +491,7 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
         add(vector[0])
         add(vector[1])
     add(dask_overhead(1 if quick else 3))
+    add(gif_time(1 if quick else 5))
     env_rate, update_rate = training_throughput(60_000 if quick else 200_000, 1 if quick else 3)
     add(env_rate)
     add(update_rate)

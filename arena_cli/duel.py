@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from arena_cli import __version__, atomic
+from arena_cli import atomic
 from arena_cli.backends import check_backend
 from arena_cli.chunks import Chunk
 from arena_cli.codes import Observability
@@ -31,9 +30,10 @@ from arena_cli.rundir import RunDir
 from arena_cli.runner import (
     check_new_folder,
     check_resumable,
-    now_utc,
+    new_info,
     recorded_maps,
     recorded_policies,
+    reopened,
     start_folder,
     working_directory,
 )
@@ -221,18 +221,13 @@ class Duel(Tournament):
             out = default_out(f"duel-{slug(settings.a)}-vs-{slug(settings.b)}")
         out = Path(out)
         check_new_folder(out, cls.command)
-        info = {
-            "arena_version": __version__,
-            "command": argv,
-            "cwd": os.getcwd(),
-            "settings": settings.to_json(),
-            "settings_sha256": settings.fingerprint(),
-            "maps": [s.describe() for s in sources],
-            "policies": {"a": policies[settings.a], "b": policies[settings.b]},
-            "execution": execution.to_json(),
-            "started_utc": now_utc(),
-            "status": "running",
-        }
+        info = new_info(
+            argv,
+            settings,
+            execution,
+            maps=[s.describe() for s in sources],
+            policies={"a": policies[settings.a], "b": policies[settings.b]},
+        )
         start_folder(out, info, cls.info_name)
         return cls(settings, execution, out, sources, info)
 
@@ -248,10 +243,7 @@ class Duel(Tournament):
             recorded_policies(
                 info, where, {"a": settings.a, "b": settings.b}, sources, execution.policy_timeout
             )
-        info["status"] = "running"
-        info["execution"] = execution.to_json()
-        info.pop("failure", None)
-        return cls(settings, execution, Path(out), sources, info)
+        return cls(settings, execution, Path(out), sources, reopened(info, execution))
 
     def plan(self) -> Iterator[Chunk]:
         """Pair range by pair range, each on every map, A blue then B blue."""

@@ -5,9 +5,10 @@ An observer keeps one team's knowledge for every match of a batch and turns the 
 into what the team's policy is told. Knowledge is per match (per row), so a match plays the
 same alone or in any batch; the lidar's noise comes from each match's own seed and step.
 
-Under every observability but `full`, an enemy the team has never seen (or, under `lidar`, has
-lost track of) is unknown: `known` is False and its cell is the arena's centre cell, a
-placeholder that carries no information (never the enemy's spawn).
+Under every observability but `full`, an enemy the team has never located is unknown: `known`
+is False and its cell is the arena's centre cell, a placeholder that carries no information
+(never the enemy's spawn). Once located it stays known, at its last seen (or, under `lidar`,
+last estimated) cell.
 """
 
 from __future__ import annotations

@@ -65,8 +65,9 @@ def read_map(name_or_path: str, lidar: str = "") -> MapSource:
     except ValueError as exc:
         raise UsageError(f"{spec.source}: {exc}" if not lidar else str(exc)) from None
     source = MapSource(raw, spec.source, str(path.resolve()), spec.sha256, spec.name, overrides)
-    # a map on which no spawn avoids a 2 vs 1 fails here, before any file is written
-    match_spawn(source.arena(), match_seed(0, 0, 0))
+    # the spec just parsed builds the arena (MapSource.arena() then finds it cached); a map on
+    # which no spawn avoids a 2 vs 1 fails here, before any file is written
+    match_spawn(build_arena(replace(spec, lidar=overrides)), match_seed(0, 0, 0))
     return source
 
 

@@ -36,10 +36,6 @@ class RunDir:
         self.path = Path(path)
 
     @property
-    def run_json(self) -> Path:
-        return self.path / "run.json"
-
-    @property
     def chunks_dir(self) -> Path:
         return self.path / CHUNKS_DIR
 

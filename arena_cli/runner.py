@@ -208,11 +208,38 @@ def check_new_folder(out: Path, command: str) -> None:
     RunDir(out).check_new(f"continue it with {command} --resume {out}")
 
 
+def new_info(argv: list[str], settings: Any, execution: Any, **records: Any) -> dict[str, Any]:
+    """A new job's info file: what every job records, with its own `records` (its maps and
+    policies) in the middle."""
+    from arena_cli import __version__
+
+    return {
+        "arena_version": __version__,
+        "command": argv,
+        "cwd": os.getcwd(),
+        "settings": settings.to_json(),
+        "settings_sha256": settings.fingerprint(),
+        **records,
+        "execution": execution.to_json(),
+        "started_utc": now_utc(),
+        "status": "running",
+    }
+
+
 def start_folder(out: Path, info: dict[str, Any], info_name: str) -> None:
     """Create a new job's folder and write its info file."""
     folder = RunDir(out)
     folder.create()
     folder.write_info(info, info_name)
+
+
+def reopened(info: dict[str, Any], execution: Any) -> dict[str, Any]:
+    """A checked info file made ready to play on: running again, on this execution, without
+    the last attempt's failure (this attempt writes its own)."""
+    info["status"] = "running"
+    info["execution"] = execution.to_json()
+    info.pop("failure", None)
+    return info
 
 
 def check_resumable(info: dict[str, Any], where: str, fingerprint: str, out: Path) -> None:

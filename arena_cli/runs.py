@@ -7,13 +7,12 @@ runner (`arena_cli.runner`) plays it.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Iterator
 from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 
-from arena_cli import __version__, chunks
+from arena_cli import chunks
 from arena_cli.backends import check_backend
 from arena_cli.chunks import Chunk, Job, Matchup
 from arena_cli.errors import PolicyFailure, RunDirError, UsageError
@@ -25,10 +24,11 @@ from arena_cli.runner import (
     Outcome,
     check_new_folder,
     check_resumable,
-    now_utc,
+    new_info,
     pinned,
     recorded_maps,
     recorded_policies,
+    reopened,
     start_folder,
     working_directory,
 )
@@ -95,19 +95,14 @@ class Run(FolderJob):
             else default_out(f"{slug(settings.blue)}-vs-{slug(settings.red)}")
         )
         check_new_folder(out, cls.command)
-        info = {
-            "arena_version": __version__,
-            "command": argv,
-            "cwd": os.getcwd(),
-            "settings": settings.to_json(),
-            "settings_sha256": settings.fingerprint(),
-            "base_seed": settings.seed,
-            "map": source.describe(),
-            "policies": {"blue": policies[settings.blue], "red": policies[settings.red]},
-            "execution": execution.to_json(),
-            "started_utc": now_utc(),
-            "status": "running",
-        }
+        info = new_info(
+            argv,
+            settings,
+            execution,
+            base_seed=settings.seed,
+            map=source.describe(),
+            policies={"blue": policies[settings.blue], "red": policies[settings.red]},
+        )
         start_folder(out, info, cls.info_name)
         return cls(settings, execution, out, source, info)
 
@@ -132,10 +127,7 @@ class Run(FolderJob):
                 [source],
                 execution.policy_timeout,
             )
-        info["status"] = "running"
-        info["execution"] = execution.to_json()
-        info.pop("failure", None)  # the last attempt's; this one writes its own
-        return cls(settings, execution, Path(out), source, info)
+        return cls(settings, execution, Path(out), source, reopened(info, execution))
 
     def plan(self) -> Iterator[Chunk]:
         s = self.settings

@@ -7,7 +7,8 @@ map file is public; the whole map when it has none), then every step those cells
 neighbours (an enemy moves at most one cell a step), less the cells one of our robots sees now
 (had it been there, we would have seen it). The search target is the possible cell nearest to
 our team; a policy plans towards it as if the enemy stood there. A belief that runs empty (the
-enemy slipped through a blind spot) starts again from every cell we do not see.
+enemy slipped through a blind spot) starts again from every cell we do not see. Once located,
+an enemy stays known under every observability, so its belief is not kept up after that.
 """
 
 from __future__ import annotations
@@ -38,16 +39,22 @@ class EnemySearch:
 
     def targets(self, obs: Observation, rows: np.ndarray) -> np.ndarray:
         """(M, 2) enemy cells to plan against for matches `rows`: the known cells, and for an
-        unknown enemy its search target. Call once a step (it advances the beliefs)."""
+        unknown enemy its search target. Call once a step (it advances the beliefs).
+
+        Only the matches with an enemy still unknown are searched: every observability keeps
+        a located enemy known (at its last seen or estimated cell), so a match whose enemies
+        are both located never needs its beliefs again."""
         enemies = obs.enemy_cells[rows]
         known = obs.enemy_known[rows]
-        if known.all():
+        searching = ~known.all(axis=1)
+        if not searching.any():
             self.fresh[rows] = False
             return enemies
+        sub, known = rows[searching], known[searching]
         arena = self.arena
-        own = obs.own_cells[rows]
-        possible = self.possible[rows]
-        moved = ~self.fresh[rows]
+        own = obs.own_cells[sub]
+        possible = self.possible[sub]
+        moved = ~self.fresh[sub]
         if moved.any():  # one step since the last look: anywhere one move away
             possible[moved] = possible[moved][..., arena.move].any(axis=-1)
         seen = arena.vision[own].any(axis=1)  # (M, N): cells our robots see now
@@ -56,23 +63,20 @@ class EnemySearch:
         if empty.any():
             m, k = np.nonzero(empty)
             possible[m, k] = ~seen[m]
-        # a located enemy needs no search; if it is lost again, the search grows from there
-        located = np.zeros_like(possible)
-        m, k = np.nonzero(known)
-        located[m, k, enemies[m, k]] = True
-        possible = np.where(known[..., None], located, possible)
-        self.possible[rows] = possible
+        self.possible[sub] = possible
         self.fresh[rows] = False
         # nearest possible cell to either of our robots, by path
         reach = arena.path[own].min(axis=1).astype(np.float64)  # (M, N)
         cost = np.where(possible, reach[:, None, :], np.inf)  # (M, 2, N)
         first = cost.argmin(axis=-1)
         # two unknown enemies: the second is looked for away from the first (not on one cell)
-        both = ~known.all(axis=1) & ~known.any(axis=1)
+        both = ~known.any(axis=1)
         if both.any():
             m = np.flatnonzero(both)
             near = arena.attack[first[m, 0]]  # (|m|, N)
             alt = np.where(possible[m, 1] & ~near, reach[m], np.inf)
             ok = np.isfinite(alt).any(axis=1)
             first[m[ok], 1] = alt[ok].argmin(axis=1)
-        return np.where(known, enemies, first)
+        out = enemies.copy()
+        out[searching] = np.where(known, enemies[searching], first)
+        return out

@@ -17,7 +17,6 @@ The tournament is a FolderJob: resumable, the same files for any workers and bac
 from __future__ import annotations
 
 import csv
-import os
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field, fields
 from enum import StrEnum
@@ -27,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli import __version__, atomic, sprt
+from arena_cli import atomic, sprt
 from arena_cli.backends import check_backend
 from arena_cli.chunks import Chunk, Job, Matchup
 from arena_cli.codes import Observability
@@ -41,10 +40,11 @@ from arena_cli.runner import (
     FolderJob,
     check_new_folder,
     check_resumable,
-    now_utc,
+    new_info,
     pinned,
     recorded_maps,
     recorded_policies,
+    reopened,
     start_folder,
     working_directory,
 )
@@ -308,18 +308,13 @@ class Tournament(FolderJob):
         policies = describe_specs(list(settings.specs), sources, execution.policy_timeout)
         out = Path(out) if out is not None else default_out(settings)
         check_new_folder(out, cls.command)
-        info = {
-            "arena_version": __version__,
-            "command": argv,
-            "cwd": os.getcwd(),
-            "settings": settings.to_json(),
-            "settings_sha256": settings.fingerprint(),
-            "maps": [s.describe() for s in sources],
-            "policies": {spec: policies[spec] for spec in settings.specs},
-            "execution": execution.to_json(),
-            "started_utc": now_utc(),
-            "status": "running",
-        }
+        info = new_info(
+            argv,
+            settings,
+            execution,
+            maps=[s.describe() for s in sources],
+            policies={spec: policies[spec] for spec in settings.specs},
+        )
         start_folder(out, info, cls.info_name)
         return cls(settings, execution, out, sources, info)
 
@@ -335,10 +330,7 @@ class Tournament(FolderJob):
             recorded_policies(
                 info, where, {s: s for s in settings.specs}, sources, execution.policy_timeout
             )
-        info["status"] = "running"
-        info["execution"] = execution.to_json()
-        info.pop("failure", None)
-        return cls(settings, execution, Path(out), sources, info)
+        return cls(settings, execution, Path(out), sources, reopened(info, execution))
 
     def plan(self) -> Iterator[Chunk]:
         """Map by map, pairing by pairing, pair range by pair range: A blue, then B blue."""

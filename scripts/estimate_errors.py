@@ -1,6 +1,7 @@
 """How far the enemy cells a team is given are from the truth, per observability.
 
-Plays `arena run`'s matches (rounds x 100 from --seed) of BLUE against RED and counts, over every
+Plays `arena run`'s matches (rounds x 100 from --seed, on the engine itself, with the same
+seeds) of BLUE against RED and counts, over every
 step and enemy the team has located (`enemy_known`): the share given on a wrong cell, and on a
 cell more than one step from the truth. The team cannot tell its two enemies apart by sight, so
 each step compares the given pair with the true pair in whichever order fits better; `order
@@ -16,53 +17,61 @@ import argparse
 import numpy as np
 
 from arena_cli.codes import Team
-from arena_cli.engine import Lockstep, match_spawn
+from arena_cli.engine import play_batch
 from arena_cli.prepare import read_map
 from arena_cli.registry import make_policy
 from arena_cli.seeds import match_seed
 
 
+class Told:
+    """A policy that also keeps what it was told each step (the engine plays it as it is)."""
+
+    def __init__(self, policy) -> None:  # noqa: ANN001 - any policy
+        self.policy, self.told = policy, []
+
+    def reset(self, arena, team, rngs) -> None:  # noqa: ANN001
+        self.policy.reset(arena, team, rngs)
+
+    def act(self, obs):  # noqa: ANN001, ANN201
+        known = np.ones_like(obs.enemy_cells, bool) if obs.enemy_known is None else obs.enemy_known
+        self.told.append((obs.enemy_cells.copy(), known.copy(), obs.active.copy()))
+        return self.policy.act(obs)
+
+
 def measure(blue: str, red: str, map_name: str, observability: str, seed: int, rounds: int):
     arena = read_map(map_name).arena()
-    seeds = np.array(
-        [match_seed(seed, r, m) for r in range(rounds) for m in range(100)], dtype=np.uint64
-    )
-    lock = Lockstep(
+    seeds = [match_seed(seed, r, m) for r in range(rounds) for m in range(100)]
+    policies = {Team.BLUE: Told(make_policy(blue)), Team.RED: Told(make_policy(red))}
+    result = play_batch(
         arena,
-        np.stack([match_spawn(arena, int(s)) for s in seeds]),
-        max_steps=arena.spec.max_steps,
+        policies[Team.BLUE],
+        policies[Team.RED],
+        seeds,
         observability=observability,
-        seeds=seeds,
+        trace=True,
     )
-    policies = {Team.BLUE: make_policy(blue), Team.RED: make_policy(red)}
-    for team, policy in policies.items():
-        policy.reset(arena.view(), team.value, [np.random.default_rng(int(s)) for s in seeds])
     counts = {team: np.zeros(4, dtype=np.int64) for team in Team}  # located, wrong, far, swaps
-    order = {team: np.full(len(seeds), -1) for team in Team}
-    while lock.active.any():
-        actions = []
-        for team in Team:
-            obs = lock.observe(team)
-            truth = lock.cells[:, 2:] if team is Team.BLUE else lock.cells[:, :2]
-            known = np.ones_like(truth, bool) if obs.enemy_known is None else obs.enemy_known
-            same = arena.path[obs.enemy_cells, truth]
-            crossed = arena.path[obs.enemy_cells[:, ::-1], truth][:, ::-1]
-            both = known.all(axis=1) & lock.active
+    for team, policy in policies.items():
+        order = np.full(len(seeds), -1)
+        for t, (given, known, active) in enumerate(policy.told):
+            cells = result.trace[t]  # the true cells the team was told about at step t
+            truth = cells[:, 2:] if team is Team.BLUE else cells[:, :2]
+            same = arena.path[given, truth]
+            crossed = arena.path[given[:, ::-1], truth][:, ::-1]
+            both = known.all(axis=1) & active
             swap = both & (crossed.sum(axis=1) < same.sum(axis=1))
             steps = np.where(swap[:, None], crossed, same)
-            live = known & lock.active[:, None]
+            live = known & active[:, None]
             decided = both & (crossed.sum(axis=1) != same.sum(axis=1))
             now = swap.astype(int)
-            changed = decided & (order[team] >= 0) & (order[team] != now)
-            order[team] = np.where(decided, now, order[team])
+            changed = decided & (order >= 0) & (order != now)
+            order = np.where(decided, now, order)
             counts[team] += [
                 live.sum(),
                 (live & (steps > 0)).sum(),
                 (live & (steps > 1)).sum(),
                 changed.sum(),
             ]
-            actions.append(policies[team].act(obs))
-        lock.step(np.concatenate(actions, axis=1))
     return counts
 
 

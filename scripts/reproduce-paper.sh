@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Remake results/paper/: the paper's head-to-head table, the static-enemy rates, perception's
 # cost, the path figure with its exposure figures, and the training curves. Every figure in
-# README.md's "The paper's experiment, reproduced" comes from this script (about 3 minutes on
+# README.md's "The paper's experiment, reproduced" comes from this script (about 6 minutes on
 # 2 cores). Each run is an ordinary `arena run`, kept in results/paper/runs/NAME.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,6 +19,7 @@ for seed in 0 1 2; do
   play "astar-vs-model1-seed$seed" astar dqn:model1.pt --seed "$seed"
   play "astar-vs-model1-terminal-seed$seed" astar dqn:model1-terminal.pt --seed "$seed"
   play "plain-astar-vs-model1-seed$seed" astar:safe=0 dqn:model1.pt --seed "$seed"
+  play "astar-look0-vs-model1-seed$seed" astar:look=0 dqn:model1.pt --seed "$seed"  # no tactics
 done
 # The tactics' targets, 3 seeds x 5 x 100 on icra2019 and on the maze (a map no policy was
 # tuned on): against Model 1, scripted:focus, plain A* and static enemies.

@@ -26,3 +26,11 @@ def test_observability_cost_is_a_ratio_of_real_rounds():
     m = observability_cost("lidar", repeats=2, matches=10)
     assert m.unit == "x" and len(m.samples) == 2 and all(r > 0 for r in m.samples)
     assert m.target == "<= 3" and m.met == (m.value <= 3)
+
+
+def test_gif_time_writes_the_gif_of_a_200_step_match():
+    from arena_cli.bench import gif_time
+
+    m = gif_time(repeats=1)
+    assert m.name == "replay GIF of a 200-step match" and m.unit == "s" and m.value > 0
+    assert m.met == (m.value <= 5)

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from arena_cli.arena import CAMERA_FOV_DEG
 from arena_cli.cli import app
 from arena_cli.engine import Lockstep, play_batch
+from arena_cli.policy import Observation
 from arena_cli.prepare import read_map
 from arena_cli.registry import make_policy
 from arena_cli.search import EnemySearch
@@ -109,6 +110,35 @@ def test_rules5_the_search_starts_in_the_enemy_spawn_zone_and_grows_a_cell_a_ste
     search.targets(batch.observe("blue"), np.array([0]))
     grown = before[ICRA.move].any(axis=1) & ~seen
     assert (search.possible[0, 0] == grown).all()
+
+
+def test_the_search_gives_each_match_the_targets_it_gets_alone():
+    # the search runs only for matches with an enemy still unknown: a batch mixing those with
+    # matches whose enemies are located must give every match what it gets alone
+    rng = np.random.default_rng(5)
+    spawns = np.stack([rng.choice(ICRA.n_cells, size=4, replace=False) for _ in range(12)])
+    batch = Lockstep(ICRA, spawns, max_steps=30, observability="camera")
+    together = EnemySearch(ICRA, "blue", len(spawns))
+    alone = [EnemySearch(ICRA, "blue", 1) for _ in spawns]
+    mixed = False
+    for _ in range(8):
+        obs = batch.observe("blue")
+        mixed |= bool(obs.enemy_known.all(axis=1).any() and not obs.enemy_known.all())
+        got = together.targets(obs, np.arange(len(spawns)))
+        for row, search in enumerate(alone):
+            one = Observation(
+                obs.step,
+                "blue",
+                obs.own_cells[row : row + 1],
+                obs.enemy_cells[row : row + 1],
+                obs.active[row : row + 1],
+                ICRA,
+                None,
+                obs.enemy_known[row : row + 1],
+            )
+            assert (search.targets(one, np.array([0]))[0] == got[row]).all()
+        batch.step(rng.integers(0, 5, size=(len(spawns), 4)))
+    assert mixed  # the case the restriction is about was met
 
 
 @pytest.mark.parametrize("policy", ["astar", "scripted:focus"])

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from arena_cli.ratings import (
@@ -169,6 +169,9 @@ def test_swapping_every_result_negates_ratings(wins):
 
 @settings(max_examples=30, deadline=None)
 @given(stack=st.lists(score_matrices, min_size=1, max_size=6), start=st.integers(0, 2))
+# found by hypothesis: a perfect score started the wrong way round took a full Newton step to
+# where the sigmoids saturate, and the next Hessian was singular (LinAlgError)
+@example(stack=[np.array([[0.0, 5.0], [0.0, 0.0]]), np.array([[0.0, 0.5], [5.5, 0.0]])], start=2)
 def test_the_batched_bootstrap_fit_finds_each_matrix_own_optimum(stack, start):
     """The bootstrap fits all resamples in one batch of Newton steps; each row must be the
     rating that fitting its score matrix alone gives (perfect and zero scores included)."""

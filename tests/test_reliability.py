@@ -575,26 +575,14 @@ def test_markup_in_a_spec_or_a_path_is_printed_as_written(tmp_path, args, needle
 
 # 12-13. resume does not trust what it reads back
 
+#: Red, size and seed of the runs the resume tests cut and compare: 3 rounds of 2 chunks.
+THREE_ROUNDS = ("--red", "random", "--rounds", "3", "--matches", "150", "--seed", "5")
+
 
 def _interrupted(tmp_path: Path, name: str = "cut") -> Path:
     """A run of 3 rounds x 2 chunks, stopped (a real Ctrl-C) after its first three chunks."""
     out = tmp_path / name
-    result = invoke(
-        "run",
-        "--blue",
-        "interrupt:4",
-        "--red",
-        "random",
-        "--rounds",
-        "3",
-        "--matches",
-        "150",
-        "--seed",
-        "5",
-        "--out",
-        str(out),
-        "--quiet",
-    )
+    result = invoke("run", "--blue", "interrupt:4", *THREE_ROUNDS, "--out", str(out), "--quiet")
     assert result.exit_code == 130, result.output
     return out
 
@@ -602,23 +590,7 @@ def _interrupted(tmp_path: Path, name: str = "cut") -> Path:
 def _full(tmp_path: Path) -> Path:
     out = tmp_path / "full"
     assert (
-        invoke(
-            "run",
-            "--blue",
-            "stop",
-            "--red",
-            "random",
-            "--rounds",
-            "3",
-            "--matches",
-            "150",
-            "--seed",
-            "5",
-            "--out",
-            str(out),
-            "--quiet",
-        ).exit_code
-        == 0
+        invoke("run", "--blue", "stop", *THREE_ROUNDS, "--out", str(out), "--quiet").exit_code == 0
     )
     return out
 

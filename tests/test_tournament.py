@@ -27,20 +27,26 @@ def rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+#: A small round robin: three scripted policies, 30 pairs, seed 4, 200 bootstrap resamples.
+SMALL = (
+    "tournament",
+    "scripted:focus",
+    "scripted:chase",
+    "random",
+    "--pairs",
+    "30",
+    "--seed",
+    "4",
+    "--bootstrap",
+    "200",
+)
+
+
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     out = tmp_path_factory.mktemp("t") / "rr"
     result = invoke(
-        "tournament",
-        "scripted:focus",
-        "scripted:chase",
-        "random",
-        "--pairs",
-        "30",
-        "--seed",
-        "4",
-        "--bootstrap",
-        "200",
+        *SMALL,
         "--out",
         str(out),
     )
@@ -132,16 +138,7 @@ def test_rules10_the_same_command_gives_the_same_files_and_intervals_on_two_work
     out, _ = small
     again = tmp_path / "w2"
     result = invoke(
-        "tournament",
-        "scripted:focus",
-        "scripted:chase",
-        "random",
-        "--pairs",
-        "30",
-        "--seed",
-        "4",
-        "--bootstrap",
-        "200",
+        *SMALL,
         "--out",
         str(again),
         "--workers",
@@ -158,12 +155,7 @@ def test_rules10_another_seed_gives_other_intervals(small, tmp_path):
     other = tmp_path / "s5"
     assert (
         invoke(
-            "tournament",
-            "scripted:focus",
-            "scripted:chase",
-            "random",
-            "--pairs",
-            "30",
+            *SMALL[:-4],
             "--seed",
             "5",
             "--bootstrap",
@@ -281,16 +273,7 @@ def test_rules10_the_dask_backend_gives_the_same_files_as_the_local_one(small, t
     out, _ = small
     dask = tmp_path / "dask"
     result = invoke(
-        "tournament",
-        "scripted:focus",
-        "scripted:chase",
-        "random",
-        "--pairs",
-        "30",
-        "--seed",
-        "4",
-        "--bootstrap",
-        "200",
+        *SMALL,
         "--out",
         str(dask),
         "--backend",

@@ -184,10 +184,6 @@ FAST: dict[str, Any] = {}
 PRESETS = {Preset.PAPER: PAPER, Preset.FAST: FAST}
 
 
-def config_fields() -> list:
-    return list(fields(TrainConfig))
-
-
 def with_preset(preset: Preset | str, overrides: dict[str, Any]) -> TrainConfig:
     """Defaults, then the preset, then the options given on the command line."""
     return replace(TrainConfig(), **{**PRESETS[Preset(preset)], **overrides})
