@@ -116,37 +116,45 @@ class Arena:
     @_shared
     def path(self) -> np.ndarray:
         """(N, N) shortest 4-connected path lengths in steps (walls count)."""
-        from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import shortest_path
 
-        n = self.n_cells
-        src = np.repeat(np.arange(n), 4)
-        dst = self.move[:, 1:].reshape(-1)
-        keep = src != dst
-        graph = csr_matrix((np.ones(keep.sum()), (src[keep], dst[keep])), shape=(n, n))
+        graph = _grid_graph(self.move)
         return read_only(shortest_path(graph, unweighted=True, directed=False).astype(np.int32))
 
     @_shared
     def attack_in_one(self) -> np.ndarray:
         """(N, N): some move of each robot (one step, or staying) leads to an attack."""
-        out = np.zeros((self.n_cells, self.n_cells), dtype=bool)
-        for a in range(self.move.shape[1]):
-            rows = self.attack[self.move[:, a]]  # (N, N): attack from a's target, for each cell
-            for b in range(self.move.shape[1]):
-                out |= rows[:, self.move[:, b]]
+        # In two passes of whole-row gathers (attack is symmetric): reach[e, x] = some move of
+        # e attacks x, then out[c, e] = reach.T[move[c, a], e] for some a. Gathering columns,
+        # 25 times, took 54 s on a 90 x 90 map; this takes 2 s.
+        n, moves = self.n_cells, self.move.shape[1]
+        reach = np.zeros((n, n), dtype=bool)
+        for b in range(moves):
+            reach |= self.attack[self.move[:, b]]
+        reach = np.ascontiguousarray(reach.T)
+        out = np.zeros((n, n), dtype=bool)
+        for a in range(moves):
+            out |= reach[self.move[:, a]]
         return read_only(out)
 
     @_shared
     def goal_path(self) -> np.ndarray:
         """(N, N): [s, c] = steps from c to the nearest cell other than s that attacks s."""
+        from scipy.sparse.csgraph import dijkstra
+
         goals = self.attack.copy()
         np.fill_diagonal(goals, False)
-        path = self.path
+        path = self.path  # symmetric: row g, read in order, is the steps from g to every cell
+        graph = _grid_graph(self.move)
         big = np.iinfo(np.int32).max
         out = np.empty((self.n_cells, self.n_cells), dtype=np.int32)
         for s in range(self.n_cells):
             g = np.flatnonzero(goals[s])
-            out[s] = path[:, g].min(axis=1) if len(g) else big
+            if len(g) > _GOAL_ROWS:  # a wide goal set: one search from all of it is cheaper
+                steps = dijkstra(graph, directed=False, indices=g, min_only=True)
+                out[s] = np.where(np.isfinite(steps), steps, big)
+            else:
+                out[s] = path[g].min(axis=0) if len(g) else big
         return read_only(out)
 
     @_shared
@@ -182,6 +190,22 @@ class Arena:
         """The free cell nearest the map's centre (ties: the first in row-major order)."""
         centre = np.array([self.width / 2, self.height / 2])
         return int(np.argmin(((self.cells + 0.5 - centre) ** 2).sum(axis=1)))
+
+
+# Goal sets up to this size take the nearest of their rows of `path` (|g| x N reads, fast in
+# numpy); larger ones one multi-source search (N + E, whatever |g|). Both meet near 300 cells.
+_GOAL_ROWS = 256
+
+
+def _grid_graph(move: np.ndarray) -> Any:
+    """The free cells' 4-connected moves as a sparse graph (scipy.sparse.csr_matrix)."""
+    from scipy.sparse import csr_matrix
+
+    n = len(move)
+    src = np.repeat(np.arange(n), 4)
+    dst = move[:, 1:].reshape(-1)
+    keep = src != dst
+    return csr_matrix((np.ones(keep.sum()), (src[keep], dst[keep])), shape=(n, n))
 
 
 _CACHE: dict[tuple[str, Overrides], Arena] = {}

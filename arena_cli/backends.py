@@ -11,12 +11,15 @@ early, however busy they are.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import ctypes
 import logging
 import multiprocessing
 import os
 import signal
+import socket
+import struct
 import sys
 import threading
 import time
@@ -37,6 +40,13 @@ OnStep = Callable[[Chunk, int], None]  # (chunk, matches of it finished so far)
 
 #: How long `--scheduler` may take to answer before arena gives up on it.
 SCHEDULER_TIMEOUT_S = 5.0
+#: How long arena waits for a scheduler's first worker; the environment variable overrides it.
+WORKER_WAIT_S = 10.0
+WORKER_WAIT_ENV = "ARENA_DASK_WORKER_WAIT_S"
+# A Dask message over TCP starts with its length in 8 bytes, and a scheduler's first message
+# (its handshake) is a few hundred bytes: a larger length is another protocol's bytes (an
+# HTTP or SSH banner reads as exabytes), refused before Dask would try to allocate it.
+MAX_HANDSHAKE_BYTES = 64 * 1024
 
 
 class Backend(Protocol):
@@ -79,7 +89,9 @@ class LocalProcesses:
         )
         finished = False
         try:
-            yield from in_order(lambda c: pool.submit(play_chunk, job, c), chunks, 2 * self.workers)
+            yield from in_order(
+                lambda c: pool.submit(play_chunk, job, c), chunks, 2 * self.workers, job
+            )
             finished = True
         finally:
             if finished:
@@ -104,7 +116,7 @@ class DaskCluster:
             executor = client.get_executor(pure=False)
             live = len(client.scheduler_info().get("workers", {})) or self.workers
             yield from in_order(
-                lambda c: executor.submit(play_chunk_on_dask, job, c), chunks, 2 * live
+                lambda c: executor.submit(play_chunk_on_dask, job, c), chunks, 2 * live, job
             )
         finally:
             client.close()
@@ -119,6 +131,8 @@ class DaskCluster:
                 "--backend dask needs the dask extra: pip install 'arena-cli[dask]'"
             ) from None
         if self.scheduler is not None:
+            # Dask's own handshake has no deadline and trusts the length a server sends
+            probe_scheduler(self.scheduler)
             try:
                 return Client(self.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s"), None
             except (OSError, TimeoutError, ValueError) as exc:
@@ -148,10 +162,23 @@ class DaskCluster:
         return Client(cluster), cluster
 
 
+def chunk_where(job: Job | None, chunk: Chunk) -> str:
+    """A chunk as a failure names it: a tournament's pairing and pairs, or a run's round."""
+    m = None if job is None else job.matchups[chunk.matchup]
+    span = f"{chunk.start}-{chunk.stop - 1}"
+    if m is not None and m.label:
+        return f"{m.label}, {'pairs' if m.paired else 'matches'} {span}"
+    return f"round {chunk.round}, matches {span}"
+
+
 def in_order(
-    submit: Callable[[Chunk], Future], chunks: Iterable[Chunk], window: int
+    submit: Callable[[Chunk], Future],
+    chunks: Iterable[Chunk],
+    window: int,
+    job: Job | None = None,
 ) -> Iterator[ChunkOutcome]:
-    """Keep up to `window` chunks in flight; yield their outcomes in plan order."""
+    """Keep up to `window` chunks in flight; yield their outcomes in plan order (a failure
+    names its chunk by the `job`'s matchup)."""
     todo = iter(chunks)
     pending: deque[tuple[Chunk, Future]] = deque()
 
@@ -175,16 +202,14 @@ def in_order(
                 yield ChunkOutcome(
                     chunk,
                     [],
-                    f"the backend failed while playing round "
-                    f"{chunk.round}, matches {chunk.start}-{chunk.stop - 1} "
+                    f"the backend failed while playing {chunk_where(job, chunk)} "
                     f"({type(exc).__name__}: {exc})",
                 )
                 return
             yield ChunkOutcome(
                 chunk,
                 [],
-                f"a worker process ended while playing round "
-                f"{chunk.round}, matches {chunk.start}-{chunk.stop - 1}: a "
+                f"a worker process ended while playing {chunk_where(job, chunk)}: a "
                 "policy that ignored its --policy-timeout, ended its own process "
                 "or ran out of memory",
             )
@@ -234,25 +259,124 @@ def _die_with_parent(parent: int) -> None:
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
     if os.getppid() != parent:  # the parent died before we could ask
-        os._exit(1)
+        guard.exit_now(1)
 
     def watch() -> None:  # elsewhere, and as a second line of defence: poll
         while True:
             time.sleep(0.5)
             if os.getppid() != parent:
-                os._exit(1)
+                guard.exit_now(1)
 
     threading.Thread(target=watch, name="arena-parent-watch", daemon=True).start()
 
 
 def check_backend(execution: Execution) -> None:
     """Refuse, before anything is written, a backend that cannot be had: the dask extra
-    missing, or a scheduler that does not answer."""
+    missing, or a scheduler that does not answer, is not one, or has no workers."""
     if Backend_(execution.backend) is not Backend_.DASK:
         return
-    client, cluster = DaskCluster(execution.workers, execution.scheduler)._connect(local=False)
-    if client is not None:
-        client.close()
+    DaskCluster(execution.workers, None)._connect(local=False)  # the extra is installed
+    if execution.scheduler is not None:
+        probe_scheduler(execution.scheduler)
+
+
+def probe_scheduler(address: str) -> int:
+    """The number of workers of the Dask scheduler at `address`, or UsageError with one line:
+    unreachable, silent for SCHEDULER_TIMEOUT_S, not Dask, or no worker within the wait."""
+    wait = worker_wait_s()
+    where = f"--scheduler {address}"
+    try:
+        _sniff(address, SCHEDULER_TIMEOUT_S, where)
+        workers = asyncio.run(_wait_for_workers(address, SCHEDULER_TIMEOUT_S, wait))
+    except UsageError:
+        raise
+    except TimeoutError:
+        raise UsageError(_silent(where)) from None
+    except MemoryError:  # a length that passed the sniff, then other bytes: still not Dask
+        raise UsageError(_not_dask(where)) from None
+    except Exception as exc:  # refused, unknown host, closed, a message Dask cannot decode
+        reason = " ".join(str(exc).split())[:200]
+        raise UsageError(
+            f"{where}: cannot reach the Dask scheduler ({type(exc).__name__}: {reason}); "
+            "check the address that `dask scheduler` printed"
+        ) from None
+    if workers == 0:
+        raise UsageError(
+            f"{where}: the Dask scheduler has no workers after {wait:g} s; start one there "
+            f"(dask worker {address}) or wait longer with {WORKER_WAIT_ENV}=SECONDS"
+        )
+    return workers
+
+
+def worker_wait_s() -> float:
+    """How long to wait for a scheduler's first worker: WORKER_WAIT_S, or the environment's."""
+    text = os.environ.get(WORKER_WAIT_ENV, "").strip()
+    if not text:
+        return WORKER_WAIT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value <= 86_400:
+        raise UsageError(
+            f"{WORKER_WAIT_ENV}={text[:40]!r}: must be a number of seconds from 0 to 86,400"
+        )
+    return value
+
+
+def _silent(where: str) -> str:
+    return (
+        f"{where}: the server did not answer within {SCHEDULER_TIMEOUT_S:g} s as a Dask "
+        "scheduler would; check the address and that `dask scheduler` runs there"
+    )
+
+
+def _not_dask(where: str, how: str = "it answered with other bytes") -> str:
+    return (
+        f"{where}: not a Dask scheduler ({how}); give the address "
+        "that `dask scheduler` printed (tcp://HOST:8786)"
+    )
+
+
+def _sniff(address: str, timeout: float, where: str) -> None:
+    """Over TCP, read the length that starts the server's first message, with a deadline and
+    without allocating it: silence and other protocols are refused before Dask reads."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    scheme, loc = parse_address(address)
+    if scheme != "tcp":
+        return  # TLS and the rest: asyncio's deadline below still bounds the wait
+    host, port = parse_host_port(loc)
+    deadline = time.monotonic() + timeout
+    with socket.create_connection((host, port), timeout=timeout) as conn:
+        head = b""
+        while len(head) < 8:
+            conn.settimeout(max(deadline - time.monotonic(), 0.001))
+            try:
+                part = conn.recv(8 - len(head))
+            except TimeoutError:
+                raise UsageError(_silent(where)) from None
+            if not part:
+                raise UsageError(_not_dask(where, "it closed the connection without a word"))
+            head += part
+    (length,) = struct.unpack("Q", head)  # Dask's framing: native byte order
+    if length > MAX_HANDSHAKE_BYTES:
+        raise UsageError(_not_dask(where))
+
+
+async def _wait_for_workers(address: str, timeout: float, wait: float) -> int:
+    """Ask the scheduler for its workers (each ask within `timeout`) until one has joined or
+    `wait` seconds have passed."""
+    from distributed.core import rpc
+
+    give_up = time.monotonic() + wait
+    async with rpc(address, timeout=timeout) as scheduler:
+        while True:
+            info = await asyncio.wait_for(scheduler.identity(), timeout)
+            workers = len(info.get("workers", {})) if isinstance(info, dict) else 0
+            if workers or time.monotonic() >= give_up:
+                return workers
+            await asyncio.sleep(min(0.2, max(give_up - time.monotonic(), 0)))
 
 
 def backend_for(execution: Execution, n_chunks: int) -> Backend:

@@ -173,6 +173,9 @@ def _round_seconds(
     return _samples(once, repeats)
 
 
+ROUND_BUDGET_S = 1.0  # a 100-match round of two built-in policies, on 2 cores
+
+
 def round_time(
     blue: str, red: str, repeats: int, matches: int = 100, map_name: str = "icra2019"
 ) -> Measure:
@@ -184,8 +187,8 @@ def round_time(
         value,
         "s",
         repeats,
-        target="<= 2",
-        met=value <= 2.0,
+        target=f"<= {ROUND_BUDGET_S:g}",
+        met=value <= ROUND_BUDGET_S,
         samples=samples,
     )
 
@@ -409,6 +412,68 @@ def vector_env_speedup(n: int, steps: int, repeats: int) -> tuple[Measure, Measu
     )
 
 
+def single_env_speed(steps: int, repeats: int) -> tuple[Measure, Measure] | None:
+    """Steps/s of one `arena/Team-v0` env (`gymnasium.make`'s defaults: vs stop, reward r2;
+    random actions, reset when an episode ends), where SB3's DummyVecEnv and CleanRL's
+    SyncVectorEnv users start, and of Minigrid's 32 x 32 EmptyEnv (random actions), each
+    repeat measuring both in turn; the ratio is the median of the repeats' ratios."""
+    try:
+        import gymnasium
+        from minigrid.envs import EmptyEnv
+
+        import arena_cli.envs  # noqa: F401 - registers arena/Team-v0
+    except ImportError:
+        return None
+    arena_env = gymnasium.make("arena/Team-v0")
+    arena_env.reset(seed=0)
+    grid = EmptyEnv(size=32, max_steps=10**9)
+    grid.reset(seed=0)
+    rng = np.random.default_rng(0)
+
+    def arena_rate() -> float:
+        actions = rng.integers(0, 5, size=(steps, 2))
+        t = time.perf_counter()
+        for a in actions:
+            _, _, terminated, truncated, _ = arena_env.step(a)
+            if terminated or truncated:
+                arena_env.reset()
+        return steps / (time.perf_counter() - t)
+
+    def grid_rate() -> float:
+        actions = rng.integers(0, 3, size=steps).tolist()
+        t = time.perf_counter()
+        for a in actions:
+            grid.step(a)
+        return steps / (time.perf_counter() - t)
+
+    arena_rate(), grid_rate()  # warm up
+    ours, theirs = [], []
+    for _ in range(repeats):
+        ours.append(arena_rate())
+        theirs.append(grid_rate())
+    ratios = [a / m for a, m in zip(ours, theirs, strict=True)]
+    value = statistics.median(ratios)
+    return (
+        Measure(
+            "single env arena/Team-v0 (gymnasium.make, vs stop), random actions",
+            statistics.median(ours),
+            "steps/s",
+            repeats,
+            samples=ours,
+        ),
+        Measure(
+            f"single env arena/Team-v0 / minigrid single env (median of ratios; minigrid "
+            f"{statistics.median(theirs):,.0f} steps/s)",
+            value,
+            "x",
+            repeats,
+            target=">= 1",
+            met=value >= 1,
+            samples=ratios,
+        ),
+    )
+
+
 def gif_time(repeats: int, map_name: str = "icra2019") -> Measure:
     """Seconds `arena replay` spends writing the GIF of a 200-step match (201 frames)."""
     import tempfile
@@ -472,6 +537,8 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
                 met=ratio >= 100,
             )
         )
+    for m in single_env_speed(5_000 if quick else 10_000, reps) or ():
+        add(m)
     single, batched = plan_times(500 if quick else 2000)
     add(single)
     add(batched)

@@ -112,6 +112,11 @@ class Baseline:
     matchups: list[BaselineMatchup]
     raw: dict[str, Any] = field(repr=False)
 
+    def files(self) -> list[Path]:
+        """The baseline file and its matchups' reference CSVs."""
+        folder = self.path.parent
+        return [self.path, *(folder / outcomes_name(self, m.name) for m in self.matchups)]
+
 
 Outcomes = dict[tuple[int, int], tuple[int, bool, bool, str]]  # (round, match) -> ...
 

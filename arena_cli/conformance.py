@@ -8,7 +8,10 @@
    number of workers;
 4. a batch played by an object that already played another batch equals the same batch
    played by a fresh object (nothing kept from one `reset` to the next changes its play);
-5. its speed, in milliseconds per step for a batch of matches (reported, not judged).
+5. a batch played in a fresh process equals the same batch played here after the others
+   (no state kept in the module or the class, which `--workers` would split between
+   processes and which a fresh object does not clear);
+6. its speed, in milliseconds per step for a batch of matches (reported, not judged).
 """
 
 from __future__ import annotations
@@ -73,6 +76,7 @@ def check_policy(
         play(seeds, veteran)
         after_history = play(later, veteran)
         fresh = play(later)
+        elsewhere = _in_a_fresh_process(spec, map_name, opponent, later, timeout)
     except PolicyCrash as crash:
         report.problems.append(f"a match stopped: the policy {crash.detail}")
         return report
@@ -91,7 +95,56 @@ def check_policy(
             "its play depends on what it played before: a batch played after another differs "
             "from the same batch played by a fresh policy; clear what you keep in reset()"
         )
+    if isinstance(elsewhere, str):
+        report.problems.append(f"a fresh process could not play the same batch: {elsewhere}")
+    elif not (
+        np.array_equal(elsewhere[0], after_history.trace)
+        and np.array_equal(elsewhere[1], after_history.outcome)
+    ):
+        report.problems.append(
+            "its play depends on the process: a batch played in a fresh process differs from "
+            "the same batch played here after others; keep no state in the module or the "
+            "class (every worker process would hold its own)"
+        )
     return report
+
+
+def _in_a_fresh_process(
+    spec: str, map_name: str, opponent: str, seeds: list[int], timeout: float | None
+) -> tuple[np.ndarray, np.ndarray] | str:
+    """(trace, outcome) of `seeds` played in a new process that has not imported the policy,
+    or why it could not play them.
+
+    A spawned process, each time: it starts from this process's sys.path, environment and
+    working directory as they are now (a forkserver would keep those of its first use).
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    context = multiprocessing.get_context("spawn")
+    try:
+        with ProcessPoolExecutor(1, mp_context=context) as pool:
+            return pool.submit(_play_here, spec, map_name, opponent, seeds, timeout).result()
+    except BrokenProcessPool:
+        return "it died"
+    except Exception as exc:  # the policy's own failure there, or arena's one-line error
+        return " ".join(str(exc).split())[:200] or type(exc).__name__
+
+
+def _play_here(
+    spec: str, map_name: str, opponent: str, seeds: list[int], timeout: float | None
+) -> tuple[np.ndarray, np.ndarray]:
+    arena = read_map(map_name).arena()
+    result = play_batch(
+        arena,
+        make_policy(spec, timeout),
+        make_policy(opponent, timeout),
+        seeds,
+        trace=True,
+        timeout=timeout,
+    )
+    return result.trace, result.outcome
 
 
 def _same(a: BatchResult, b: BatchResult) -> bool:

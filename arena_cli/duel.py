@@ -30,6 +30,7 @@ from arena_cli.rundir import RunDir
 from arena_cli.runner import (
     check_new_folder,
     check_resumable,
+    chunk_fingerprint,
     new_info,
     recorded_maps,
     recorded_policies,
@@ -47,7 +48,14 @@ from arena_cli.settings import (
     fingerprint_of,
     without_unset_lidar,
 )
-from arena_cli.tournament import MATCH_COLUMNS, Format, PairingTally, Tournament, TournamentSettings
+from arena_cli.tournament import (
+    MATCH_COLUMNS,
+    Format,
+    PairingTally,
+    Tournament,
+    TournamentSettings,
+    check_distinct_maps,
+)
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
 MAX_ELO = 1000.0  # SPRT bounds: beyond, expected scores round to 0 or 1
@@ -87,6 +95,9 @@ class DuelSettings:
         for name in ("a", "b"):
             if not isinstance(getattr(self, name), str) or not getattr(self, name):
                 raise UsageError(f"policy {name.upper()} must be a spec such as astar")
+        if self.a == self.b:
+            # its verdict is known without a match (H0 for any ELO0 >= 0): a typo, not a test
+            raise UsageError(f"a duel of {self.a} against itself: give two different specs")
         if (
             not isinstance(self.maps, tuple)
             or not self.maps
@@ -197,9 +208,9 @@ class Duel(Tournament):
     ) -> None:
         self.duel = settings
         super().__init__(settings.as_tournament(), execution, out, sources, info)
-        self.fingerprint = settings.fingerprint()
+        self.fingerprint = chunk_fingerprint(settings.fingerprint(), self.job)
         self.on_look: Callable[[Look], None] | None = None
-        self._tally = [PairingTally(s.name, 0, 1) for s in sources]
+        self._tally = [PairingTally(label, 0, 1) for label in self.labels]
         self.last: Look | None = None
 
     @classmethod
@@ -214,6 +225,7 @@ class Duel(Tournament):
         execution.check()
         check_backend(execution)
         sources = [read_map(name, settings.lidar) for name in settings.maps]
+        check_distinct_maps(sources, settings.maps)
         policies = describe_specs([settings.a, settings.b], sources, execution.policy_timeout)
         if out is None:
             from arena_cli.runs import default_out, slug

@@ -8,6 +8,7 @@ them into (x, y).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -26,6 +27,9 @@ from arena_cli.seeds import LazyGenerators, match_sequences
 MAX_SPAWN_TRIES = 10_000
 _OFF_DIAGONAL = ~np.eye(4, dtype=bool)
 _BLUE_ROBOTS, _RED_ROBOTS = np.array([0, 0, 1, 1]), np.array([2, 3, 2, 3])
+# Up to this many matches a step checks first for no conflict at all (numpy's cost per call,
+# not per element, dominates such small batches; a larger one almost always has a conflict)
+_FEW_ROWS = 16
 
 
 @dataclass
@@ -53,17 +57,43 @@ class PolicyCrash(Exception):
         self.finished, self.done = finished, done
 
 
+@functools.cache
+def _pair_index(n_cells: int) -> np.ndarray:
+    """(4, 4): `cells @ it` gives the flat indices of the pairs b1r1 b1r2 b2r1 b2r2 in an
+    n_cells x n_cells table."""
+    index = np.zeros((4, 4), dtype=np.int64)
+    for k, (b, r) in enumerate(zip(_BLUE_ROBOTS, _RED_ROBOTS, strict=True)):
+        index[b, k] += n_cells
+        index[r, k] += 1
+    return index
+
+
+def _pattern_table(rule: Callable[[int, int, int, int], bool]) -> np.ndarray:
+    """(16,) bool: `rule(b1r1, b1r2, b2r1, b2r2)` for every pattern (bit k: pair k)."""
+    return np.array([rule(*(p >> k & 1 for k in range(4))) for p in range(16)], dtype=bool)
+
+
+_PAIR_BITS = np.array([1, 2, 4, 8], dtype=np.int64)
+_BLUE_2V1 = _pattern_table(lambda b1r1, b1r2, b2r1, b2r2: (b1r1 & b2r1) | (b1r2 & b2r2))
+_RED_2V1 = _pattern_table(lambda b1r1, b1r2, b2r1, b2r2: (b1r1 & b1r2) | (b2r1 & b2r2))
+
+
 def two_vs_one(attack: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(blue has 2 vs 1, red has 2 vs 1) for positions shaped (B, 4)."""
-    att = attack[cells[:, _BLUE_ROBOTS], cells[:, _RED_ROBOTS]]  # b1r1 b1r2 b2r1 b2r2
-    blue = (att[:, 0] & att[:, 2]) | (att[:, 1] & att[:, 3])
-    red = (att[:, 0] & att[:, 1]) | (att[:, 2] & att[:, 3])
-    return blue, red
+    # one gather of the four attack pairs and one lookup of their pattern: a third of the
+    # numpy calls of indexing pair by pair, which is what a small batch's step pays for
+    att = attack.reshape(-1)[cells @ _pair_index(attack.shape[1])]  # b1r1 b1r2 b2r1 b2r2
+    pattern = att @ _PAIR_BITS
+    return _BLUE_2V1[pattern], _RED_2V1[pattern]
 
 
 def resolve_moves(move: np.ndarray, cells: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """Simultaneous moves with the conflict rule, for (B, 4) cells and actions."""
     target = move[cells, actions]
+    if len(cells) <= _FEW_ROWS and _apart(target, cells):
+        # each robot goes where it aims (its own cell if blocked by a wall), as the rule
+        # below gives, without its dozen numpy calls
+        return target
     onto = target[:, :, None] == cells[:, None, :]  # [b, i, j]: i's target is j's cell
     swap = (onto & onto.transpose(0, 2, 1)).any(axis=2)
     same = ((target[:, :, None] == target[:, None, :]) & _OFF_DIAGONAL).any(axis=2)
@@ -75,6 +105,19 @@ def resolve_moves(move: np.ndarray, cells: np.ndarray, actions: np.ndarray) -> n
             break
         stay = now
     return np.where(stay, cells, target)
+
+
+def _apart(target: np.ndarray, cells: np.ndarray) -> bool:
+    """No robot aims at another robot's cell or at another's target, in any row: then no
+    conflict can arise. (Cells repeated within a row, which the engine never has, only make
+    it answer False: the rule itself then decides.)"""
+    for aims, now in zip(target.tolist(), cells.tolist(), strict=True):
+        if len(set(aims)) < len(aims):
+            return False
+        for robot, cell in enumerate(aims):
+            if cell in now and now.index(cell) != robot:
+                return False
+    return True
 
 
 def spawn(arena: Arena, rng: np.random.Generator) -> np.ndarray:
@@ -137,7 +180,7 @@ def checked_actions(policy: Policy, obs: Observation, timeout: float | None) -> 
         raise BadActions(
             _first(active), f"returned actions of type {acts.dtype}, expected integers 0-4"
         )
-    if n and (acts.min() < 0 or acts.max() >= N_ACTIONS):
+    if n and _out_of_range(acts):
         # out of range somewhere: an error only where the match is still being played
         bad = active[:, None] & ((acts < 0) | (acts >= N_ACTIONS))
         if bad.any():
@@ -145,6 +188,14 @@ def checked_actions(policy: Policy, obs: Observation, timeout: float | None) -> 
             raise BadActions(row, f"returned action {int(acts[bad][0])}, expected integers 0-4")
         acts = np.where(active[:, None], acts, 0)
     return acts.astype(np.int64, copy=False)
+
+
+def _out_of_range(acts: np.ndarray) -> bool:
+    """Some action is not 0-4 (in any row: the caller sorts out the ended ones)."""
+    if acts.size <= 2 * _FEW_ROWS:  # Python's min and max beat two numpy reductions here
+        values = acts.ravel().tolist()
+        return min(values) < 0 or max(values) >= N_ACTIONS
+    return bool(acts.min() < 0 or acts.max() >= N_ACTIONS)
 
 
 @dataclass(frozen=True)
@@ -188,20 +239,52 @@ class Lockstep:
         self.red_success = np.zeros(n, dtype=bool)
         self.observers = make_observers(observability, arena, n, seeds)
         self.history: list[np.ndarray] | None = [self.cells] if trace else None
+        self._changed(active=True)
 
     @property
     def n(self) -> int:
         return len(self.cells)
 
+    @property
+    def everyone_plays(self) -> bool:
+        """Every row's match is still being played (a mask by `active` would change nothing)."""
+        return self._everyone_plays
+
+    def _changed(self, active: bool) -> None:
+        """The cells (and, if `active`, the rows still playing) changed: the read-only copies
+        handed to policies are made again when next asked for, once for both teams."""
+        self._shown_cells: np.ndarray | None = None
+        if active:
+            self._shown_active: np.ndarray | None = None
+            self._everyone_plays = bool(self.active.all())
+
+    def known_enemies(self, team: Team | str) -> tuple[np.ndarray, ...]:
+        """(enemy cells as `team` knows them, visible or None, known or None), for arena's
+        own use (the environments' features): not copied, so not to be handed to a policy."""
+        return self.observers[Team(team)].observe(self.cells, self.t, self.active)
+
     def observe(self, team: Team | str) -> Observation:
         team = Team(team)
-        enemy_cells, visible, known = self.observers[team].observe(self.cells, self.t, self.active)
+        if self._shown_cells is None:
+            # both teams' (B, 2) halves, each C-contiguous, in one immutable copy: its views
+            # are read-only, and no policy can make them writable
+            halves = self.cells.reshape(len(self.cells), 2, 2).transpose(1, 0, 2)
+            self._shown_cells = read_only(halves)
+        if self._shown_active is None:
+            self._shown_active = read_only(self.active)
+        own, other = (0, 1) if team is Team.BLUE else (1, 0)
+        observer = self.observers[team]
+        if observer.exact:
+            enemy_cells, visible, known = self._shown_cells[other], None, None
+        else:
+            enemy_cells, visible, known = observer.observe(self.cells, self.t, self.active)
+            enemy_cells = read_only(enemy_cells)
         return Observation(
             self.clock,
             team.value,
-            read_only(self.cells[:, team.robots]),
-            read_only(enemy_cells),
-            read_only(self.active),
+            self._shown_cells[own],
+            enemy_cells,
+            self._shown_active,
             self.arena,
             None if visible is None else read_only(visible),
             None if known is None else read_only(known),
@@ -210,19 +293,25 @@ class Lockstep:
     def step(self, actions: np.ndarray) -> StepResult:
         """Advance every active match by one joint move, (B, 4) actions; end matches."""
         moved = resolve_moves(self.arena.move, self.cells, actions)
-        self.cells = np.where(self.active[:, None], moved, self.cells)
+        everyone = self._everyone_plays  # then the masks by `active` below change nothing
+        self.cells = moved if everyone else np.where(self.active[:, None], moved, self.cells)
         self.t += self.active
         self.clock += 1
         blue, red = two_vs_one(self.arena.attack, self.cells)
-        ended = self.active & (blue | red)
-        code = np.where(blue & red, Outcome.DRAW, np.where(blue, Outcome.BLUE, Outcome.RED))
-        self.outcome[ended] = code[ended]
-        self.blue_success |= ended & blue
-        self.red_success |= ended & red
-        timed_out = self.active & ~ended & (self.t >= self.max_steps)
-        finished = ended | timed_out
-        self.steps[finished] = self.t[finished]
-        self.active &= ~finished
+        ended = (blue | red) if everyone else self.active & (blue | red)
+        late = (self.t >= self.max_steps) if everyone else self.active & (self.t >= self.max_steps)
+        finished = ended | late
+        some_finished = bool(finished.any())
+        timed_out = late  # all False, unless some match finished
+        if some_finished:  # else every update below would change nothing
+            timed_out = late & ~ended
+            code = np.where(blue & red, Outcome.DRAW, np.where(blue, Outcome.BLUE, Outcome.RED))
+            self.outcome[ended] = code[ended]
+            self.blue_success |= ended & blue
+            self.red_success |= ended & red
+            self.steps[finished] = self.t[finished]
+            self.active &= ~finished
+        self._changed(active=some_finished)
         if self.history is not None:
             self.history.append(self.cells)
         return StepResult(blue, red, ended, timed_out)
@@ -238,6 +327,7 @@ class Lockstep:
         self.blue_success[rows] = self.red_success[rows] = False
         for observer in self.observers.values():
             observer.restart(rows, cells, seeds)
+        self._changed(active=True)
 
     def result(self) -> BatchResult:
         trace = np.stack(self.history) if self.history is not None else None

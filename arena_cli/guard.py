@@ -47,6 +47,38 @@ class PolicyCallError(Exception):
         self.detail = detail
 
 
+class ExitCalled(BaseException):
+    """Raised instead of ending the process when a policy calls `os._exit` inside a guarded
+    call (a BaseException, so that a policy's `except Exception` cannot swallow it)."""
+
+    def __init__(self, code: object) -> None:
+        super().__init__(f"called os._exit({code!r})")
+
+
+_REAL_EXIT = os._exit  # arena's own hard exits; what a policy reaches is `_exit_unless_inside`
+
+
+def exit_now(code: int) -> None:
+    """End the process at once (no cleanup), as arena itself decides to."""
+    _REAL_EXIT(code)
+
+
+def _exit_unless_inside(code: int) -> None:
+    """`os._exit` while arena plays: inside a policy's call it is the policy's failure (else
+    a plugin's `os._exit(0)` would end a run with exit 0 and no output: a pass to CI)."""
+    if threading.get_ident() in _inside:
+        raise ExitCalled(code)
+    _REAL_EXIT(code)
+
+
+def _catch_exits() -> None:
+    """Route `os._exit` (and `posix._exit`, the same function) through `_exit_unless_inside`,
+    once per process; calls outside a policy (a worker's normal end) exit as before."""
+    import posix
+
+    os._exit = posix._exit = _exit_unless_inside  # type: ignore[assignment]
+
+
 class _Deadline(BaseException):
     """Raised into a policy's call when its time is up (a BaseException, so that a policy's
     `except Exception` cannot swallow it)."""
@@ -89,7 +121,7 @@ def _give_up(detail: str, interrupted: bool = False) -> None:
     if message:  # a worker's hook returns "": its main process reports the chunk
         sys.stderr.write(f"error: {message}\n")
         sys.stderr.flush()
-    os._exit(INTERRUPTED_EXIT if interrupted else STUCK_EXIT)
+    exit_now(INTERRUPTED_EXIT if interrupted else STUCK_EXIT)
 
 
 def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
@@ -151,6 +183,8 @@ def call(
     ident = threading.get_ident()
     if ident in _inside:  # a guarded call inside another: the outer one's deadline covers it
         return fn(*args)
+    if os._exit is _REAL_EXIT:
+        _catch_exits()
     fired = [False]
     armed = bool(timeout and timeout > 0)
     in_main = ident == threading.main_thread().ident and _alarm_is_free()
@@ -167,6 +201,8 @@ def call(
         _leave(ident, fired, armed, in_main)
         if isinstance(exc, _Deadline):
             fired[0] = True
+        elif isinstance(exc, ExitCalled):
+            raise PolicyCallError(str(exc)) from None
         elif isinstance(exc, KeyboardInterrupt) and stop_requested():
             raise  # arena's own Ctrl-C or SIGTERM, which reached us inside the policy
         elif isinstance(exc, passthrough) and not fired[0]:

@@ -13,6 +13,8 @@ GIB = 1 << 30
 # Files read back: maps, baselines, run.json, chunk files, training logs.
 MAX_FILE_BYTES = 1 * MIB
 MAX_CHUNK_FILE_BYTES = 256 * MIB  # a traced chunk of 100 long matches is a few MB
+MAX_LOG_BYTES = 64 * MIB  # a training log (plot-training): 100,000 rows are about 10 MB
+MAX_LOG_VALUE = 1e100  # plot-training leaves larger values out: an axis cannot span them
 MAX_YAML_DEPTH = 32  # nesting of mappings and lists; a map file needs 2
 
 # Maps.
@@ -42,6 +44,9 @@ MAX_POLICY_TIMEOUT_S = 86_400.0
 MAX_TRAIN_BYTES = 8 * GIB  # the network with its optimizer state, and the replay buffer
 MAX_TRAIN_STEPS = 10**12
 MAX_ENVS = 1_000_000
+# A network's hidden layers: `--hidden`, a dqn: checkpoint's metadata, an sb3: net_arch.
+MAX_HIDDEN_LAYERS = 32
+MAX_LAYER_UNITS = 1 << 16
 
 
 def table_bytes(free_cells: int) -> int:

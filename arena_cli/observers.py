@@ -22,6 +22,8 @@ from arena_cli.codes import Observability, Team
 class Observer:
     """`full`: every enemy's true cell, always known."""
 
+    exact = True  # the enemy cells are the true ones: the engine shows its own copy of them
+
     def __init__(self, arena: Arena, team: Team, n: int) -> None:
         self.arena, self.team = arena, Team(team)
         self.own, self.enemy = self.team.robots, self.team.other.robots
@@ -42,6 +44,8 @@ class Observer:
 class _Remembering(Observer):
     """Seen enemies are known at their true cell, then at the cell where they were last
     seen; `sees(cells)` (B, 2 own robots, 2 enemies) is the team's sensor."""
+
+    exact = False
 
     def __init__(self, arena: Arena, team: Team, n: int) -> None:
         super().__init__(arena, team, n)
@@ -116,6 +120,8 @@ class CameraObserver(_Remembering):
 class LidarObserver(Observer):
     """`lidar`: the enemies as the simulated lidar, the detector and the team's fusion
     estimate them (arena_cli.sensing). One sensing pass serves both teams of a step."""
+
+    exact = False
 
     def __init__(self, arena: Arena, team: Team, n: int, shared: LidarSensing) -> None:
         super().__init__(arena, team, n)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arena_cli import atomic
+from arena_cli import atomic, limits
 from arena_cli.arena import Arena
 from arena_cli.paths import PathRun
 
@@ -239,24 +239,18 @@ def _stag(arena: Arena, run: PathRun) -> int | None:
 
 
 def read_log(path: Path) -> dict[str, np.ndarray]:
-    """A training CSV log as columns of floats (empty cells are NaN); UsageError if it is not
-    one (not text, a short or long row, a non-number, too large)."""
+    """A training CSV log as columns of floats (empty and nan cells are NaN); UsageError if it
+    is not one (not a regular text file, a short or long row, a non-number, too large, steps
+    that are no step count). Values no axis can span are left out, with one warning."""
     import csv
     import io
 
     from arena_cli.errors import UsageError
-    from arena_cli.limits import MAX_FILE_BYTES
 
     def refuse(why: str) -> UsageError:
         return UsageError(f"training log {path}: {why}")
 
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(64 * MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise refuse(exc.strerror or "cannot be read") from None
-    if len(raw) > 64 * MAX_FILE_BYTES:
-        raise refuse("too large for a log that arena train wrote")
+    raw = _read_regular(path, limits.MAX_LOG_BYTES, refuse)
     try:
         rows = list(csv.reader(io.StringIO(raw.decode("utf-8"))))
     except (UnicodeDecodeError, csv.Error):
@@ -277,7 +271,74 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
                 columns[key].append(float(cell) if cell != "" else np.nan)
             except ValueError:
                 raise refuse(f"row {line}, column {key} holds a non-number") from None
-    return {k: np.array(v) for k, v in columns.items()}
+    data = {k: np.array(v) for k, v in columns.items()}
+    _check_steps(data["steps"], refuse)
+    _leave_out_unplottable(data, path)
+    return data
+
+
+def _read_regular(path: Path, limit: int, refuse) -> bytes:  # noqa: ANN001 - refuse(why)
+    """The file's bytes, at most `limit`: a FIFO, a device or a folder is refused before it is
+    opened (reading a FIFO waits for a writer forever; /dev/zero never ends)."""
+    import os
+    import stat
+
+    not_regular = "not a regular file (a FIFO, a device or a folder); give a CSV log"
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise refuse(not_regular)
+        # O_NONBLOCK: should a FIFO replace the file after the check, opening it does not wait
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                raise refuse(not_regular)
+            raw = handle.read(limit + 1)
+    except OSError as exc:
+        raise refuse(exc.strerror or "cannot be read") from None
+    if len(raw) > limit:
+        raise refuse(f"over the {limit:,}-byte limit, too large for a log that arena train wrote")
+    return raw
+
+
+def _check_steps(steps: np.ndarray, refuse) -> None:  # noqa: ANN001 - refuse(why)
+    """The x axis: every row's step count, as arena train counts them."""
+    bad = ~((steps >= 0) & (steps <= limits.MAX_TRAIN_STEPS))  # NaN is bad too
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise refuse(
+            f"row {row + 2}, column steps holds {steps[row]:g}, not a step count of arena "
+            f"train (0 to {limits.MAX_TRAIN_STEPS:,})"
+        )
+
+
+def _leave_out_unplottable(data: dict[str, np.ndarray], path: Path) -> None:
+    """Infinite values and values past MAX_LOG_VALUE become gaps, with one warning: an axis
+    that spans them overflows (matplotlib raises on -1e308 to 1e308)."""
+    import warnings
+
+    from arena_cli.errors import ArenaWarning
+
+    first, count = None, 0
+    for key, values in data.items():
+        if key == "steps":
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = np.isinf(values) | (np.abs(values) > limits.MAX_LOG_VALUE)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            if first is None or row < first[0]:
+                first = (row, key, values[row])
+            count += int(bad.sum())
+            values[bad] = np.nan
+    if first is not None:
+        row, key, value = first
+        warnings.warn(
+            f"training log {path}: {count:,} values beyond +-{limits.MAX_LOG_VALUE:g} or "
+            f"infinite are left out of the plot (the first: row {row + 2}, column {key}, "
+            f"{value:g})",
+            ArenaWarning,
+            stacklevel=2,
+        )
 
 
 def plot_training(logs: list[Path], out: Path) -> None:

@@ -126,6 +126,8 @@ def parse_options(arg: str | None, allowed: dict[str, type], policy: str) -> dic
             raise SpecError(
                 f"policy {policy}: unknown option {key!r} (options: {', '.join(allowed)})"
             )
+        if key in out:  # which one was meant? Neither is taken silently
+            raise SpecError(f"policy {policy}: option {key} is given twice; give it once")
         kind = allowed[key]
         try:
             out[key] = kind(value.strip())

@@ -54,6 +54,10 @@ multinomial draw of n_g over that group's five observed pair-score frequencies; 
 (one vectorized call) instead of n_g indices, which is the same distribution and much faster.
 Samples are a pure function of the data and ``seed`` (numpy's PCG64 ``default_rng``).
 
+A group needs ``MIN_BOOTSTRAP_PAIRS`` pairs for its resamples to mean anything (one pair can
+only be drawn again and again, which gives a zero-width interval); with fewer a tournament
+reports ratings without intervals or LOS.
+
 Intervals are the percentile method: the (1-level)/2 and (1+level)/2 quantiles of the
 bootstrap samples of each rating (numpy's default linear interpolation).
 
@@ -80,6 +84,10 @@ _MAX_HALVINGS = 40  # halvings of a Newton step in its line search
 _BATCH_VALUES = 2_000_000  # values in one block of bootstrap fits (~16 MB an array)
 _MAX_STEP = 4.0  # longest Newton step of one rating, in natural log-odds (about 700 Elo)
 PRIOR_GAMES = 0.01  # virtual drawn matches per policy against a rating-0 opponent
+# Fewer spawn pairs than this in a group (one pairing on one map) and its resamples are too
+# few and too alike to stand for its sampling error: one pair resamples only to itself, which
+# gave zero-width intervals and LOS 100%. A tournament then reports no interval and no LOS.
+MIN_BOOTSTRAP_PAIRS = 10
 _GTOL = 1e-10  # gradient tolerance of the normalized objective (about 1e-6 Elo on real data)
 
 

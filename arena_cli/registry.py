@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import unicodedata
 import warnings
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
@@ -24,6 +25,7 @@ ENV_PLUGINS = "ARENA_PLUGINS"
 OWN_DISTRIBUTION = "arena-cli"
 # A whole spec that names an existing file goes to the policy that reads such files.
 FILE_POLICIES = {".pt": "dqn", ".zip": "sb3"}
+CONTROL_CATEGORIES = ("Cc", "Zl", "Zp")  # control characters, line and paragraph separators
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,9 @@ def parse_spec(spec: str) -> tuple[str, str | None]:
     """
     if not isinstance(spec, str) or not spec.strip():
         raise SpecError("empty policy spec: give NAME or NAME:ARG, such as astar or random")
+    bad = next((c for c in spec if unicodedata.category(c) in CONTROL_CATEGORIES), None)
+    if bad is not None:  # it would break every line and CSV row that names the policy
+        raise SpecError(f"policy spec {spec!r} holds a control character ({ascii(bad)})")
     name, sep, arg = spec.partition(":")
     if name in entries():
         if Path(spec).exists():

@@ -28,6 +28,7 @@ OUTCOME_COLOURS = {
     "draw": "#8e6bbf",
     "timeout": "#9a9a92",
 }
+# The CSV columns a report reads (its readers check each file against them) ...
 SUMMARY_HEADER = (
     "round",
     "matches",
@@ -52,6 +53,43 @@ PAIRINGS_HEADER = (
     "b_score",
     "a_2v1_rate",
     "b_2v1_rate",
+    "draws",
+    "timeouts",
+)
+# ... and what a person reads over them
+SUMMARY_SHOWN = (
+    "round",
+    "matches",
+    "blue success %",
+    "red success %",
+    "draws",
+    "timeouts",
+    "blue 95% CI low",
+    "blue 95% CI high",
+    "red 95% CI low",
+    "red 95% CI high",
+    "mean steps",
+)
+STANDINGS_SHOWN = (
+    "rank",
+    "policy",
+    "rating (Elo)",
+    "95% CI low",
+    "95% CI high",
+    "score",
+    "matches",
+    "2 vs 1 %",
+)
+PAIRINGS_SHOWN = (
+    "map",
+    "policy A",
+    "policy B",
+    "spawn pairs",
+    "matches",
+    "A score %",
+    "B score %",
+    "A 2 vs 1 %",
+    "B 2 vs 1 %",
     "draws",
     "timeouts",
 )
@@ -440,7 +478,7 @@ def _summary_table(rows: Sequence[RoundSummary]) -> str:
             f"{r.mean_steps:.1f}",
         ]
         body.append((cells, "pooled" if r.pooled else ""))
-    return _table(SUMMARY_HEADER, body, "summary")
+    return _table(SUMMARY_SHOWN, body, "summary")
 
 
 def _outcomes_table(row: RoundSummary) -> str:
@@ -538,7 +576,7 @@ def tournament_report_html(report: TournamentReport) -> str:
         "(ci_low, ci_high); score is points out of matches (1 a win, 0.5 a draw or a "
         "timeout); 2v1_rate the share of matches in which the policy got the 2 vs 1.</p>",
         _table(
-            STANDINGS_HEADER,
+            STANDINGS_SHOWN,
             [
                 (
                     [
@@ -575,7 +613,7 @@ def tournament_report_html(report: TournamentReport) -> str:
     body += [
         "<h2>Pairings</h2>",
         _table(
-            PAIRINGS_HEADER,
+            PAIRINGS_SHOWN,
             [
                 (
                     [

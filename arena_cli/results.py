@@ -165,6 +165,13 @@ class SummaryRow:
     def red_ci(self) -> tuple[float, float]:
         return wilson(self.red_successes, self.matches)
 
+    def record(self) -> dict[str, Any]:
+        """summary.csv's row by column name, with numbers as numbers (for --format json)."""
+        return {
+            k: (float(v) if isinstance(v, str) and k != "round" else v)
+            for k, v in zip(SUMMARY_COLUMNS, self.row(), strict=True)
+        }
+
     def row(self) -> list[Any]:
         f = _fmt
         return [

@@ -1,9 +1,9 @@
 """A run's folder: run.json, the saved chunks under `.chunks/`, and the output files.
 
 Nothing read back is trusted. A chunk file counts only if it is exactly the chunk the plan
-expects (its settings fingerprint, round, match range, every seed and every record checked
-against the rules); anything else is played again. run.json is read with a size limit and
-validated before a resume writes anything.
+expects (its fingerprint of the settings, maps and checkpoints; round, match range, every seed
+and every record checked against the rules); anything else is played again. run.json is read
+with a size limit and validated before a resume writes anything.
 """
 
 from __future__ import annotations
@@ -56,6 +56,10 @@ class RunDir:
     def read_info(self, name: str = "run.json") -> dict[str, Any]:
         """The folder's run.json (or tournament.json) as a mapping, or RunDirError."""
         path = self.path / name
+        if not self.path.exists():
+            raise RunDirError(f"{self.path}: no such folder")
+        if not self.path.is_dir():
+            raise RunDirError(f"{self.path} is a file, not a folder that arena wrote")
         if not path.is_file():
             raise RunDirError(f"{self.path} holds no {name}, so there is nothing to resume")
         data = read_json(path, MAX_FILE_BYTES)
@@ -74,7 +78,17 @@ class RunDir:
             yield
             return
         path = self.path / ".lock"
-        handle = open(path, "a+")  # noqa: SIM115 - held for the whole block
+        try:
+            # never through a link: a planted `.lock` link would have arena create or
+            # truncate a file outside the folder
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            if path.is_symlink():
+                raise RunDirError(
+                    f"{path} is a link; a run folder's lock must be its own (remove the link)"
+                ) from None
+            raise RunDirError(f"{path}: cannot open the folder's lock ({exc.strerror})") from None
+        handle = os.fdopen(fd, "r+")
         try:
             try:
                 fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -103,7 +117,7 @@ class RunDir:
         c = outcome.chunk
         data = {
             "format": CHUNK_FORMAT,
-            "settings_sha256": fingerprint,
+            "fingerprint": fingerprint,
             "matchup": c.matchup,
             "round": c.round,
             "start": c.start,
@@ -151,7 +165,7 @@ def chunk_records(
     if not isinstance(data, dict) or data.get("format") != CHUNK_FORMAT:
         return None
     header = {
-        "settings_sha256": fingerprint,
+        "fingerprint": fingerprint,
         "matchup": chunk.matchup,
         "round": chunk.round,
         "start": chunk.start,

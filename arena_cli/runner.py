@@ -11,6 +11,8 @@ policy or a policy that ignores its timeout.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -19,7 +21,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from arena_cli import guard
+from arena_cli import guard, stops
 from arena_cli.backends import backend_for
 from arena_cli.chunks import Chunk, ChunkOutcome, Job
 from arena_cli.errors import RunDirError
@@ -52,7 +54,8 @@ class FolderJob:
     def __init__(
         self, job: Job, out: Path, info: dict[str, Any], execution: Execution, fingerprint: str
     ) -> None:
-        self.job, self.info, self.execution, self.fingerprint = job, info, execution, fingerprint
+        self.job, self.info, self.execution = job, info, execution
+        self.fingerprint = chunk_fingerprint(fingerprint, job)
         self.dir = RunDir(Path(out).absolute())
         self.shown = Path(out)  # the folder as the user named it, for messages
 
@@ -71,6 +74,7 @@ class FolderJob:
         raise NotImplementedError
 
     decides = False  # True: `decide` is asked after every chunk, in plan order
+    stopped = False  # set while `write_outputs` runs: True for a stopped job (write quickly)
 
     def decide(self, chunk: Chunk, records: list[MatchRecord]) -> bool:
         """After `chunk` (in plan order): stop here? (A duel's SPRT.)"""
@@ -92,6 +96,9 @@ class FolderJob:
             return self._play(progress)
 
     def _play(self, progress: Progress | None) -> Outcome:
+        # on disk too: a resumed job's outputs are rewritten from here on, and its info file
+        # must not go on describing the last attempt's if arena is killed before it ends
+        self.dir.write_info(self.info, self.info_name)
         with working_directory(self.info.get("cwd")):
             saved = self.dir.saved_keys()
             kept = {c.key for c in self.plan() if c.key in saved and self.load(c) is not None}
@@ -144,7 +151,10 @@ class FolderJob:
             except KeyboardInterrupt:
                 status = "interrupted"
             finally:
-                played.close()  # stops the workers at once if we left early
+                with stops.held_back() as noted:
+                    played.close()  # stops the workers at once if we left early
+                if noted and status == "complete":
+                    status = "interrupted"
         return self.finish(status, failure, unsaved, last)
 
     def finished(
@@ -167,7 +177,46 @@ class FolderJob:
         unsaved: dict[str, list[MatchRecord]],
         last: Chunk | None,
     ) -> Outcome:
-        """Write the outputs from every finished chunk, and the info file with the status."""
+        """Write the outputs from every finished chunk, then the info file that describes them.
+
+        The info file says "running" until the outputs are written and gets its status last,
+        so whatever stops arena midway, it never describes files that are not there. A stop
+        signal during a complete job's final write makes it a stopped one; a stopped job
+        writes only what is quick (`stopped`: a tournament skips its bootstrap and heat map),
+        with stop signals and alarms held back (`stops.held_back`), so a stop takes seconds.
+        """
+        if status == "complete":
+            self.stopped = False
+            try:
+                summary, counted = self._write(unsaved, last)
+            except KeyboardInterrupt:
+                status = "interrupted"
+            except OSError as exc:  # a full disk: the info file must not go on saying running
+                return self._unwritten(exc, unsaved, last)
+            else:  # not under the `except`: once the info is final, nothing writes again
+                with stops.held_back():
+                    return self._conclude(status, failure, summary, counted, last)
+        self.stopped = True
+        with stops.held_back():
+            try:
+                summary, counted = self._write(unsaved, last)
+            except OSError as exc:
+                return self._unwritten(exc, unsaved, last)
+            return self._conclude(status, failure, summary, counted, last)
+
+    def _unwritten(
+        self, exc: OSError, unsaved: dict[str, list[MatchRecord]], last: Chunk | None
+    ) -> Outcome:
+        """The outputs could not be written: the info file says so (if it still can be
+        written), and the saved chunks stay for a resume once there is room."""
+        where = f"{exc.filename}: " if exc.filename else ""
+        failure = f"{where}{exc.strerror or exc}"
+        counted = sum(len(records) for _, records in self.finished(unsaved, last))
+        with stops.held_back():
+            return self._conclude("failed", failure, None, counted, last)
+
+    def _write(self, unsaved: dict[str, list[MatchRecord]], last: Chunk | None) -> tuple[Any, int]:
+        """(the outputs' summary, the matches they hold)."""
         counted = [0]
 
         def counting() -> Iterator[tuple[Chunk, list[MatchRecord]]]:
@@ -175,21 +224,26 @@ class FolderJob:
                 counted[0] += len(records)
                 yield chunk, records
 
-        summary = self.write_outputs(counting())
-        if status == "complete" and last is None and counted[0] != self.total():
+        return self.write_outputs(counting()), counted[0]
+
+    def _conclude(
+        self, status: str, failure: str | None, summary: Any, counted: int, last: Chunk | None
+    ) -> Outcome:
+        """The info file with the status of the outputs just written; the chunks dropped."""
+        if status == "complete" and last is None and counted != self.total():
             status = "failed"
             failure = (
-                f"only {counted[0]:,} of the {self.total():,} planned matches were found "
+                f"only {counted:,} of the {self.total():,} planned matches were found "
                 "at the end (were chunk files removed while it played?)"
             )
-        self.info.update(status=status, matches_done=counted[0], finished_utc=now_utc())
+        self.info.update(status=status, matches_done=counted, finished_utc=now_utc())
         self.info.pop("failure", None)
         if failure:
             self.info["failure"] = failure
         self.dir.write_info(self.info, self.info_name)
         if status == "complete":
             self.dir.drop_chunks(self.plan())
-        return Outcome(self.shown, status, counted[0], summary, failure, self.info)
+        return Outcome(self.shown, status, counted, summary, failure, self.info)
 
     def where(self, chunk: Chunk) -> str:
         m = self.job.matchups[chunk.matchup]
@@ -201,6 +255,17 @@ class FolderJob:
             f"{outcome.failure}; {outcome.matches_done} finished matches kept in {outcome.out} "
             f"(continue with {self.command} --resume {outcome.out})"
         )
+
+
+def chunk_fingerprint(settings_sha256: str, job: Job) -> str:
+    """What a saved chunk must have been played with: the settings, and the content of every
+    map and checkpoint that decides its matches (the settings name those by path only)."""
+    decided_by = {
+        "settings": settings_sha256,
+        "maps": sorted(job.maps),
+        "checkpoints": sorted(job.pinned.items()),
+    }
+    return hashlib.sha256(json.dumps(decided_by, sort_keys=True).encode()).hexdigest()
 
 
 def check_new_folder(out: Path, command: str) -> None:

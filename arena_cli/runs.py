@@ -15,6 +15,7 @@ from pathlib import Path
 from arena_cli import chunks
 from arena_cli.backends import check_backend
 from arena_cli.chunks import Chunk, Job, Matchup
+from arena_cli.codes import Observability
 from arena_cli.errors import PolicyFailure, RunDirError, UsageError
 from arena_cli.prepare import describe_specs, read_map
 from arena_cli.results import MatchRecord, SummaryRow, write_outputs
@@ -47,7 +48,23 @@ def default_out(prefix: str, now: datetime | None = None) -> Path:
 
 
 def slug(spec: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in Path(spec).name)[:40]
+    """A spec as part of a folder name: `dqn:model1.pt` -> `dqn_model1`."""
+    name = Path(spec).name
+    for suffix in FILE_SUFFIXES:
+        name = name.removesuffix(suffix)
+    return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in name)[:40]
+
+
+FILE_SUFFIXES = (".pt", ".zip")  # a checkpoint's suffix says nothing about the policy
+
+
+def run_name(settings: RunSettings) -> str:
+    """A run folder's name after its time: the specs, and the observability if not full (a
+    full and a lidar run of one matchup must not look alike)."""
+    name = f"{slug(settings.blue)}-vs-{slug(settings.red)}"
+    if settings.observability != Observability.FULL:
+        name += f"-{settings.observability}"
+    return name
 
 
 class Run(FolderJob):
@@ -89,11 +106,7 @@ class Run(FolderJob):
         source = read_map(settings.map, settings.lidar)
         settings = replace(settings, max_steps=settings.max_steps or source.spec().max_steps)
         policies = describe_specs([settings.blue, settings.red], [source], execution.policy_timeout)
-        out = (
-            Path(out)
-            if out is not None
-            else default_out(f"{slug(settings.blue)}-vs-{slug(settings.red)}")
-        )
+        out = Path(out) if out is not None else default_out(run_name(settings))
         check_new_folder(out, cls.command)
         info = new_info(
             argv,

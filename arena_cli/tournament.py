@@ -100,8 +100,10 @@ STANDING_COLUMNS = (
     "matches",
     "2v1_rate",
     "los_next",
+    "bound",
 )
 BOOTSTRAP = 1000
+TABLES = ("matches.csv", "pairings.csv", "standings.csv", "crosstable.csv")
 
 
 class Format(StrEnum):
@@ -265,8 +267,9 @@ class Tournament(FolderJob):
         info: dict[str, Any],
     ) -> None:
         self.settings, self.sources = settings, sources
+        self.labels = map_labels(sources)
         matchups = []
-        for source in sources:
+        for source, shown in zip(sources, self.labels, strict=True):
             max_steps = settings.max_steps or source.spec().max_steps
             for a, b in settings.pairings():
                 for swap in (0, 1):
@@ -275,7 +278,7 @@ class Tournament(FolderJob):
                         if swap
                         else (settings.specs[a], settings.specs[b])
                     )
-                    label = f"{settings.specs[a]} vs {settings.specs[b]} on {source.name}" + (
+                    label = f"{settings.specs[a]} vs {settings.specs[b]} on {shown}" + (
                         ", colours swapped" if swap else ""
                     )
                     matchups.append(
@@ -305,6 +308,7 @@ class Tournament(FolderJob):
         execution.check()
         check_backend(execution)
         sources = [read_map(name, settings.lidar) for name in settings.maps]
+        check_distinct_maps(sources, settings.maps)
         policies = describe_specs(list(settings.specs), sources, execution.policy_timeout)
         out = Path(out) if out is not None else default_out(settings)
         check_new_folder(out, cls.command)
@@ -361,7 +365,7 @@ class Tournament(FolderJob):
         to `matches` (a csv writer) on the way, in (map, pairing, pair, swap) order."""
         s = self.settings
         pairings = s.pairings()
-        tallies = [PairingTally(src.name, a, b) for src in self.sources for a, b in pairings]
+        tallies = [PairingTally(label, a, b) for label in self.labels for a, b in pairings]
         held: list[tuple[int, MatchRecord]] = []  # a pair range: colour 0, then colour 1
         held_range: tuple[int, int] | None = None
 
@@ -406,8 +410,57 @@ class Tournament(FolderJob):
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(MATCH_COLUMNS)
             tallies = self.tallies(finished, writer)
-        standings = write_tables(out, self.settings, tallies)
+        # a stopped tournament writes only what is quick: with many policies or resamples the
+        # bootstrap and the heat map take many seconds, and a stop must take few
+        full = not self.stopped
+        standings = write_tables(out, self.settings, tallies, full)
+        self.info["files"] = [*TABLES, *(["crosstable.png"] if full else [])]
+        self.info.pop("intervals", None)
+        why = missing_intervals(tallies, full)
+        if why is not None:
+            self.info["intervals"] = why
         return standings
+
+
+def map_labels(sources: list[MapSource]) -> list[str]:
+    """Each map as the files name it: its name; where maps share a name, the name and the first
+    8 hex digits of its sha256 (`name@1a2b3c4d`), so that their rows can be told apart."""
+    names = [s.name for s in sources]
+    return [f"{s.name}@{s.sha256[:8]}" if names.count(s.name) > 1 else s.name for s in sources]
+
+
+def check_distinct_maps(sources: list[MapSource], given: tuple[str, ...]) -> None:
+    """Refuse one map given twice under two spellings (its name and its path, two paths): it
+    would be played twice and counted twice in the ratings."""
+    first: dict[str, str] = {}
+    for source, name in zip(sources, given, strict=True):
+        if source.sha256 in first:
+            raise UsageError(
+                f"--map {name} is the same map as --map {first[source.sha256]} (the same "
+                f"sha256, {source.sha256[:12]}...); give it once"
+            )
+        first[source.sha256] = name
+
+
+def missing_intervals(tallies: list[PairingTally], full: bool) -> str | None:
+    """Why standings.csv has no rating intervals and no LOS (None: it has them)."""
+    from arena_cli.ratings import MIN_BOOTSTRAP_PAIRS
+
+    if not full:
+        return "not computed: the tournament stopped before its end (resume it to compute them)"
+    if too_few_pairs(tallies):
+        return (
+            f"n/a: fewer than {MIN_BOOTSTRAP_PAIRS} complete spawn pairs in a pairing on a "
+            "map, and a bootstrap over so few gives no interval"
+        )
+    return None
+
+
+def too_few_pairs(tallies: list[PairingTally]) -> bool:
+    """Some pairing on some map has a complete pair, but too few to resample."""
+    from arena_cli.ratings import MIN_BOOTSTRAP_PAIRS
+
+    return any(0 < len(t.complete_pairs()) < MIN_BOOTSTRAP_PAIRS for t in tallies)
 
 
 def default_out(settings: TournamentSettings) -> Path:
@@ -420,22 +473,92 @@ def default_out(settings: TournamentSettings) -> Path:
 class Standing:
     rank: int
     policy: str
-    rating: float | None
-    ci_low: float | None
+    rating: float | None  # None: no complete spawn pair, so no rating
+    ci_low: float | None  # None: no interval (too few pairs, a stopped tournament, a bound)
     ci_high: float | None
     score: float
     matches: int
     rate_2v1: float
     los_next: float | None
     bounded: bool = True  # False: it won or lost every match; the prior sets its rating
+    bound: str = ""  # "lower" (won every match) or "upper" (lost every one): only a bound
+
+
+@dataclass
+class _Fit:
+    """Ratings of the policies with a complete spawn pair (`rated`: their spec indices)."""
+
+    rated: list[int]
+    elo: np.ndarray
+    took: np.ndarray  # the score each took in those pairs
+    games: np.ndarray  # the matches each played in them
+    low: np.ndarray | None = None  # None: no bootstrap
+    high: np.ndarray | None = None
+    los: np.ndarray | None = None
+
+    def bound(self, k: int | None) -> str:
+        """A perfect or zero score: the prior, not the data, sets such a rating."""
+        if k is None:
+            return ""
+        return "lower" if self.took[k] == self.games[k] else "upper" if self.took[k] == 0 else ""
+
+    def interval(self, k: int | None) -> tuple[float | None, float | None]:
+        """None without a bootstrap, and for a bound: its samples are the prior's too."""
+        if k is None or self.low is None or self.high is None or self.bound(k):
+            return None, None
+        return float(self.low[k]), float(self.high[k])
+
+    def los_over(self, k: int | None, other: int | None) -> float | None:
+        if k is None or other is None or self.los is None:
+            return None
+        return float(self.los[k, other])
+
+
+def _fit(settings: TournamentSettings, tallies: list[PairingTally], intervals: bool) -> _Fit:
+    """Bradley-Terry on the complete pairs; the bootstrap too if `intervals`. A policy without
+    a complete pair is left out: the prior alone would give it a rating and a tiny interval."""
+    from arena_cli.ratings import SpawnPairs, bradley_terry, rate, score_matrix
+
+    groups, a, b, s1, s2 = [], [], [], [], []
+    for g, t in enumerate(tallies):
+        for p in t.complete_pairs():
+            groups.append(g)
+            a.append(t.a)
+            b.append(t.b)
+            s1.append(t.score1[p])
+            s2.append(t.score2[p])
+    rated = sorted(set(a) | set(b))
+    index = {i: k for k, i in enumerate(rated)}
+    pairs = SpawnPairs(
+        np.array(groups),
+        np.array([index[i] for i in a]),
+        np.array([index[j] for j in b]),
+        np.array(s1),
+        np.array(s2),
+    )
+    n = len(rated)
+    wins = score_matrix(n, pairs)
+    fit = _Fit(rated, np.zeros(n), wins.sum(axis=1), (wins + wins.T).sum(axis=1))
+    if not groups:
+        return fit
+    if intervals:
+        r = rate(n, pairs, resamples=settings.bootstrap, seed=settings.seed)
+        fit.elo, fit.low, fit.high, fit.los = r.elo, r.low, r.high, r.los
+    else:
+        fit.elo = bradley_terry(n, wins)
+    return fit
 
 
 def standings(
-    settings: TournamentSettings, tallies: list[PairingTally]
+    settings: TournamentSettings, tallies: list[PairingTally], intervals: bool = True
 ) -> tuple[list[Standing], np.ndarray]:
-    """The standings in rating order, and the crosstable of score shares (NaN: not played)."""
-    from arena_cli.ratings import SpawnPairs, rate
+    """The standings in rating order (the unrated last, by score), and the crosstable of score
+    shares (NaN: not played).
 
+    Intervals and LOS come from the bootstrap: only with `intervals`, and only when every
+    pairing on every map has MIN_BOOTSTRAP_PAIRS complete pairs; a rating that is only a bound
+    (a perfect or zero score: the prior sets it) has no interval either.
+    """
     n = len(settings.specs)
     points, games = np.zeros((n, n)), np.zeros((n, n))
     success = np.zeros(n)
@@ -448,35 +571,28 @@ def standings(
         success[t.b] += t.b_success
     played = games.sum(axis=1)
     score = points.sum(axis=1)
-    groups, a, b, s1, s2 = [], [], [], [], []
-    for g, t in enumerate(tallies):
-        for p in t.complete_pairs():
-            groups.append(g)
-            a.append(t.a)
-            b.append(t.b)
-            s1.append(t.score1[p])
-            s2.append(t.score2[p])
-    ratings = None
-    if groups:
-        pairs = SpawnPairs(np.array(groups), np.array(a), np.array(b), np.array(s1), np.array(s2))
-        ratings = rate(n, pairs, resamples=settings.bootstrap, seed=settings.seed)
-    order = sorted(range(n), key=lambda i: (-(ratings.elo[i] if ratings else 0.0), -score[i], i))
+    fit = _fit(settings, tallies, intervals and not too_few_pairs(tallies))
+    at = {i: k for k, i in enumerate(fit.rated)}
+    order = sorted(
+        range(n), key=lambda i: (i not in at, -fit.elo[at[i]] if i in at else 0.0, -score[i], i)
+    )
     rows = []
     for rank, i in enumerate(order, start=1):
-        nxt = order[rank] if rank < n else None
-        bounded = bool(played[i] == 0 or 0 < score[i] < played[i])
+        k = at.get(i)
+        nxt = at.get(order[rank]) if rank < n else None
+        bound = fit.bound(k)
         rows.append(
             Standing(
                 rank,
                 settings.specs[i],
-                None if ratings is None else float(ratings.elo[i]),
-                None if ratings is None else float(ratings.low[i]),
-                None if ratings is None else float(ratings.high[i]),
+                None if k is None else float(fit.elo[k]),
+                *fit.interval(k),
                 float(score[i]),
                 int(played[i]),
                 float(success[i] / played[i]) if played[i] else 0.0,
-                None if ratings is None or nxt is None else float(ratings.los[i, nxt]),
-                bounded,
+                fit.los_over(k, nxt),
+                not bound,
+                bound,
             )
         )
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -485,9 +601,10 @@ def standings(
 
 
 def write_tables(
-    out: Path, settings: TournamentSettings, tallies: list[PairingTally]
+    out: Path, settings: TournamentSettings, tallies: list[PairingTally], full: bool = True
 ) -> list[Standing]:
-    """pairings.csv, standings.csv, crosstable.csv and crosstable.png."""
+    """pairings.csv, standings.csv, crosstable.csv and, if `full`, crosstable.png and the
+    rating intervals (else the ratings alone, and no heat map: that is quick)."""
     specs = settings.specs
     rows = []
     for t in tallies:
@@ -510,7 +627,7 @@ def write_tables(
             ]
         )
     atomic.write_csv(out / "pairings.csv", PAIRING_COLUMNS, rows)
-    table, shares = standings(settings, tallies)
+    table, shares = standings(settings, tallies, full)
     atomic.write_csv(
         out / "standings.csv",
         STANDING_COLUMNS,
@@ -525,6 +642,7 @@ def write_tables(
                 s.matches,
                 _f(s.rate_2v1),
                 _f(s.los_next),
+                s.bound,
             ]
             for s in table
         ],
@@ -538,6 +656,9 @@ def write_tables(
             for i in order
         ],
     )
+    if not full:
+        (out / "crosstable.png").unlink(missing_ok=True)  # an earlier attempt's: out of date
+        return table
     from arena_cli.report import Crosstable, crosstable_png
 
     cross = Crosstable(

@@ -9,13 +9,15 @@ Loading never unpickles: SB3's own `load` deserialises cloudpickled fields of th
 can run any code. This reads the zip's plain JSON fields (the spaces, the policy class's name,
 `policy_kwargs`), builds the policy from arena's own spaces, and loads its weights with
 `torch.load(weights_only=True)`. A model whose `policy_kwargs` are pickled (a custom
-activation, say) is refused for safety.
+activation, say) is refused for safety. Its `net_arch` is held to arena's limits and to the
+weights the zip stores before SB3 builds anything, so a small zip cannot ask for gigabytes.
 """
 
 from __future__ import annotations
 
-import io
+import itertools
 import json
+import math
 import re
 import zipfile
 from collections.abc import Sequence
@@ -26,7 +28,7 @@ import numpy as np
 
 from arena_cli.codes import split_joint
 from arena_cli.errors import CheckpointError, SpecError
-from arena_cli.limits import MAX_FILE_BYTES
+from arena_cli.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
 from arena_cli.policy import Observation
 
 MAX_MODEL_BYTES = 512 * MAX_FILE_BYTES
@@ -100,22 +102,66 @@ def load_model(path: Path) -> tuple[Any, bool]:
             f"{where}: its policy_kwargs are pickled objects (refused for "
             "safety): train it with plain policy_kwargs such as net_arch"
         )
+    arch = _net_arch(kwargs, policy_class, where)
     import torch
     from gymnasium import spaces
 
+    from arena_cli.dqn.checkpoint import load_weights, stored_shapes
+
     torch.set_num_threads(1)
+    state = load_weights(weights, f"{where}: its policy.pth")
+    _check_arch_fits(kwargs.get("net_arch"), arch, stored_shapes(state, where), where)
     obs_space = spaces.Box(0.0, 1.0, (16,), np.float32)
     act_space = spaces.Discrete(25) if joint else spaces.MultiDiscrete([5, 5])
     module = __import__(POLICIES[policy_class], fromlist=[policy_class])
     try:
         policy = getattr(module, policy_class)(obs_space, act_space, lambda _: 0.0, **kwargs)
-        state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
         policy.load_state_dict(state)
     except Exception as exc:
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise CheckpointError(f"{where}: its weights do not fit its policy ({reason})") from None
     policy.set_training_mode(False)
     return policy, joint
+
+
+def _net_arch(kwargs: dict[str, Any], policy_class: str, where: str) -> list[list[int]]:
+    """The hidden layer lists `net_arch` asks for (SB3's default when absent), each within
+    arena's limits: checked before SB3 builds a layer."""
+    arch = kwargs.get("net_arch")
+    if arch is None:
+        return [[64, 64]]
+    lists = [arch] if isinstance(arch, list) else None
+    if isinstance(arch, dict) and policy_class == "ActorCriticPolicy" and set(arch) <= {"pi", "vf"}:
+        lists = list(arch.values())
+    if lists is None or not all(_layers_within_limits(x) for x in lists):
+        raise CheckpointError(
+            f"{where}: its policy_kwargs net_arch must be at most {MAX_HIDDEN_LAYERS} layers "
+            f"of 1 to {MAX_LAYER_UNITS:,} units (a list, or for PPO and A2C a mapping of pi "
+            f"and vf to lists), got {json.dumps(arch)[:60]}"
+        )
+    return lists
+
+
+def _layers_within_limits(layers: Any) -> bool:
+    return (
+        isinstance(layers, list)
+        and len(layers) <= MAX_HIDDEN_LAYERS
+        and all(type(n) is int and 1 <= n <= MAX_LAYER_UNITS for n in layers)
+    )
+
+
+def _check_arch_fits(
+    arch: Any, lists: list[list[int]], shapes: dict[str, tuple[int, ...]], where: str
+) -> None:
+    """The weights `net_arch`'s layers need (a lower bound whatever SB3's version adds) are
+    stored in the zip: a small zip that claims a huge network is refused unbuilt."""
+    need = max((sum(a * b for a, b in itertools.pairwise([16, *x])) for x in lists), default=0)
+    have = sum(math.prod(shape) for shape in shapes.values())
+    if need > have:
+        raise CheckpointError(
+            f"{where}: its policy_kwargs net_arch {json.dumps(arch)[:60]} needs at least "
+            f"{need:,} weights and the file stores {have:,} (refused before building it)"
+        )
 
 
 def _check_spaces(data: dict[str, Any], where: str) -> bool:

@@ -74,14 +74,14 @@ with open(out / "summary.csv", "w", newline="") as f:
 PY
 # The paper's path figure: green r1, yellow r2 (both DQNs with the terminal payoff), red A*.
 arena plot-paths --blue dqn:model1-terminal.pt@green --blue dqn:model1-terminal-r2.pt@gold \
-  --blue astar@red --red stop --seed 30 --out "$out/paths.png"
+  --blue astar@red --red stop --seed 30 --out "$out/paths.png" --overwrite
 python scripts/exposure.py --blue dqn:model1.pt --blue dqn:model1-terminal.pt \
   --blue dqn:model1-terminal-r2.pt --blue astar:safe=0 --blue astar --red stop \
   --out "$out/exposure.csv"
 arena plot-training "$out"/training/model1.csv "$out"/training/model2.csv \
   "$out"/training/model3.csv "$out"/training/model1-terminal.csv \
-  "$out"/training/model1-terminal-r2.csv --out "$out/training-curves.png"
-arena sense --eval --matches 1000 --out "$out/sensing-icra2019.json"
-arena sense --eval --matches 1000 --map pillars --out "$out/sensing-pillars.json"
-arena sense --seed 3 --paper --out "$out/scan.png"
+  "$out"/training/model1-terminal-r2.csv --out "$out/training-curves.png" --overwrite
+arena sense --eval --matches 1000 --out "$out/sensing-icra2019.json" --overwrite
+arena sense --eval --matches 1000 --map pillars --out "$out/sensing-pillars.json" --overwrite
+arena sense --seed 3 --paper --out "$out/scan.png" --overwrite
 cat "$out/summary.csv"

@@ -96,6 +96,29 @@ class SelfExit(BasePolicy):
         sys.exit(0)
 
 
+class HardExit(BasePolicy):
+    """calls os._exit(0) on its first move: the whole process would end with exit 0"""
+
+    def act(self, obs):
+        import os
+        os._exit(0)
+
+
+_FIRST = []  # this process's direction, set by the first match it sees
+
+
+class FirstSeed(BasePolicy):
+    """picks one direction per process, from the first match it plays: module-level state"""
+
+    def reset(self, arena, team, rngs):
+        super().reset(arena, team, rngs)
+        if not _FIRST:
+            _FIRST.append(int(rngs[0].integers(1, 5)))
+
+    def act(self, obs):
+        return np.full((obs.batch, 2), _FIRST[0], dtype=np.int64)
+
+
 class OwnInterrupt(BasePolicy):
     """raises KeyboardInterrupt itself on its first move (no signal: a policy's bug)"""
 
@@ -266,6 +289,8 @@ def plugins(tmp_path, monkeypatch):
             "eraser": "arena_test_plugins:Eraser",
             "slow": "arena_test_plugins:Slow",
             "selfexit": "arena_test_plugins:SelfExit",
+            "hardexit": "arena_test_plugins:HardExit",
+            "firstseed": "arena_test_plugins:FirstSeed",
             "owninterrupt": "arena_test_plugins:OwnInterrupt",
             "resetcrash": "arena_test_plugins:ResetCrash",
             "hang": "arena_test_plugins:Hang",

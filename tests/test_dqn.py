@@ -188,7 +188,7 @@ def test_a_checkpoint_carrying_a_pickled_object_is_refused(tmp_path):
 
     path = tmp_path / "evil.pt"
     torch.save({"format": "arena-dqn", "meta": Evil()}, path)
-    with pytest.raises(CheckpointError, match="pickled objects"):
+    with pytest.raises(CheckpointError, match="pickled code"):
         checkpoint.load(path)
     raw = tmp_path / "raw.pt"
     raw.write_bytes(pickle.dumps({"a": 1}))
@@ -573,7 +573,7 @@ def test_train_has_one_option_per_config_field_with_its_default_and_help():
 
     params = inspect.signature(train_command).parameters
     names = [f.name for f in fields(TrainConfig)]
-    extra = {"ctx", "preset", "out", "resume", "log", "quiet", "policy_timeout"}
+    extra = {"ctx", "preset", "out", "resume", "log", "quiet", "overwrite", "policy_timeout"}
     assert sorted(set(params) - extra) == sorted(names)
     for f in fields(TrainConfig):
         assert params[f.name].default == f.default, f.name

@@ -309,3 +309,215 @@ def test_rules11_the_gymnasium_env_does_not_need_pettingzoo(tmp_path):
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.stdout.strip() == "ok", done.stderr
+
+
+# PettingZoo's own tests: the AEC env (`env()`), `max_cycles`, and "human" rendering
+
+
+@pytest.mark.filterwarnings("ignore:The old environment creation API")
+def test_rules11_pettingzoo_api_test_passes_on_the_aec_env():
+    from pettingzoo.test import api_test
+
+    from arena_cli.envs import parallel
+
+    api_test(parallel.env(), num_cycles=300)
+    api_test(parallel.env(observability="fused", reward="win"), num_cycles=100)
+
+
+def test_rules11_pettingzoo_seed_test_passes_on_the_aec_env():
+    from pettingzoo.test import seed_test
+
+    from arena_cli.envs import parallel
+
+    seed_test(lambda: parallel.env(reward="r1"), num_cycles=100)
+
+
+def test_rules11_pettingzoo_render_test_passes_and_human_prints_the_text_frame(capsys):
+    from pettingzoo.test import render_test
+
+    from arena_cli.envs import parallel
+
+    render_test(parallel.env)
+    env = parallel_env(render_mode="human")
+    env.reset(seed=1)
+    capsys.readouterr()
+    assert env.render() is None
+    grid = capsys.readouterr().out.strip().splitlines()
+    assert len(grid) == ARENA.height and sum(row.count("B") for row in grid) == 1
+
+
+def _seeded_module(seed: int):  # a stand-in for a PettingZoo env module
+    """`parallel_env` and `env` as max_cycles_test calls them, but seeded: an unseeded reset
+    could spawn robots that reach a 2 vs 1 within the test's 4 steps."""
+    from types import SimpleNamespace
+
+    from arena_cli.envs import parallel
+
+    def seeded(env):  # an env of either kind, reset and with seeded action spaces
+        env.reset(seed=seed)  # later resets without a seed draw from this seed's generator
+        for k, agent in enumerate(env.possible_agents):
+            env.action_space(agent).seed(seed + k)
+        return env
+
+    return SimpleNamespace(
+        parallel_env=lambda **kw: seeded(parallel.parallel_env(**kw)),
+        env=lambda **kw: seeded(parallel.env(**kw)),
+    )
+
+
+@pytest.mark.filterwarnings("ignore:The old environment creation API")
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rules11_pettingzoo_max_cycles_test_passes(seed):
+    from pettingzoo.test import max_cycles_test
+
+    import arena_cli.envs
+    from arena_cli.envs import parallel
+
+    max_cycles_test(_seeded_module(seed))
+    assert arena_cli.envs.env is parallel.env  # the package is a PettingZoo env module too
+    env = parallel.parallel_env(max_cycles=7)
+    env.reset(seed=seed)
+    assert env.max_steps == 7
+
+
+def test_rules11_pettingzoo_state_and_bombardment_tests_pass():
+    from pettingzoo.test import bombardment_test, state_test
+
+    from arena_cli.envs import parallel
+
+    state_test(parallel.env(), parallel.parallel_env())
+    bombardment_test(parallel.env(), cycles=50)
+
+
+# Constructor arguments and the episode's end (one clear error each)
+
+
+def _team_env(**kw):
+    from arena_cli.envs.team import TeamEnv
+
+    return TeamEnv(**kw)
+
+
+def _vector_env(**kw):
+    from arena_cli.envs.vector import TeamVectorEnv
+
+    return TeamVectorEnv(kw.pop("num_envs", 2), **kw)
+
+
+def _sb3_env(**kw):
+    from arena_cli.envs.sb3 import SB3VecEnv
+
+    return SB3VecEnv(kw.pop("num_envs", 2), **kw)
+
+
+ENV_MAKERS = [_team_env, _vector_env, _sb3_env, lambda **kw: parallel_env(**kw)]
+
+
+@pytest.mark.parametrize("make", ENV_MAKERS, ids=["team", "vector", "sb3", "parallel"])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"max_steps": -5}, r"max_steps must be an integer from 1 to 100,000.*got -5"),
+        ({"max_steps": 0}, r"max_steps must be an integer from 1 to 100,000.*got 0"),
+        ({"max_steps": 2.5}, r"max_steps must be an integer .*got 2.5"),
+        ({"observability": "xray"}, r"observability must be one of full, fused, lidar, camera"),
+        ({"reward": "gold"}, r"reward must be one of r1, r2, r2-printed, sparse, win"),
+    ],
+)
+def test_rules11_a_bad_constructor_argument_is_one_value_error_naming_it(make, kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        make(**kwargs)
+
+
+@pytest.mark.parametrize("make", [_team_env, _vector_env, parallel_env])
+def test_rules11_an_unknown_render_mode_is_one_value_error_naming_it(make):
+    with pytest.raises(ValueError, match=r"render_mode must be one of None, human, rgb_array"):
+        make(render_mode="3d")
+
+
+@pytest.mark.parametrize("make", ENV_MAKERS[:3], ids=["team", "vector", "sb3"])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"policy_timeout": -1}, r"policy_timeout must be None .* 0.001 to 86,400.*got -1"),
+        ({"policy_timeout": float("nan")}, r"policy_timeout must be None .*got nan"),
+        ({"policy_timeout": 0}, r"policy_timeout must be None .*got 0"),
+        ({"team": "green"}, r"team must be one of blue, red, got 'green'"),
+        ({"actions": "both"}, r"actions must be one of pair, joint, got 'both'"),
+    ],
+)
+def test_rules11_a_bad_team_env_argument_is_one_value_error_naming_it(make, kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        make(**kwargs)
+
+
+@pytest.mark.parametrize("make", [_vector_env, _sb3_env], ids=["vector", "sb3"])
+@pytest.mark.parametrize("n", [0, -1, 2.0, True])
+def test_rules11_a_vector_env_of_no_envs_is_a_value_error(make, n):
+    with pytest.raises(ValueError, match=r"num_envs must be an integer from 1 to 1,000,000"):
+        make(num_envs=n)
+
+
+def test_rules11_max_cycles_and_max_steps_must_agree():
+    assert parallel_env(max_steps=9, max_cycles=9).max_steps == 9
+    with pytest.raises(ValueError, match="max_cycles .* max_steps"):
+        parallel_env(max_steps=9, max_cycles=8)
+
+
+@pytest.mark.parametrize("ending", ["truncated", "terminated"])
+def test_rules11_a_team_env_step_after_the_episode_ended_raises(ending):
+    from arena_cli.envs.team import TeamEnv
+
+    env = TeamEnv(max_steps=3) if ending == "truncated" else TeamEnv(opponent="scripted:focus")
+    env.reset(seed=5)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.array([0, 0]))
+        done = term or trunc
+    assert (term, trunc) == ((False, True) if ending == "truncated" else (True, False))
+    with pytest.raises(RuntimeError, match=r"the episode is over: call reset\(\)"):
+        env.step(np.array([0, 0]))
+    env.reset(seed=5)
+    env.step(np.array([0, 0]))  # a new episode plays again
+
+
+def test_rules11_a_step_before_reset_raises():
+    from arena_cli.envs.team import TeamEnv
+
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        TeamEnv().step(np.array([0, 0]))
+    with pytest.raises(RuntimeError, match=r"call reset\(\)"):
+        parallel_env().step({a: 0 for a in ("blue_0", "blue_1", "red_0", "red_1")})
+
+
+def test_rules11_a_parallel_env_step_after_the_episode_ended_raises():
+    env = parallel_env(max_steps=2)
+    env.reset(seed=5)
+    while env.agents:
+        env.step({a: 0 for a in env.agents})
+    with pytest.raises(RuntimeError, match=r"the episode is over: call reset\(\)"):
+        env.step({a: 0 for a in env.possible_agents})
+
+
+# examples/train_ppo.py
+
+
+def test_rules11_the_ppo_example_logs_episode_rewards_and_evaluates_its_model(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    example = Path(__file__).parent.parent / "examples" / "train_ppo.py"
+    out = tmp_path / "ppo.zip"
+    args = ["--steps", "64", "--envs", "2", "--max-steps", "20", "--eval-episodes", "6"]
+    done = subprocess.run(
+        [sys.executable, str(example), *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "ep_rew_mean" in done.stdout  # VecMonitor's episode rewards reach SB3's log
+    line = next(ln for ln in done.stdout.splitlines() if ln.startswith("evaluation"))
+    assert "6 episodes" in line and "mean episode reward" in line and "success rate" in line
+    assert out.exists()

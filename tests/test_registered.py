@@ -78,7 +78,7 @@ def test_check_policy_catches_a_policy_that_shares_state_across_rows(plugins, tm
         os.environ["ARENA_PLUGINS"] = "arena-test-plugins,arena-shared"
         registry.entries(refresh=True)
         result = CliRunner().invoke(app, ["check-policy", "shared"])
-        assert result.exit_code == 1 and "played alone differs" in result.output
+        assert result.exit_code == 1 and "played alone differs" in result.output, result.output
         crash = CliRunner().invoke(app, ["check-policy", "crash"])
         assert crash.exit_code == 1 and "raised RuntimeError" in crash.output
         ok = CliRunner().invoke(app, ["check-policy", "stop"])

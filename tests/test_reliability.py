@@ -522,7 +522,8 @@ def test_rules8_out_of_range_values_are_refused_before_anything_is_written(tmp_p
 @pytest.mark.parametrize(
     "args,needle",
     [
-        (["--hidden", "100000000"], "over the 8.0 GiB limit"),
+        (["--hidden", "65536,65536,65536"], "over the 8.0 GiB limit"),
+        (["--hidden", "100000000"], "1 to 65,536 units"),
         (["--buffer-size", "1000000000"], "GiB"),
         (["--envs", "10000000"], "--envs"),
         (["--steps", str(10**20)], "--steps"),

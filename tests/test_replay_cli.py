@@ -135,13 +135,14 @@ def test_replay_without_a_trace_replays_from_the_seed_and_gives_the_same_gif(run
     assert matches == rows(runs["untraced"] / "matches.csv")  # the same seeds, the same play
     for row in (first_loss(matches), worst(matches)):
         r, m = key(row)
-        traced = ok("replay", runs["traced"], "--match", f"{r}:{m}", "--out", tmp_path / "a.gif")
-        again = ok("replay", runs["untraced"], "--match", f"{r}:{m}", "--out", tmp_path / "b.gif")
+        one, two = tmp_path / f"a-{r}-{m}.gif", tmp_path / f"b-{r}-{m}.gif"
+        traced = ok("replay", runs["traced"], "--match", f"{r}:{m}", "--out", one, "--overwrite")
+        again = ok("replay", runs["untraced"], "--match", f"{r}:{m}", "--out", two, "--overwrite")
         assert "replayed from its seed" not in traced.stdout
         assert "replayed from its seed" in again.stdout and "no trace.jsonl" in again.stdout
-        a, b = Image.open(tmp_path / "a.gif"), Image.open(tmp_path / "b.gif")
+        a, b = Image.open(one), Image.open(two)
         assert a.n_frames == b.n_frames == int(row["steps"]) + 1
-        assert (tmp_path / "a.gif").read_bytes() == (tmp_path / "b.gif").read_bytes()
+        assert one.read_bytes() == two.read_bytes()
 
 
 def test_match_worst_and_first_loss_pick_the_right_matches(runs, tmp_path):

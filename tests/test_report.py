@@ -13,9 +13,9 @@ from arena_cli.arena import build_arena
 from arena_cli.mapfile import load_map
 from arena_cli.replay import ReplayMatch
 from arena_cli.report import (
-    PAIRINGS_HEADER,
-    STANDINGS_HEADER,
-    SUMMARY_HEADER,
+    PAIRINGS_SHOWN,
+    STANDINGS_SHOWN,
+    SUMMARY_SHOWN,
     Crosstable,
     Pairing,
     ReplayPick,
@@ -145,7 +145,7 @@ def test_run_report_has_settings_summary_figures_and_outcomes(tmp_path):
     ):
         assert settings[key] == value
     summary = doc.tables["summary"]
-    assert summary["header"][0] == list(SUMMARY_HEADER)
+    assert summary["header"][0] == list(SUMMARY_SHOWN)
     assert [r[0] for r in summary["rows"]] == ["0", "1", "2", "3", "all"]
     pooled = summary["rows"][-1]
     assert pooled[1] == "200" and pooled[2] == f"{100 * rows[-1].blue_success_rate:.1f}%"
@@ -297,11 +297,11 @@ def test_tournament_report_has_standings_heat_map_and_pairings(tmp_path):
     page = tournament_report_html(report)
     doc = parse(page)
     standings = doc.tables["standings"]
-    assert standings["header"][0] == list(STANDINGS_HEADER)
+    assert standings["header"][0] == list(STANDINGS_SHOWN)
     assert [r[1] for r in standings["rows"]] == [f"policy{k}" for k in range(9)]
     assert standings["rows"][0][2:4] == ["200.0", "150.0"] and standings["rows"][0][7] == "50.0%"
     pairings = doc.tables["pairings"]
-    assert pairings["header"][0] == list(PAIRINGS_HEADER)
+    assert pairings["header"][0] == list(PAIRINGS_SHOWN)
     assert len(pairings["rows"]) == 2 * 36
     assert pairings["rows"][0][:7] == [
         "icra2019",

@@ -8,7 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_reliability import _interrupted, invoke, one_error_line, small_run, status
+from tests.test_reliability import (
+    THREE_ROUNDS,
+    _interrupted,
+    invoke,
+    one_error_line,
+    small_run,
+    status,
+)
 
 fcntl = pytest.importorskip("fcntl")
 
@@ -130,3 +137,38 @@ def test_traced_positions_on_a_wall_are_played_again(tmp_path, plugins):
     first.write_text(json.dumps(data))
     assert invoke("run", "--resume", str(cut), "--quiet").exit_code == 0
     assert (cut / "trace.jsonl").read_bytes() == (full / "trace.jsonl").read_bytes()
+
+
+def test_a_lock_that_is_a_link_is_refused_and_its_target_untouched(tmp_path, plugins):
+    cut = _interrupted(tmp_path)
+    (cut / ".lock").unlink(missing_ok=True)
+    outside = tmp_path / "outside.txt"
+    (cut / ".lock").symlink_to(outside)  # a dangling link: following it would create the file
+    result = invoke("run", "--resume", str(cut), "--quiet")
+    assert result.exit_code == 2 and ".lock is a link" in one_error_line(result)
+    assert not outside.exists() and status(cut) == "interrupted"
+
+
+def test_chunks_played_on_another_map_at_the_same_path_are_played_again(
+    tmp_path, plugins, monkeypatch
+):
+    from arena_cli.mapfile import resolve_map
+
+    monkeypatch.chdir(tmp_path)
+    shipped = resolve_map("icra2019").read_text()
+    arena_file = tmp_path / "arena.yaml"
+    arena_file.write_text(resolve_map("open").read_text().replace("name: open", "name: icra2019"))
+    args = ("--map", "arena.yaml", *THREE_ROUNDS, "--quiet")
+    assert invoke("run", "--blue", "interrupt:4", *args, "--out", "other").exit_code == 130
+    arena_file.write_text(shipped)  # the same path, now another layout
+    import arena_test_plugins
+
+    arena_test_plugins._BATCHES[0] = 0  # it counts batches per process: count this run's
+    assert invoke("run", "--blue", "interrupt:4", *args, "--out", "cut").exit_code == 130
+    assert invoke("run", "--blue", "stop", *args, "--out", "full").exit_code == 0
+    for chunk in (tmp_path / "other" / ".chunks").glob("*.json"):
+        (tmp_path / "cut" / ".chunks" / chunk.name).write_bytes(chunk.read_bytes())
+    assert invoke("run", "--resume", "cut", "--quiet").exit_code == 0
+    assert (tmp_path / "cut" / "matches.csv").read_bytes() == (
+        tmp_path / "full" / "matches.csv"
+    ).read_bytes()

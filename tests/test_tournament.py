@@ -213,8 +213,10 @@ def test_rules10_duel_accepts_h1_for_a_clearly_stronger_policy(tmp_path):
 
 
 def test_rules10_duel_of_a_policy_against_itself_accepts_h0(tmp_path):
+    # the same policy under two spellings (one spec twice is refused: tests/test_duel_options.py)
     out = tmp_path / "d"
-    result = invoke("duel", "scripted:focus", "scripted:focus", "--sprt", "0,20", "--out", str(out))
+    a, b = "astar", "astar:look=1"
+    result = invoke("duel", a, b, "--sprt", "0,20", "--out", str(out))
     assert result.exit_code == 1, result.output
     info = json.loads((out / "duel.json").read_text())
     assert info["verdict"] == "H0" and info["llr"] <= info["lower"]

@@ -44,13 +44,19 @@ def test_wheel_contains_every_package_and_asset(wheel):
 
 def test_installed_wheel_finds_the_shipped_maps(wheel, tmp_path):
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, system_site_packages=True, with_pip=False)
+    venv.create(env_dir, with_pip=False)
     python = env_dir / "bin" / "python"
     where = "import sysconfig; print(sysconfig.get_path('purelib'))"
     site = subprocess.run(
         [str(python), "-c", where], capture_output=True, text=True, check=True
     ).stdout.strip()
     zipfile.ZipFile(wheel).extractall(site)  # a wheel install is an unzip into site-packages
+    # The dependencies come from the interpreter running the tests, which may itself be a
+    # virtual environment (a venv's system_site_packages sees only the base interpreter's).
+    # Plain paths in a .pth file are added after the wheel's folder, and the .pth files in them
+    # (an editable install's finder) are not run, so the unzipped wheel is what is imported.
+    outer = [p for p in sys.path if p.endswith("-packages") and Path(p).is_dir()]
+    (Path(site) / "outer-dependencies.pth").write_text("".join(f"{p}\n" for p in outer))
     env = {k: v for k, v in os.environ.items() if k not in {"PYTHONPATH"}}
     code = (
         "import arena_cli, sys\n"

@@ -9,55 +9,54 @@ from typing import Annotated, Any
 
 import typer
 
+from arena_cli.commands.options import CsvOption, JsonOption, OverwriteOption
+from arena_cli.tables import Column
+
 
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("bench")(handled(bench_command))
+    app.command("bench", short_help="Measure arena's speed: medians over repeats.")(
+        handled(bench_command)
+    )
 
 
 def bench_command(
     quick: Annotated[bool, typer.Option("--quick", help="Fewer repeats (about a minute).")] = False,
     out_json: Annotated[
-        Path, typer.Option("--out", help="Where to write the JSON results.")
-    ] = Path("results/bench.json"),
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Where to write the JSON results [default: results/bench-<UTC time>.json].",
+        ),
+    ] = None,
+    overwrite: OverwriteOption = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """Measure engine, A*, DQN and training speed (medians over repeats in one run)."""
-    from rich import box
-    from rich.table import Table
+    from arena_cli.commands.options import table_format
 
+    output_format = table_format(as_json, as_csv)
+    from datetime import UTC, datetime
+
+    from arena_cli.outputs import check_outputs
+
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    out_json = out_json or Path("results") / f"bench-{stamp}.json"
+    check_outputs([("--out", out_json)], overwrite=overwrite)
     from arena_cli import __version__, atomic
     from arena_cli.bench import run_all
-    from arena_cli.console import plain, say, streams, tell
+    from arena_cli.console import tell
+    from arena_cli.tables import Table, after, emit
 
     def told(m: Any) -> None:
         tell(f"{m.name}: {m.value:,.4g} {m.unit}", "dim")
 
     measures = run_all(quick, told)
 
-    def num(x: float) -> str:
-        return f"{x:,.0f}" if abs(x) >= 100 else f"{x:.3g}"
-
     title = f"arena bench{' --quick' if quick else ''}: medians over repeats"
-    table = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False)
-    table.add_column("measure")
-    for col in ("median", "p95", "unit", "n", "target"):
-        table.add_column(col, justify="right" if col != "unit" else "left", no_wrap=True)
-    for m in measures:
-        mark = plain("")
-        if m.met is not None:
-            mark = plain(f"{m.target} ok", "green") if m.met else plain(f"{m.target} missed", "red")
-        elif m.target:
-            mark = plain(m.target)
-        table.add_row(
-            plain(m.name),
-            num(m.value),
-            "" if m.p95 is None else num(m.p95),
-            m.unit,
-            str(m.repeats),
-            mark,
-        )
-    streams.out.print(table)
+    emit(Table(title, COLUMNS, [m.to_json() for m in measures]), output_format)
     atomic.write_json(
         out_json,
         {
@@ -70,4 +69,30 @@ def bench_command(
             "measures": [m.to_json() for m in measures],
         },
     )
-    say(f"wrote {out_json}")
+    after(f"wrote {out_json}", output_format, dim=False)
+
+
+def _num(x: float | None) -> str:
+    if x is None:
+        return ""
+    return f"{x:,.0f}" if abs(x) >= 100 else f"{x:.3g}"
+
+
+def _target(m: dict[str, Any]) -> str:
+    if m["met"] is None:
+        return m["target"]
+    return f"{m['target']} {'ok' if m['met'] else 'missed'}"
+
+
+COLUMNS = [
+    Column("measure", lambda m: m["name"], right=False, wrap=True),
+    Column("median", lambda m: _num(m["value"])),
+    Column("p95", lambda m: _num(m["p95"])),
+    Column("unit", lambda m: m["unit"], right=False),
+    Column("n", lambda m: str(m["repeats"])),
+    Column(
+        "target",
+        _target,
+        style=lambda m: None if m["met"] is None else ("green" if m["met"] else "red"),
+    ),
+]

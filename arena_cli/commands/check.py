@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from arena_cli.commands.options import (
     BackendOption,
+    CsvOption,
+    JsonOption,
+    OverwriteOption,
     PolicyTimeoutOption,
     SchedulerOption,
     WorkersOption,
@@ -20,7 +23,9 @@ from arena_cli.settings import Execution
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("check")(handled(check_command))
+    app.command("check", short_help="Replay recorded matchups; fail on a regression.")(
+        handled(check_command)
+    )
 
 
 def check_command(
@@ -42,21 +47,28 @@ def check_command(
     backend: BackendOption = default(Execution, "backend"),
     scheduler: SchedulerOption = None,
     report: Annotated[Path | None, typer.Option(help="Also write the verdicts as JSON.")] = None,
+    overwrite: OverwriteOption = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """Replay recorded matchups; exit 1 when a team's success rate got significantly worse."""
-    from rich import box
-    from rich.table import Table
+    from arena_cli.commands.options import table_format
 
+    output_format = table_format(as_json, as_csv)
     from arena_cli import atomic
     from arena_cli.backends import check_backend
     from arena_cli.check import compare, load_baseline, update
     from arena_cli.commands.common import fail
     from arena_cli.commands.options import execution
-    from arena_cli.console import plain, say, streams, tell
+    from arena_cli.console import say, tell
+    from arena_cli.outputs import check_outputs
+    from arena_cli.tables import after, emit
 
     done = execution(workers, policy_timeout, backend, scheduler)
     check_backend(done)
     base = load_baseline(baseline)
+    if report is not None:
+        check_outputs([("--report", report)], base.files(), overwrite=overwrite)
 
     def told(name: str) -> None:
         tell(f"played {name}", "dim")
@@ -70,23 +82,7 @@ def check_command(
         f"arena check {baseline}: level {base.level:g}, Holm over {len(verdicts)} tests, "
         f"min effect {base.min_effect:g}"
     )
-    table = Table(title=plain(title), box=box.SIMPLE_HEAD, pad_edge=False)
-    table.add_column("matchup")
-    for col in ("team", "base %", "now %", "diff [95% CI]", "p", "verdict"):
-        table.add_column(col, justify="left" if col == "team" else "right", no_wrap=True)
-    colours = {"worse": "bold red", "better": "green", "same": "dim", "changed": "yellow"}
-    for v in verdicts:
-        lo, hi = v.ci
-        table.add_row(
-            plain(v.matchup),
-            v.team,
-            f"{100 * v.baseline:.1f}",
-            f"{100 * v.current:.1f}",
-            f"{100 * (v.current - v.baseline):+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]",
-            f"{v.p_adjusted:.3g}",
-            plain(v.verdict, colours[v.verdict]),
-        )
-    streams.out.print(table)
+    emit(verdict_table(title, verdicts), output_format)
     if report is not None:
         atomic.write_json(
             report,
@@ -105,4 +101,26 @@ def check_command(
     if strict and changed:
         names = ", ".join(f"{v.matchup} ({v.team}: {v.verdict})" for v in changed)
         raise fail(f"--strict: not the same: {names}", 1)
-    say("nothing got worse" if not strict else "every match is the same")
+    after("nothing got worse" if not strict else "every match is the same", output_format, False)
+
+
+COLOURS = {"worse": "bold red", "better": "green", "same": "dim", "changed": "yellow"}
+
+
+def verdict_table(title: str, verdicts: list[Any]) -> Any:
+    from arena_cli.tables import Column, Table
+
+    def diff(r: dict[str, Any]) -> str:
+        lo, hi = r["difference_ci95"]
+        return f"{100 * r['difference']:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
+
+    columns = [
+        Column("matchup", lambda r: r["matchup"], right=False),
+        Column("team", lambda r: r["team"], right=False),
+        Column("base %", lambda r: f"{100 * r['baseline_rate']:.1f}"),
+        Column("now %", lambda r: f"{100 * r['current_rate']:.1f}"),
+        Column("diff [95% CI]", diff),
+        Column("p", lambda r: f"{r['p_value']:.3g}"),
+        Column("verdict", lambda r: r["verdict"], style=lambda r: COLOURS[r["verdict"]]),
+    ]
+    return Table(title, columns, [v.to_json() for v in verdicts])

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 import typer
+
+from arena_cli.commands.options import CsvOption, JsonOption, table_format
 
 map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True, rich_markup_mode=None)
 
@@ -13,17 +14,18 @@ map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True, rich_markup
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("maps")(handled(maps_command))
-    map_app.command("show")(handled(map_show))
+    app.command("maps", short_help="List the shipped maps.")(handled(maps_command))
+    map_app.command("show", short_help="Draw a map and validate it.")(handled(map_show))
     app.add_typer(map_app, name="map")
 
 
 def maps_command(
-    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """List the shipped maps."""
-    from arena_cli.console import plain, streams
     from arena_cli.mapfile import load_map, shipped_maps
+    from arena_cli.tables import Column, Table, emit
 
     rows = []
     for name in shipped_maps():
@@ -40,26 +42,16 @@ def maps_command(
                 "spawn": m.spawn_rule,
             }
         )
-    if as_json:
-        streams.out.print_json(json.dumps(rows))
-        return
-    from rich import box
-    from rich.table import Table
-
-    table = Table(title="shipped maps", box=box.SIMPLE_HEAD, pad_edge=False)
-    for col in ("name", "size", "free", "attack", "vision", "max steps", "spawn"):
-        table.add_column(col, no_wrap=col != "spawn")
-    for r in rows:
-        table.add_row(
-            plain(r["name"]),
-            f"{r['width']} x {r['height']}",
-            str(r["free_cells"]),
-            f"{r['attack_range']:g}",
-            f"{r['vision_range']:g}",
-            str(r["max_steps"]),
-            plain(r["spawn"]),
-        )
-    streams.out.print(table)
+    columns = [
+        Column("name", lambda r: r["name"], right=False),
+        Column("size", lambda r: f"{r['width']} x {r['height']}", right=False),
+        Column("free", lambda r: str(r["free_cells"])),
+        Column("attack", lambda r: f"{r['attack_range']:g}"),
+        Column("vision", lambda r: f"{r['vision_range']:g}"),
+        Column("max steps", lambda r: str(r["max_steps"])),
+        Column("spawn", lambda r: r["spawn"], right=False, wrap=True),
+    ]
+    emit(Table("shipped maps", columns, rows), table_format(as_json, as_csv))
 
 
 def map_show(

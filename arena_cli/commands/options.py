@@ -9,6 +9,7 @@ import typer
 
 from arena_cli.codes import Observability
 from arena_cli.settings import Backend, Execution, RunSettings, option_help, option_limits
+from arena_cli.tables import Format
 
 
 def default(cls: type, name: str) -> Any:
@@ -38,6 +39,16 @@ WorkersOption = Annotated[int, execution_option("workers")]
 PolicyTimeoutOption = Annotated[float, execution_option("policy_timeout")]
 BackendOption = Annotated[Backend, execution_option("backend")]
 SchedulerOption = Annotated[str | None, execution_option("scheduler")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print the table as JSON.")]
+CsvOption = Annotated[bool, typer.Option("--csv", help="Print the table as CSV.")]
+OverwriteOption = Annotated[
+    bool,
+    typer.Option(
+        "--overwrite",
+        help="Replace output files that exist already (never an input, nor a job folder's "
+        "own files).",
+    ),
+]
 
 
 def execution(
@@ -64,3 +75,12 @@ def given_on_command_line(ctx: typer.Context, names: list[str]) -> list[str]:
         if source is not None and source.name == "COMMANDLINE":
             given.append(flags.get(n, "--" + n.replace("_", "-")))  # as the user typed it
     return given
+
+
+def table_format(as_json: bool, as_csv: bool) -> Format:
+    """How a command prints its table: --json or --csv for machines, else for people."""
+    if as_json and as_csv:
+        from arena_cli.errors import UsageError
+
+        raise UsageError("give --json or --csv, not both")
+    return Format.JSON if as_json else Format.CSV if as_csv else Format.TABLE

@@ -12,6 +12,7 @@ from arena_cli.commands.options import (
     LidarOption,
     MapOption,
     ObservabilityOption,
+    OverwriteOption,
     PolicyTimeoutOption,
     default,
 )
@@ -23,7 +24,9 @@ from arena_cli.settings import Execution
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("plot-paths")(handled(plot_paths_command))
+    app.command("plot-paths", short_help="Draw the paths policies take from one spawn.")(
+        handled(plot_paths_command)
+    )
 
 
 def plot_paths_command(
@@ -53,6 +56,7 @@ def plot_paths_command(
     observability: ObservabilityOption = Observability.FULL,
     lidar: LidarOption = "",
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Draw the paths that blue policies take from one spawn against a red policy (PNG + CSV)."""
     from matplotlib.colors import is_color_like
@@ -60,6 +64,7 @@ def plot_paths_command(
     from arena_cli import atomic
     from arena_cli.console import say
     from arena_cli.errors import UsageError
+    from arena_cli.outputs import check_outputs, spec_files
     from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn, split_colour
     from arena_cli.prepare import read_map
     from arena_cli.settings import check_lidar
@@ -71,6 +76,12 @@ def plot_paths_command(
     if out_png.suffix.lower() != ".png":
         raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
     check_lidar(lidar, observability)
+    csv_path = out_png.with_suffix(".csv")
+    check_outputs(
+        [("--out", out_png), ("its CSV", csv_path)],
+        [*spec_files(specs), *spec_files([red]), Path(map_name)],
+        overwrite=overwrite,
+    )
     arena = read_map(map_name, lidar).arena()
     if spawn is not None:
         match, cells = 0, parse_spawn(arena, spawn)
@@ -82,7 +93,6 @@ def plot_paths_command(
     from arena_cli.plots import plot_paths
 
     plot_paths(arena, runs, red, out_png)
-    csv_path = out_png.with_suffix(".csv")
     atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), path_rows(runs))
     for r in runs:
         say(

@@ -2,29 +2,31 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 import typer
 
-from arena_cli.commands.options import MapOption
+from arena_cli.commands.options import CsvOption, JsonOption, MapOption, table_format
 from arena_cli.mapfile import DEFAULT_MAP
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("policies")(handled(policies_command))
-    app.command("check-policy")(handled(check_policy_command))
+    app.command("policies", short_help="List the registered policies.")(handled(policies_command))
+    app.command("check-policy", short_help="Check a policy, as a plugin author would.")(
+        handled(check_policy_command)
+    )
 
 
 def policies_command(
-    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """List the registered policies: built-in and installed plugins."""
-    from arena_cli.console import plain, streams
     from arena_cli.errors import SpecError
     from arena_cli.registry import entries
+    from arena_cli.tables import Column, Table, emit
 
     rows = []
     for name, entry in sorted(entries().items()):
@@ -40,18 +42,19 @@ def policies_command(
         except SpecError as exc:
             row["help"], row["status"] = str(exc), "error"
         rows.append(row)
-    if as_json:
-        streams.out.print_json(json.dumps(rows))
-        return
-    from rich.table import Table
-
-    table = Table(title="policies (entry-point group arena.policies)")
-    for col in ("name", "origin", "help"):
-        table.add_column(col)
-    for r in rows:
-        helptext = plain(r["help"], None if r["status"] == "ok" else "red")
-        table.add_row(plain(r["name"]), plain(f"{r['package']} {r['version']}"), helptext)
-    streams.out.print(table)
+    columns = [
+        Column("name", lambda r: r["name"], right=False),
+        Column("origin", lambda r: f"{r['package']} {r['version']}", right=False),
+        Column(
+            "help",
+            lambda r: r["help"],
+            right=False,
+            wrap=True,
+            style=lambda r: None if r["status"] == "ok" else "red",
+        ),
+    ]
+    title = "policies (entry-point group arena.policies)"
+    emit(Table(title, columns, rows), table_format(as_json, as_csv))
 
 
 def check_policy_command(
@@ -70,6 +73,6 @@ def check_policy_command(
     if not report.ok:
         raise fail(f"{spec}: {len(report.problems)} problem(s)", 1)
     say(
-        f"{spec}: ok: plays, deterministic, batch-independent, history-independent; "
+        f"{spec}: ok: plays, deterministic, independent of batch, history and process; "
         f"{report.ms_per_step:.2f} ms a step"
     )

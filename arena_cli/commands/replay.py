@@ -14,6 +14,7 @@ that `arena --help` stays fast.
 from __future__ import annotations
 
 import csv
+import io
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -22,7 +23,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from arena_cli.commands.options import OverwriteOption
 from arena_cli.errors import ArenaError, RunDirError, UsageError
+from arena_cli.outputs import check_outputs
 
 if TYPE_CHECKING:
     from arena_cli.arena import Arena
@@ -44,8 +47,12 @@ class ReplayMismatch(ArenaError):
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("replay")(handled(replay_command))
-    app.command("report")(handled(report_command))
+    app.command("replay", short_help="Replay one match as a GIF or an HTML player.")(
+        handled(replay_command)
+    )
+    app.command("report", short_help="Write an HTML report of a run or tournament.")(
+        handled(report_command)
+    )
 
 
 def replay_command(
@@ -74,6 +81,7 @@ def replay_command(
     fps: Annotated[
         int, typer.Option(help="Frames (steps) a second; a GIF shows at most 50.", min=1, max=60)
     ] = 8,
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Replay one match of a run as an animated GIF or a self-contained HTML player.
 
@@ -95,6 +103,7 @@ def replay_command(
     found, why = choose(index, wanted, folder)
     rec = found.record
     path = out if out is not None else folder.path / f"replay-{rec.round}-{rec.match}.gif"
+    check_outputs([("--out", path)], overwrite=overwrite)
     arena = folder.arena()
     replay, replayed = folder.load_match(found, arena)
     # said once the match is loaded: a command that fails prints its one error line only
@@ -134,6 +143,7 @@ def report_command(
         Path | None,
         typer.Option("--out", help="The page to write (.html) [default: DIR/report.html]."),
     ] = None,
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Write a self-contained HTML report of a run (tables, figures, replays) or a tournament
     (standings, crosstable heat map, pairings)."""
@@ -143,6 +153,7 @@ def report_command(
         check_out(out, (".html",), "--out")
     folder = checked_folder(folder)
     path = out if out is not None else folder / "report.html"
+    check_outputs([("--out", path)], overwrite=overwrite)
     if (folder / "run.json").is_file():
         from arena_cli.report import write_run_report
 
@@ -227,7 +238,9 @@ def read_table(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
     if len(raw) > TABLE_LIMIT:
         raise RunDirError(f"{path}: over {TABLE_LIMIT:,} bytes, not a file arena wrote")
     try:
-        reader = csv.DictReader(raw.decode("utf-8").splitlines())
+        # newline="": a quoted cell may hold a line break (str.splitlines would also split
+        # at \x1c, \x85, \u2028 and the like)
+        reader = csv.DictReader(io.StringIO(raw.decode("utf-8"), newline=""))
         rows = list(reader)
     except (UnicodeDecodeError, csv.Error) as exc:
         raise RunDirError(f"{path}: not a CSV file arena wrote ({type(exc).__name__})") from None

@@ -11,6 +11,8 @@ import typer
 from arena_cli.codes import Observability
 from arena_cli.commands.options import (
     BackendOption,
+    CsvOption,
+    JsonOption,
     LidarOption,
     ObservabilityOption,
     PolicyTimeoutOption,
@@ -21,6 +23,7 @@ from arena_cli.commands.options import (
     run_option,
 )
 from arena_cli.settings import Execution, RunSettings
+from arena_cli.tables import Format
 
 SETTING_OPTIONS = [
     "blue",
@@ -40,7 +43,7 @@ SETTING_OPTIONS = [
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("run")(handled(run))
+    app.command("run", short_help="Play rounds of matches and write success rates.")(handled(run))
 
 
 def run(
@@ -67,11 +70,15 @@ def run(
         Path | None, typer.Option(help="Continue the interrupted run in this folder.")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar and no table.")] = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """Play rounds of matches between two policies and write success-rate tables."""
+    from arena_cli.commands.options import table_format
+
+    output_format = table_format(as_json, as_csv)
     from arena_cli.commands.common import fail
     from arena_cli.commands.options import execution as checked
-    from arena_cli.console import say
     from arena_cli.runs import Run, check_resume_options, failure_error
 
     execution = checked(workers, policy_timeout, backend, scheduler)
@@ -100,9 +107,11 @@ def run(
     s = job.settings
     with progress_bar(f"{s.blue} vs {s.red}", s.total, quiet) as update:
         outcome = job.play(update)
-    if not quiet:
-        print_summary(job, outcome.summary)
-    say(f"wrote {outcome.out}", None if quiet else "dim")
+    from arena_cli.tables import after, emit
+
+    if outcome.summary is not None and (not quiet or output_format is not Format.TABLE):
+        emit(summary_table(job, outcome.summary), output_format)
+    after(f"wrote {outcome.out}", output_format, dim=not quiet)
     if outcome.status == "failed":
         raise failure_error(job, outcome)
     if outcome.status == "interrupted":
@@ -113,44 +122,40 @@ def run(
         )
 
 
-def print_summary(job: Any, summary: list[Any]) -> None:
-    from rich import box
-    from rich.table import Table
-
-    from arena_cli.console import plain, streams
+def summary_table(job: Any, summary: list[Any]) -> Any:
+    from arena_cli.tables import Column, Table
 
     s = job.settings
     title = (
         f"{s.blue} (blue) vs {s.red} (red) on {job.map.name}, seed {s.seed}, "
         f"{s.observability} observability"
     )
-    table = Table(title=plain(title), box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
-    for name in (
-        "round",
-        "matches",
-        "blue %",
-        "95% CI",
-        "red %",
-        "95% CI",
-        "draws",
-        "timeouts",
-        "steps",
-    ):
-        table.add_column(name, justify="right", no_wrap=True)
-    for row in summary:
-        (bl, bh), (rl, rh) = row.blue_ci, row.red_ci
-        table.add_row(
-            str(row.round),
-            str(row.matches),
-            f"{100 * row.blue_rate:.1f}",
-            f"{100 * bl:.1f}-{100 * bh:.1f}",
-            f"{100 * row.red_rate:.1f}",
-            f"{100 * rl:.1f}-{100 * rh:.1f}",
-            str(row.draws),
-            str(row.timeouts),
-            f"{row.mean_steps:.1f}",
-            style="bold" if row.round == "all" else None,
-            end_section=len(summary) > 1 and row is summary[-2],
-        )
-    streams.out.print(table)
-    streams.out.print(plain("success: 2 vs 1 at the final step, with 95% Wilson intervals", "dim"))
+
+    def pct(key: str) -> Column:
+        return Column(key.split("_")[0] + " %", lambda r: f"{100 * r[key]:.1f}")
+
+    def ci(team: str) -> Column:
+        low, high = f"{team}_ci_low", f"{team}_ci_high"
+        shown = lambda r: f"{100 * r[low]:.1f}-{100 * r[high]:.1f}"  # noqa: E731
+        return Column("95% CI", shown, long=f"{team} 95% CI")
+
+    columns = [
+        Column("round", lambda r: str(r["round"])),
+        Column("matches", lambda r: str(r["matches"])),
+        pct("blue_success_rate"),
+        ci("blue"),
+        pct("red_success_rate"),
+        ci("red"),
+        Column("draws", lambda r: str(r["draws"])),
+        Column("timeouts", lambda r: str(r["timeouts"])),
+        Column("steps", lambda r: f"{r['mean_steps']:.1f}"),
+    ]
+    return Table(
+        title,
+        columns,
+        [row.record() for row in summary],
+        notes=["success: 2 vs 1 at the final step, with 95% Wilson intervals"],
+        bold=lambda r: r["round"] == "all",
+        pooled_last=True,
+        compact=True,
+    )

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from arena_cli.commands.options import LidarOption, MapOption
+from arena_cli.commands.options import LidarOption, MapOption, OverwriteOption
 from arena_cli.limits import MAX_MATCHES, MAX_SEED
 from arena_cli.mapfile import DEFAULT_MAP
 
@@ -15,7 +15,9 @@ from arena_cli.mapfile import DEFAULT_MAP
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("sense")(handled(sense_command))
+    app.command("sense", short_help="Draw a lidar scan, or measure the detector.")(
+        handled(sense_command)
+    )
 
 
 def sense_command(
@@ -57,6 +59,7 @@ def sense_command(
         int, typer.Option(help="--eval: spawns to measure over.", min=1, max=MAX_MATCHES)
     ] = 1000,
     lidar: LidarOption = "",
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Draw one robot's lidar scan (beams, points, segments, circles kept and filtered, the
     estimates and the truth), or with --eval measure the detector's precision, recall and
@@ -64,9 +67,11 @@ def sense_command(
     from arena_cli import atomic
     from arena_cli.console import say
     from arena_cli.errors import UsageError
+    from arena_cli.outputs import check_outputs
     from arena_cli.prepare import read_map
     from arena_cli.sensing import Detector, DetectSettings, LidarSettings, lidar_tables
 
+    check_outputs([("--out", out)], [Path(map_name)], overwrite=overwrite)
     arena = read_map(map_name, lidar).arena()
     tables = lidar_tables(arena, LidarSettings.for_map(arena.spec))
     if evaluate:
@@ -105,7 +110,8 @@ def sense_command(
             (pipeline, "every point (paper), wall filter"),
             (pipeline.with_settings(wall_filter=False), "every point (paper), no filter"),
         ]
-    save_scan_figure(out, arena, detector, match, robot, extra=extra, cells=cells)
+    shown = f"spawn {spawn}" if spawn is not None else f"--seed {seed or 0}"
+    save_scan_figure(out, arena, detector, match, robot, extra=extra, cells=cells, shown_seed=shown)
     say(f"wrote {out}")
 
 

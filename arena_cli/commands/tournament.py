@@ -12,6 +12,8 @@ import typer
 from arena_cli.codes import Observability
 from arena_cli.commands.options import (
     BackendOption,
+    CsvOption,
+    JsonOption,
     LidarOption,
     ObservabilityOption,
     PolicyTimeoutOption,
@@ -48,8 +50,12 @@ QuietOption = Annotated[bool, typer.Option("--quiet", help="No progress and no t
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("tournament")(handled(tournament_command))
-    app.command("duel")(handled(duel_command))
+    app.command("tournament", short_help="Rate several policies against each other.")(
+        handled(tournament_command)
+    )
+    app.command("duel", short_help="Play two policies until an SPRT decides.")(
+        handled(duel_command)
+    )
 
 
 def tournament_command(
@@ -85,11 +91,15 @@ def tournament_command(
     out_dir: OutOption = None,
     resume: ResumeOption = None,
     quiet: QuietOption = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
 ) -> None:
     """Play every pairing of several policies in colour-swapped spawn pairs; rate them."""
+    from arena_cli.commands.options import table_format
+
+    output_format = table_format(as_json, as_csv)
     from arena_cli.commands.options import execution
     from arena_cli.commands.progress import progress_bar
-    from arena_cli.console import say
     from arena_cli.errors import UsageError
     from arena_cli.tournament import Tournament, TournamentSettings
 
@@ -131,9 +141,14 @@ def tournament_command(
     s = job.settings
     with progress_bar(f"tournament of {len(s.specs)}", job.total(), quiet) as update:
         outcome = job.play(update)
-    if not quiet and outcome.summary:
-        print_standings(job, outcome.summary)
-    say(f"wrote {outcome.out}", None if quiet else "dim")
+    from arena_cli.tables import Format as TableFormat
+    from arena_cli.tables import after, emit
+
+    if outcome.summary and (not quiet or output_format is not TableFormat.TABLE):
+        emit(standings_table(job, outcome.summary), output_format)
+    if outcome.summary and not quiet and "intervals" in outcome.info:
+        after(f"95% CI and LOS {outcome.info['intervals']}", output_format)
+    after(f"wrote {outcome.out}", output_format, dim=not quiet)
     _end(job, outcome)
 
 
@@ -150,11 +165,10 @@ def _end(job: Any, outcome: Any, failure_code: int = 1) -> None:
         )
 
 
-def print_standings(job: Any, standings: list[Any]) -> None:
-    from rich import box
-    from rich.table import Table
+def standings_table(job: Any, standings: list[Any]) -> Any:
+    from dataclasses import asdict
 
-    from arena_cli.console import plain, streams
+    from arena_cli.tables import Column, Table
 
     s = job.settings
     maps = ", ".join(src.name for src in job.sources)
@@ -162,31 +176,36 @@ def print_standings(job: Any, standings: list[Any]) -> None:
         f"{s.format} of {len(s.specs)} policies on {maps}: {s.pairs} colour-swapped pairs "
         f"per pairing, seed {s.seed}"
     )
-    table = Table(title=plain(title), box=box.SIMPLE_HEAD, pad_edge=False)
-    for name in ("rank", "policy", "rating", "95% CI", "score", "matches", "2v1 %", "LOS next"):
-        table.add_column(name, justify="left" if name == "policy" else "right", no_wrap=True)
-    for row in standings:
-        rating = "" if row.rating is None else f"{row.rating:+.0f}" + ("" if row.bounded else "*")
-        ci = "" if row.ci_low is None else f"{row.ci_low:+.0f} to {row.ci_high:+.0f}"
-        los = "" if row.los_next is None else f"{100 * row.los_next:.1f}%"
-        table.add_row(
-            str(row.rank),
-            plain(row.policy),
-            rating,
-            ci,
-            f"{row.score:g}",
-            str(row.matches),
-            f"{100 * row.rate_2v1:.1f}",
-            los,
-        )
-    streams.out.print(table)
+
+    def rating(r: dict[str, Any]) -> str:
+        if r["rating"] is None:
+            return ""
+        return f"{r['rating']:+.0f}" + ("" if r["bounded"] else "*")
+
+    def interval(r: dict[str, Any]) -> str:
+        return "" if r["ci_low"] is None else f"{r['ci_low']:+.0f} to {r['ci_high']:+.0f}"
+
+    columns = [
+        Column("#", lambda r: str(r["rank"]), long="rank"),
+        Column("policy", lambda r: r["policy"], right=False),
+        Column("Elo", rating, long="rating (Elo)"),
+        Column("95% CI", interval, long="rating 95% CI"),
+        Column("score", lambda r: f"{r['score']:g}"),
+        Column("games", lambda r: str(r["matches"]), long="matches"),
+        Column("2v1 %", lambda r: f"{100 * r['rate_2v1']:.1f}"),
+        Column(
+            "LOS",
+            lambda r: "" if r["los_next"] is None else f"{100 * r['los_next']:.1f}%",
+            long="LOS over next",
+        ),
+    ]
     note = (
-        "rating: Bradley-Terry Elo, mean 0, 95% bootstrap interval over spawn pairs; LOS "
-        "next: likelihood of superiority over the next row"
+        "Elo: Bradley-Terry rating, mean 0, 95% bootstrap interval over spawn pairs; LOS: "
+        "likelihood of superiority over the next row"
     )
     if not all(row.bounded for row in standings):
         note += "; *: won or lost every match, so the rating is only a bound"
-    streams.out.print(plain(note, "dim"))
+    return Table(title, columns, [asdict(row) for row in standings], notes=[note])
 
 
 def duel_command(
@@ -279,6 +298,8 @@ def duel_command(
             Observability(observability),
             lidar,
         )
+        settings.check()  # a bad value first, then a combination that would be ignored
+        _check_sprt_options(ctx, sprt)
         job = Duel.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
     with _live(quiet) as show:
         job.on_look = show
@@ -290,6 +311,24 @@ def duel_command(
     _end(job, outcome, failure_code=4)
     if look is not None and look.verdict in EXIT_CODES:
         raise typer.Exit(EXIT_CODES[look.verdict])
+
+
+def _check_sprt_options(ctx: typer.Context, sprt: str | None) -> None:
+    """Refuse an option the duel would ignore: the SPRT's own without --sprt, --pairs with it."""
+    from arena_cli.errors import UsageError
+
+    if sprt is None:
+        idle = given_on_command_line(ctx, ["alpha", "beta", "max_pairs"])
+        if idle:
+            raise UsageError(
+                f"{', '.join(idle)} only apply with --sprt ELO0,ELO1: give --sprt, or drop "
+                f"{'it' if len(idle) == 1 else 'them'}"
+            )
+    elif given_on_command_line(ctx, ["pairs"]):
+        raise UsageError(
+            "--pairs is for a duel without --sprt: with --sprt the test decides when to stop, "
+            "at --max-pairs at most"
+        )
 
 
 def _elo_pair(text: str | None) -> tuple[float, float] | None:
@@ -333,18 +372,32 @@ class _live:  # noqa: N801 - a context manager, like open()
     def __enter__(self) -> Any:
         from rich.live import Live
 
+        from arena_cli.commands.progress import stderr_is_terminal
         from arena_cli.console import plain, streams
 
         self.plain = plain
+        # a log gets a plain line at the first look and then every LINE_EVERY_S at most
+        self.lines = not self.quiet and not stderr_is_terminal()
+        self.last: float | None = None
         self.live = Live(plain("starting"), console=streams.err, transient=True, auto_refresh=False)
-        if not self.quiet:
+        if not self.quiet and not self.lines:
             self.live.__enter__()
         return self.show
 
     def show(self, look: Any) -> None:
-        if not self.quiet:
+        import time
+
+        from arena_cli.commands.progress import LINE_EVERY_S
+        from arena_cli.console import tell
+
+        if self.lines:
+            now = time.monotonic()
+            if self.last is None or now - self.last >= LINE_EVERY_S:
+                self.last = now
+                tell(f"duel: {_line(look)}")
+        elif not self.quiet:
             self.live.update(self.plain(_line(look)), refresh=True)
 
     def __exit__(self, *exc: object) -> None:
-        if not self.quiet:
+        if not self.quiet and not self.lines:
             self.live.__exit__(*exc)  # type: ignore[arg-type]

@@ -14,7 +14,12 @@ from typing import Annotated, Any
 import typer
 
 from arena_cli.codes import Observability
-from arena_cli.commands.options import PolicyTimeoutOption, default, given_on_command_line
+from arena_cli.commands.options import (
+    OverwriteOption,
+    PolicyTimeoutOption,
+    default,
+    given_on_command_line,
+)
 from arena_cli.dqn import Model, Payoff, Reward
 from arena_cli.dqn.config import Preset, TrainConfig
 from arena_cli.settings import Execution
@@ -23,8 +28,10 @@ from arena_cli.settings import Execution
 def register(app: typer.Typer) -> None:
     from arena_cli.commands.common import handled
 
-    app.command("train")(handled(train_command))
-    app.command("plot-training")(handled(plot_training_command))
+    app.command("train", short_help="Train a DQN: the paper's Models 1-3.")(handled(train_command))
+    app.command("plot-training", short_help="Plot training curves from CSV logs.")(
+        handled(plot_training_command)
+    )
 
 
 def _opt(name: str, *decls: str) -> Any:
@@ -59,6 +66,7 @@ def train_command(
         Path | None, typer.Option(help="CSV log [default: the checkpoint's name with .csv].")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    overwrite: OverwriteOption = False,
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     model: Annotated[Model, _opt("model")] = _d("model"),
     reward: Annotated[Reward | None, _opt("reward")] = _d("reward"),
@@ -95,6 +103,7 @@ def train_command(
     from arena_cli.console import say, tell
     from arena_cli.dqn.config import with_preset
     from arena_cli.errors import UsageError
+    from arena_cli.outputs import check_outputs, spec_files
 
     values = dict(locals())
     names = [f.name for f in fields(TrainConfig)]
@@ -107,6 +116,12 @@ def train_command(
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
     log = log or out.with_suffix(".csv")
+    check_outputs(
+        [("--out", out), ("--log", log)],
+        [Path(cfg.map), *spec_files([cfg.opponent])],
+        overwrite=overwrite,
+        own=[resume, log] if resume is not None else [],  # a resumed training goes on in them
+    )
     from arena_cli.dqn.trainer import Trainer, TrainingInterrupted, train_to_end
 
     trainer = Trainer(cfg, log, resume, policy_timeout)  # checks map and opponent first
@@ -143,7 +158,13 @@ class _training_bar:  # noqa: N801 - used as a context manager, like open()
     def __enter__(self) -> Any:
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+        from arena_cli.commands.progress import PlainLines, stderr_is_terminal
         from arena_cli.console import streams
+
+        self.plain = None
+        if not self.quiet and not stderr_is_terminal():  # a log: plain lines, never silent
+            self.plain = PlainLines(f"{self.cfg.model} {self.cfg.resolved_reward()}", "steps")
+            return self.update
 
         columns = (
             TextColumn("{task.description}", markup=False, style="bold"),
@@ -169,8 +190,13 @@ class _training_bar:  # noqa: N801 - used as a context manager, like open()
         return self.update
 
     def update(self, p: Any) -> None:
-        elapsed = self.bar.tasks[self.task].elapsed or 0.0
         reward = "-" if p.mean_reward != p.mean_reward else f"{p.mean_reward:.2f}"
+        if self.plain is not None:
+            rate = "-" if p.eval_rate is None else f"{p.eval_rate:.0%}"
+            extra = f"reward {reward}, eps {p.epsilon:.2f}, 2v1 {rate}"
+            self.plain.update(p.steps, self.cfg.steps, extra)
+            return
+        elapsed = self.bar.tasks[self.task].elapsed or 0.0
         self.bar.update(
             self.task,
             completed=p.steps,
@@ -181,7 +207,8 @@ class _training_bar:  # noqa: N801 - used as a context manager, like open()
         )
 
     def __exit__(self, *exc: object) -> None:
-        self.bar.__exit__(*exc)  # type: ignore[arg-type]
+        if self.plain is None:
+            self.bar.__exit__(*exc)  # type: ignore[arg-type]
 
 
 def plot_training_command(
@@ -189,10 +216,13 @@ def plot_training_command(
         list[Path], typer.Argument(help="Training CSV logs to overlay.", metavar="LOG.csv...")
     ],
     out: Annotated[Path, typer.Option("--out", help="The PNG to write.")] = Path("curves.png"),
+    overwrite: OverwriteOption = False,
 ) -> None:
     """Plot training curves: mean episode reward, loss and TD error (and the 2 vs 1 rate)."""
     from arena_cli.console import say
+    from arena_cli.outputs import check_outputs
     from arena_cli.plots import plot_training
 
+    check_outputs([("--out", out)], logs, overwrite=overwrite)
     plot_training(logs, out)
     say(f"wrote {out}")

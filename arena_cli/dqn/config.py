@@ -13,7 +13,14 @@ from typing import Any
 from arena_cli.codes import Observability
 from arena_cli.dqn import DEFAULT_REWARD, N_ACTIONS, Model, Payoff, Reward
 from arena_cli.errors import UsageError
-from arena_cli.limits import MAX_ENVS, MAX_TRAIN_BYTES, MAX_TRAIN_STEPS, gib
+from arena_cli.limits import (
+    MAX_ENVS,
+    MAX_HIDDEN_LAYERS,
+    MAX_LAYER_UNITS,
+    MAX_TRAIN_BYTES,
+    MAX_TRAIN_STEPS,
+    gib,
+)
 from arena_cli.mapfile import DEFAULT_MAP
 from arena_cli.settings import canonical_lidar, check_lidar
 
@@ -125,9 +132,16 @@ class TrainConfig:
             sizes = self.hidden_sizes()
         except ValueError:
             sizes = ()
-        if not sizes or min(sizes) < 1 or len(sizes) > 32:
+        # the limits a checkpoint's metadata is held to, so every trained network loads
+        if (
+            not sizes
+            or min(sizes) < 1
+            or max(sizes) > MAX_LAYER_UNITS
+            or len(sizes) > MAX_HIDDEN_LAYERS
+        ):
             raise UsageError(
-                f"--hidden must be 1 to 32 sizes such as 64,64,64, got {self.hidden!r}"
+                f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
+                f"units such as 64,64,64, got {self.hidden!r}"
             )
         need = self.memory_bytes()
         if need > MAX_TRAIN_BYTES:

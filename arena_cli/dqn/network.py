@@ -6,6 +6,22 @@ import torch
 from torch import nn
 
 
+def parameter_shapes(
+    obs_dim: int, n_actions: int, hidden: tuple[int, ...], dueling: bool
+) -> dict[str, tuple[int, ...]]:
+    """The state dict's shapes QNetwork(...) would have, computed without building it (a
+    checkpoint's claimed sizes are checked against its stored weights before any memory)."""
+    shapes: dict[str, tuple[int, ...]] = {}
+    width = obs_dim
+    for i, size in enumerate(hidden):
+        shapes[f"body.{2 * i}.weight"], shapes[f"body.{2 * i}.bias"] = (size, width), (size,)
+        width = size
+    heads = {"value": 1, "advantage": n_actions} if dueling else {"head": n_actions}
+    for name, out in heads.items():
+        shapes[f"{name}.weight"], shapes[f"{name}.bias"] = (out, width), (out,)
+    return shapes
+
+
 class QNetwork(nn.Module):
     def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...], dueling: bool):
         super().__init__()

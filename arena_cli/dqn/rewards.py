@@ -47,7 +47,7 @@ def targets(arena: Arena, own: np.ndarray, stag: np.ndarray, hare: np.ndarray) -
 def stag_hunt(arena: Arena, own: np.ndarray, stag: np.ndarray, hare: np.ndarray) -> np.ndarray:
     """(B, 2) float32 payoffs of Table I."""
     t = targets(arena, own, stag, hare)
-    return np.stack([PAYOFF[t[:, 0], t[:, 1]], PAYOFF[t[:, 1], t[:, 0]]], axis=1)
+    return PAYOFF[t, t[:, ::-1]]  # [b, k] = PAYOFF[robot k's target, its ally's]: one gather
 
 
 def reward(

@@ -8,6 +8,7 @@ Importing this package registers `arena/Team-v0` with Gymnasium:
     envs = gymnasium.make_vec("arena/Team-v0", num_envs=256,
                               vectorization_mode="vector_entry_point")
     from arena_cli.envs import parallel_env                # PettingZoo, four agents
+    from arena_cli.envs import env                         # the same as PettingZoo's AEC
     from arena_cli.envs.sb3 import SB3VecEnv               # Stable-Baselines3's VecEnv
 
 These modules need the `rl` extra (gymnasium, pettingzoo, stable-baselines3); nothing else in
@@ -29,12 +30,12 @@ if ENV_ID not in gymnasium.registry:
         vector_entry_point="arena_cli.envs.vector:TeamVectorEnv",
     )
 
-__all__ = ["ENV_ID", "ArenaParallelEnv", "parallel_env"]
+__all__ = ["ENV_ID", "ArenaParallelEnv", "env", "parallel_env"]
 
 
 def __getattr__(name: str) -> Any:
     # the PettingZoo side only when asked for: Gymnasium users need not install pettingzoo
-    if name in ("ArenaParallelEnv", "parallel_env"):
+    if name in ("ArenaParallelEnv", "env", "parallel_env"):
         from arena_cli.envs import parallel
 
         return getattr(parallel, name)

@@ -1,10 +1,10 @@
 """The one implementation under every environment: arena's engine, rewards and features.
 
 No second step loop: episodes advance on the engine's `Lockstep`; observations are the DQN's
-8 numbers (`arena_cli.dqn.features`); rewards are arena's reward functions
-(`arena_cli.dqn.rewards`) plus `win`. `TeamEpisodes` plays N episodes of one team against an
-opponent policy, batched, restarting rows one by one; the PettingZoo environment uses the
-helpers below with all four robots played from outside.
+8 numbers (those of `arena_cli.dqn.features`, gathered in one go); rewards are arena's reward
+functions (`arena_cli.dqn.rewards`) plus `win`. `TeamEpisodes` plays N episodes of one team
+against an opponent policy, batched, restarting rows one by one; the PettingZoo environment
+uses the helpers below with all four robots played from outside.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import numpy as np
 
 from arena_cli.arena import Arena
 from arena_cli.codes import N_ACTIONS, Observability, Outcome, Team
-from arena_cli.dqn.features import observe
 from arena_cli.dqn.rewards import reward as shaped_reward
 from arena_cli.engine import Lockstep, StepResult, match_spawn
 from arena_cli.goals import choose_stag, stag_and_hare
@@ -26,6 +25,7 @@ from arena_cli.registry import make_policy
 from arena_cli.seeds import match_sequences
 
 OBS_SIZE = 8  # per robot: itself, its ally, enemy 1, enemy 2, each (x, y) scaled to [0, 1]
+_FEW_ACTIONS = 32  # up to this many, actions are checked in Python (numpy's calls cost more)
 
 
 def checked_actions(actions: object, shape: tuple[int, int], high: int = N_ACTIONS) -> np.ndarray:
@@ -38,6 +38,10 @@ def checked_actions(actions: object, shape: tuple[int, int], high: int = N_ACTIO
             f"got {raw.size} of dtype {raw.dtype}"
         )
     out = raw.astype(np.int64).reshape(shape)
+    if out.size <= _FEW_ACTIONS:  # a single env's
+        values = out.ravel().tolist()
+        if min(values) >= 0 and max(values) < high:
+            return out
     bad = (out < 0) | (out >= high)
     if bad.any():
         row, robot = (int(i[0]) for i in bad.nonzero())
@@ -59,10 +63,22 @@ class RewardKind(StrEnum):
     WIN = "win"
 
 
+# Each robot's view as columns of [own robot 1, own robot 2, enemy 1, enemy 2]: itself, its
+# ally, the enemies (the order of `arena_cli.dqn.features.observe`, model1)
+_VIEWS = np.array([[0, 1, 2, 3], [1, 0, 2, 3]])
+# the same as columns of the engine's (B, 4) cells, blue1 blue2 red1 red2, for each team
+_TRUE_VIEWS = {Team.BLUE: _VIEWS, Team.RED: np.array([[2, 3, 0, 1], [3, 2, 0, 1]])}
+
+
 def features(batch: Lockstep, team: Team) -> np.ndarray:
-    """(B, 2, 8) float32: each robot's view, enemies as the team knows them."""
-    obs = batch.observe(team)
-    return observe(batch.arena, obs.own_cells, obs.enemy_cells, "model1")
+    """(B, 2, 8) float32: each robot's view, enemies as the team knows them: the DQN's
+    features (`arena_cli.dqn.features.observe`, model1), in one gather from the cells."""
+    if batch.observers[team].exact:  # the enemies as they are: all in the engine's cells
+        views = batch.cells[:, _TRUE_VIEWS[team]]
+    else:  # no Observation: nothing here is handed to a policy
+        enemies = batch.known_enemies(team)[0]
+        views = np.concatenate([batch.cells[:, team.robots], enemies], axis=1)[:, _VIEWS]
+    return batch.arena.unit_cells[views].reshape(len(views), 2, 2 * 4)
 
 
 def goals(arena: Arena, cells: np.ndarray, team: Team) -> tuple[np.ndarray, np.ndarray]:
@@ -76,11 +92,12 @@ def rewards(
     kind: RewardKind,
     team: Team,
     after: np.ndarray,
-    stag: np.ndarray,
-    hare: np.ndarray,
+    stag: np.ndarray | None,
+    hare: np.ndarray | None,
     result: StepResult,
 ) -> np.ndarray:
-    """(B, 2) float32 rewards of the team's two robots for one step."""
+    """(B, 2) float32 rewards of the team's two robots for one step (`win` needs no goals:
+    stag and hare may be None)."""
     if kind is RewardKind.WIN:
         ours, theirs = (
             (result.blue_2v1, result.red_2v1)
@@ -159,17 +176,22 @@ class TeamEpisodes:
         return features(self.batch, self.team).reshape(self.n, 2 * OBS_SIZE)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, StepResult]:
-        """One joint move of the active rows: (team rewards (N,), the engine's step result)."""
+        """One joint move of the active rows, for (N, 2) actions checked by `checked_actions`:
+        (team rewards (N,), the engine's step result)."""
         batch, opponent = self.batch, self.opponent
         assert batch is not None and opponent is not None
         theirs = opponent.act(batch.observe(self.team.other))
-        ours = checked_actions(actions, (self.n, 2))
-        joint = np.concatenate([ours, theirs] if self.team is Team.BLUE else [theirs, ours], 1)
-        stag, hare = goals(self.arena, batch.cells, self.team)
-        active = batch.active.copy()
+        pair = [actions, theirs] if self.team is Team.BLUE else [theirs, actions]
+        joint = np.concatenate(pair, axis=1)
+        shaped = self.kind is not RewardKind.WIN  # `win` needs no goals
+        stag, hare = goals(self.arena, batch.cells, self.team) if shaped else (None, None)
+        active = None if batch.everyone_plays else batch.active.copy()
         result = batch.step(joint)
         per_robot = rewards(self.arena, self.kind, self.team, batch.cells, stag, hare, result)
-        return np.where(active, per_robot.sum(axis=1), 0.0).astype(np.float32), result
+        score = per_robot.sum(axis=1).astype(np.float32, copy=False)
+        if active is not None:  # rows awaiting a reset score 0
+            score = np.where(active, score, 0.0).astype(np.float32)
+        return score, result
 
     def outcome(self, row: int) -> str:
         assert self.batch is not None

@@ -12,6 +12,13 @@ every step and at reset; `infos[agent]["outcome"]` (`blue`, `red`, `draw`, `time
 
 `reset(seed=S)` starts the match of arena's match seed S: the spawn of `arena run`'s match with
 that seed, so an episode played with the same policies is the arena match.
+
+As a PettingZoo env module: `parallel_env(...)`, and `env(...)` the same game as an AEC env
+(PettingZoo's `parallel_to_aec`); `max_cycles` is PettingZoo's name for `max_steps`.
+`render_mode`: "rgb_array" (12 pixels a cell), "ansi" (the grid as text: `#` wall, `B b R r`
+the robots) or "human", which opens no window (arena needs no display): it prints the ansi
+frame to stdout at every reset and step, and `render()` prints it again and returns None.
+A step after the episode ended (or before any reset) raises RuntimeError.
 """
 
 from __future__ import annotations
@@ -20,20 +27,21 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
-from arena_cli.codes import Observability, Team
+from arena_cli.codes import Team
 from arena_cli.engine import Lockstep, match_spawn
+from arena_cli.envs import checks
 from arena_cli.envs.core import (
     OBS_SIZE,
-    RewardKind,
     checked_actions,
     features,
     goals,
     positions,
     rewards,
 )
-from arena_cli.envs.render import ansi_frame, rgb_frame
+from arena_cli.envs.render import ansi_frame, print_frame, rgb_frame
 from arena_cli.mapfile import DEFAULT_MAP
 from arena_cli.policy import Observation
 from arena_cli.prepare import read_map
@@ -43,25 +51,25 @@ AGENTS = ("blue_0", "blue_1", "red_0", "red_1")
 
 class ArenaParallelEnv(ParallelEnv):
     metadata = {
-        "render_modes": ["rgb_array", "ansi"],
+        "render_modes": list(checks.RENDER_MODES),
         "name": "arena_v0",
         "is_parallelizable": True,
     }
 
     def __init__(
         self,
-        map: str = DEFAULT_MAP,
-        max_steps: int | None = None,  # noqa: A002
+        map: str = DEFAULT_MAP,  # noqa: A002
+        max_steps: int | None = None,
         observability: str = "full",
         reward: str = "r2",
         render_mode: str | None = None,
+        max_cycles: int | None = None,
     ) -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.render_mode = checks.render_mode(render_mode)
+        self.observability, self.kind = checks.game(observability, reward)
+        steps = _steps(max_steps, max_cycles)
         self.arena = read_map(map).arena()
-        self.max_steps = max_steps or self.arena.spec.max_steps
-        self.observability, self.kind = Observability(observability), RewardKind(reward)
-        self.render_mode = render_mode
+        self.max_steps = checks.max_steps(steps, self.arena.spec.max_steps)
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         box = spaces.Box(0.0, 1.0, (OBS_SIZE,), np.float32)
@@ -96,6 +104,8 @@ class ArenaParallelEnv(ParallelEnv):
         )
         self.agents = list(AGENTS)
         info = {"positions": positions(self.arena, self.batch.cells, 0), "match_seed": match}
+        if self.render_mode == "human":
+            self.render()
         return self._observations(), {a: dict(info) for a in self.agents}
 
     def _observations(self) -> dict[str, np.ndarray]:
@@ -138,6 +148,8 @@ class ArenaParallelEnv(ParallelEnv):
         infos = {a: dict(info) for a in self.agents}
         if ended or cut:
             self.agents = []
+        if self.render_mode == "human":
+            self.render()
         return obs, reward, terminations, truncations, infos
 
     def _outcome(self) -> str:
@@ -152,9 +164,13 @@ class ArenaParallelEnv(ParallelEnv):
         return self.arena.unit_cells[self.batch.cells[0]].reshape(-1).astype(np.float32)
 
     def render(self) -> np.ndarray | str | None:
+        """The frame of `render_mode`; "human" prints the text frame and returns None."""
         if self.render_mode is None or self.batch is None:
             return None
         cells = self.batch.cells[0]
+        if self.render_mode == "human":
+            print_frame(self.arena, cells)
+            return None
         return (
             rgb_frame(self.arena, cells)
             if self.render_mode == "rgb_array"
@@ -165,12 +181,29 @@ class ArenaParallelEnv(ParallelEnv):
         pass
 
 
+def _steps(max_steps: int | None, max_cycles: int | None) -> int | None:
+    """`max_cycles` is PettingZoo's name for `max_steps` (its max_cycles_test passes it)."""
+    if max_cycles is None or max_steps is None or max_cycles == max_steps:
+        return max_steps if max_cycles is None else max_cycles
+    raise ValueError(
+        f"max_cycles is another name for max_steps: give one, or both equal "
+        f"(got max_cycles={max_cycles!r}, max_steps={max_steps!r})"
+    )
+
+
 def parallel_env(
-    map: str = DEFAULT_MAP,
-    max_steps: int | None = None,  # noqa: A002
+    map: str = DEFAULT_MAP,  # noqa: A002
+    max_steps: int | None = None,
     observability: str = "full",
     reward: str = "r2",
     render_mode: str | None = None,
+    max_cycles: int | None = None,
 ) -> ArenaParallelEnv:
     """The PettingZoo ParallelEnv of arena (see the module docstring)."""
-    return ArenaParallelEnv(map, max_steps, observability, reward, render_mode)
+    return ArenaParallelEnv(map, max_steps, observability, reward, render_mode, max_cycles)
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The same game as a PettingZoo AEC env (agents act in turn, blue_0 first; the move is
+    made once all four have acted), through PettingZoo's own `parallel_to_aec`."""
+    return parallel_to_aec(parallel_env(**kwargs))

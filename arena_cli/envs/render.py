@@ -1,5 +1,6 @@
 """Frames of a match for the environments' `render()`: an RGB image drawn with numpy (no
-matplotlib, so it is fast enough to record every step) and a text grid."""
+matplotlib, so it is fast enough to record every step), a text grid, and the text grid
+printed ("human": arena opens no window, so it works in a terminal or over ssh)."""
 
 from __future__ import annotations
 
@@ -50,3 +51,8 @@ def ansi_frame(arena: Arena, cells: np.ndarray) -> str:
     for mark, (x, y) in zip("BbRr", arena.cells[np.asarray(cells)].tolist(), strict=True):
         grid[y, x] = mark
     return "\n".join("".join(row) for row in grid) + "\n"
+
+
+def print_frame(arena: Arena, cells: np.ndarray) -> None:
+    """render_mode "human" without a display: the text frame on stdout, a blank line after."""
+    print(ansi_frame(arena, cells), flush=True)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from arena_cli.envs import checks
 from arena_cli.envs.core import TeamEpisodes
 from arena_cli.envs.team import decode, next_match_seed, spaces_of
 from arena_cli.envs.vector import seeded
@@ -37,27 +38,30 @@ class SB3VecEnv(VecEnv):
         seed: int | None = None,
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
     ) -> None:
+        n = checks.num_envs(num_envs)
+        seen, kind = checks.game(observability, reward)
+        side, actions = checks.team_side(team, actions)
+        timeout = checks.policy_timeout(policy_timeout)
         arena = read_map(map).arena()
         obs_space, act_space = spaces_of(actions)
         self.render_mode = None
-        super().__init__(num_envs, obs_space, act_space)
+        super().__init__(n, obs_space, act_space)
         self.joint = actions == "joint"
         self.episodes = TeamEpisodes(
-            num_envs,
+            n,
             arena,
-            team,
+            side,
             opponent,
-            max_steps or arena.spec.max_steps,
-            observability,
-            reward,
-            policy_timeout,
+            checks.max_steps(max_steps, arena.spec.max_steps),
+            seen,
+            kind,
+            timeout,
         )
         self.rngs = [
-            seeded(seed + i) if seed is not None else np.random.default_rng()
-            for i in range(num_envs)
+            seeded(seed + i) if seed is not None else np.random.default_rng() for i in range(n)
         ]
-        self._first = [seed + i if seed is not None else None for i in range(num_envs)]
-        self._actions = np.zeros((num_envs, 2), dtype=np.int64)
+        self._first = [seed + i if seed is not None else None for i in range(n)]
+        self._actions = np.zeros((n, 2), dtype=np.int64)
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         if seed is not None:

@@ -19,9 +19,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from arena_cli.codes import N_JOINT, Team, split_joint
+from arena_cli.codes import N_JOINT, split_joint
+from arena_cli.envs import checks
 from arena_cli.envs.core import OBS_SIZE, TeamEpisodes, checked_actions, positions
-from arena_cli.envs.render import ansi_frame, rgb_frame
+from arena_cli.envs.render import ansi_frame, print_frame, rgb_frame
 from arena_cli.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.mapfile import DEFAULT_MAP
 from arena_cli.prepare import read_map
@@ -30,8 +31,7 @@ from arena_cli.prepare import read_map
 def spaces_of(actions: str = "pair") -> tuple[spaces.Box, spaces.Space]:
     """The team view, and `MultiDiscrete([5, 5])` ("pair") or the joint `Discrete(25)`
     ("joint", `a1 * 5 + a2`, for learners such as SB3's DQN that need one discrete action)."""
-    if actions not in ("pair", "joint"):
-        raise ValueError(f"actions must be 'pair' or 'joint', got {actions!r}")
+    checks.choice("actions", actions, ("pair", "joint"))
     act = spaces.Discrete(N_JOINT) if actions == "joint" else spaces.MultiDiscrete([5, 5])
     return spaces.Box(0.0, 1.0, (2 * OBS_SIZE,), np.float32), act
 
@@ -48,13 +48,16 @@ def next_match_seed(rng: np.random.Generator) -> int:
 
 
 class TeamEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 8}
+    """See the module docstring. `render_mode` "human" prints the text frame (`ansi`) to
+    stdout at every reset and step, for a terminal without a display."""
+
+    metadata = {"render_modes": list(checks.RENDER_MODES), "render_fps": 8}
 
     def __init__(
         self,
-        map: str = DEFAULT_MAP,
+        map: str = DEFAULT_MAP,  # noqa: A002
         team: str = "blue",
-        opponent: str = "stop",  # noqa: A002
+        opponent: str = "stop",
         max_steps: int | None = None,
         observability: str = "full",
         reward: str = "r2",
@@ -62,11 +65,11 @@ class TeamEnv(gym.Env):
         actions: str = "pair",
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
     ) -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.render_mode = checks.render_mode(render_mode)
+        seen, kind = checks.game(observability, reward)
+        self.team, actions = checks.team_side(team, actions)
+        timeout = checks.policy_timeout(policy_timeout)
         self.arena = read_map(map).arena()
-        self.team = Team(team)
-        self.render_mode = render_mode
         self.observation_space, self.action_space = spaces_of(actions)
         self.joint = actions == "joint"
         self.episodes = TeamEpisodes(
@@ -74,10 +77,10 @@ class TeamEnv(gym.Env):
             self.arena,
             self.team,
             opponent,
-            max_steps or self.arena.spec.max_steps,
-            observability,
-            reward,
-            policy_timeout,
+            checks.max_steps(max_steps, self.arena.spec.max_steps),
+            seen,
+            kind,
+            timeout,
         )
 
     def reset(
@@ -86,6 +89,8 @@ class TeamEnv(gym.Env):
         super().reset(seed=seed)
         match = int(seed) if seed is not None else next_match_seed(self.np_random)
         self.episodes.start(np.array([0]), [match])
+        if self.render_mode == "human":
+            self.render()
         return self.episodes.observe()[0], self._info(match)
 
     def _info(self, match: int | None = None) -> dict[str, Any]:
@@ -97,14 +102,18 @@ class TeamEnv(gym.Env):
         return info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = decode(action, self.joint, 1)
-        if ((action < 0) | (action > 4)).any():
-            raise ValueError(f"actions must be integers 0-4, got {action.tolist()}")
-        reward, result = self.episodes.step(action)
+        batch = self.episodes.batch
+        if batch is None:
+            raise RuntimeError("call reset() before step()")
+        if not batch.active[0]:  # as PettingZoo does: a finished match has no next move
+            raise RuntimeError("the episode is over: call reset()")
+        reward, result = self.episodes.step(decode(action, self.joint, 1))
         terminated, truncated = bool(result.ended[0]), bool(result.timed_out[0])
         info = self._info()
         if terminated or truncated:
             info["outcome"] = self.episodes.outcome(0)
+        if self.render_mode == "human":
+            self.render()
         return self.episodes.observe()[0], float(reward[0]), terminated, truncated, info
 
     def arena_observation(self, team: str | None = None):  # noqa: ANN201 - an Observation
@@ -118,4 +127,7 @@ class TeamEnv(gym.Env):
             return None
         if self.render_mode == "rgb_array":
             return rgb_frame(self.arena, batch.cells[0])
+        if self.render_mode == "human":
+            print_frame(self.arena, batch.cells[0])
+            return None
         return ansi_frame(self.arena, batch.cells[0])

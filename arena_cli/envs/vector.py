@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from arena_cli.codes import Team
+from arena_cli.envs import checks
 from arena_cli.envs.core import TeamEpisodes
 from arena_cli.envs.team import decode, next_match_seed, spaces_of
 from arena_cli.limits import DEFAULT_POLICY_TIMEOUT_S
@@ -28,13 +28,16 @@ def seeded(seed: int) -> np.random.Generator:
 
 
 class TeamVectorEnv(VectorEnv):
-    metadata = {"render_modes": ["rgb_array", "ansi"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {
+        "render_modes": list(checks.RENDER_MODES),
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
     def __init__(
         self,
         num_envs: int,
-        map: str = DEFAULT_MAP,
-        team: str = "blue",  # noqa: A002
+        map: str = DEFAULT_MAP,  # noqa: A002
+        team: str = "blue",
         opponent: str = "stop",
         max_steps: int | None = None,
         observability: str = "full",
@@ -44,28 +47,29 @@ class TeamVectorEnv(VectorEnv):
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         max_episode_steps: int | None = None,
     ) -> None:
-        if num_envs < 1:
-            raise ValueError("num_envs must be at least 1")
-        self.num_envs = num_envs
+        self.num_envs = checks.num_envs(num_envs)
+        self.render_mode = checks.render_mode(render_mode)
+        seen, kind = checks.game(observability, reward)
+        self.team, actions = checks.team_side(team, actions)
+        timeout = checks.policy_timeout(policy_timeout)
         self.arena = read_map(map).arena()
-        self.team = Team(team)
-        self.render_mode = render_mode
         self.single_observation_space, self.single_action_space = spaces_of(actions)
         self.joint = actions == "joint"
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        steps = max_steps if max_steps is not None else max_episode_steps
         self.episodes = TeamEpisodes(
-            num_envs,
+            self.num_envs,
             self.arena,
             self.team,
             opponent,
-            max_steps or max_episode_steps or self.arena.spec.max_steps,
-            observability,
-            reward,
-            policy_timeout,
+            checks.max_steps(steps, self.arena.spec.max_steps),
+            seen,
+            kind,
+            timeout,
         )
-        self.rngs = [np.random.default_rng() for _ in range(num_envs)]
-        self.autoreset = np.zeros(num_envs, dtype=bool)
+        self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        self.autoreset = np.zeros(self.num_envs, dtype=bool)
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
@@ -122,10 +126,15 @@ class TeamVectorEnv(VectorEnv):
         return self.episodes.observe(), rewards, terminated, truncated, infos
 
     def render(self) -> tuple[Any, ...] | None:
-        from arena_cli.envs.render import ansi_frame, rgb_frame
+        """Every env's frame; "human" prints their text frames and returns None."""
+        from arena_cli.envs.render import ansi_frame, print_frame, rgb_frame
 
         batch = self.episodes.batch
         if self.render_mode is None or batch is None:
+            return None
+        if self.render_mode == "human":
+            for cells in batch.cells:
+                print_frame(self.arena, cells)
             return None
         draw = rgb_frame if self.render_mode == "rgb_array" else ansi_frame
         return tuple(draw(self.arena, cells) for cells in batch.cells)

@@ -158,9 +158,11 @@ def save_scan_figure(
     step: int = 0,
     extra: Sequence[tuple[Detector, str]] = (),
     cells: np.ndarray,
+    shown_seed: str | None = None,
 ) -> Path:
     """A PNG of one robot's scan (and optionally the same scan under other detectors) of the
-    four robots on `cells` (4,), with the noise of the match with this seed."""
+    four robots on `cells` (4,), with the noise of the match with this seed. `shown_seed`: how
+    the title names it (the command's --seed, not the match seed derived from it)."""
     import io
 
     import matplotlib
@@ -188,9 +190,10 @@ def save_scan_figure(
             TrackState.new(2),
             FusionSettings(),
         )
+        who = f"{'blue' if team == 0 else 'red'}{robot % 2 + 1}"
         title = (
-            f"{arena.spec.name}, seed {seed}, robot {robot} ({'blue' if team == 0 else 'red'}"
-            f"{robot % 2 + 1}), {det.tables.beams} beams: {label}"
+            f"{arena.spec.name}, {shown_seed or f'match seed {seed}'}, robot {robot} ({who}), "
+            f"{det.tables.beams} beams: {label}"
         )
         draw_scan(ax, det.tables, cells, robot, ranges, stages, est.xy[team], title=title)
     handles, labels = axes[0, 0].get_legend_handles_labels()

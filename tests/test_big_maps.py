@@ -1,0 +1,76 @@
+"""Every map the limits accept is playable (docs/rules.md section 8): the tables astar builds
+in its reset (`Arena.goal_path`) and in its first step (`Arena.attack_in_one`) are quick on
+large maps, and equal to their definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from arena_cli import arena as arena_module
+from arena_cli.arena import Arena
+from arena_cli.cli import app
+from arena_cli.mapfile import load_map, parse_map
+
+runner = CliRunner()
+
+
+def open_map(width: int, height: int, **keys) -> bytes:
+    extra = "".join(f"{k}: {v}\n" for k, v in keys.items())
+    rows = "".join(f"  {'.' * width}\n" for _ in range(height))
+    return f"name: open{width}x{height}\n{extra}layout: |\n{rows}".encode()
+
+
+def goal_path_by_definition(arena: Arena) -> np.ndarray:
+    """[s, c]: the fewest steps from c to a cell other than s that attacks s."""
+    goals = arena.attack.copy()
+    np.fill_diagonal(goals, False)
+    out = np.full((arena.n_cells, arena.n_cells), np.iinfo(np.int32).max, dtype=np.int32)
+    for s in range(arena.n_cells):
+        g = np.flatnonzero(goals[s])
+        if len(g):
+            out[s] = arena.path[:, g].min(axis=1)
+    return out
+
+
+def attack_in_one_by_definition(arena: Arena) -> np.ndarray:
+    """[c, e]: some move of a robot on c (or staying) and some of one on e lead to an attack."""
+    out = np.zeros((arena.n_cells, arena.n_cells), dtype=bool)
+    for a in range(arena.move.shape[1]):
+        for b in range(arena.move.shape[1]):
+            out |= arena.attack[arena.move[:, a]][:, arena.move[:, b]]
+    return out
+
+
+@pytest.mark.parametrize("rows", [None, 0])  # the shipped rule, then every goal set searched
+@pytest.mark.parametrize(
+    "source", ["maze", "icra2019", "pillars", "wide range", "no goal in range"]
+)
+def test_the_tables_equal_their_definitions(monkeypatch, rows, source):
+    if rows is not None:
+        monkeypatch.setattr(arena_module, "_GOAL_ROWS", rows)
+    if source == "wide range":  # goal sets of hundreds of cells: the multi-source search
+        spec = parse_map(open_map(30, 20, attack_range=40), "wide.yaml")
+    elif source == "no goal in range":
+        spec = parse_map(open_map(6, 6, attack_range=0.5), "tiny.yaml")
+    else:
+        spec = load_map(source)
+    arena = Arena(spec)
+    assert np.array_equal(arena.goal_path, goal_path_by_definition(arena))
+    assert np.array_equal(arena.attack_in_one, attack_in_one_by_definition(arena))
+
+
+def test_astar_plays_a_large_map_well_within_its_policy_timeout(tmp_path):
+    """3,600 free cells under a 10 s --policy-timeout: astar's reset and first step took 36 s
+    and 11 s before (their cost grows with the cube of the cells and more); 2 s now. The
+    largest legal map (8,192 free cells) takes about 10 s, under the default 60 s."""
+    path = tmp_path / "big.yaml"
+    path.write_bytes(open_map(60, 60))
+    out = tmp_path / "o"
+    args = ["run", "--blue", "astar", "--red", "stop", "--rounds", "1", "--matches", "2"]
+    result = runner.invoke(
+        app, [*args, "--map", str(path), "--policy-timeout", "10", "--out", str(out), "--quiet"]
+    )
+    assert result.exit_code == 0, result.output
+    assert (out / "summary.csv").is_file()

@@ -1,0 +1,29 @@
+"""State a plugin keeps in its module or class is caught by check-policy: each worker process
+holds its own, so such a policy's files would depend on --workers (docs/rules.md section 4)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+
+def _arena(cwd, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "arena_cli", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_module_level_state_gives_other_files_on_two_workers_and_check_policy_says_so(
+    tmp_path, plugins
+):
+    args = ("run", "--blue", "firstseed", "--red", "random", "--rounds", "2", "--matches", "64")
+    one = _arena(tmp_path, *args, "--workers", "1", "--out", "one", "--quiet")
+    two = _arena(tmp_path, *args, "--workers", "2", "--out", "two", "--quiet")
+    assert one.returncode == 0 and two.returncode == 0, (one.stderr, two.stderr)
+    differ = (tmp_path / "one" / "matches.csv").read_bytes() != (
+        tmp_path / "two" / "matches.csv"
+    ).read_bytes()
+    checked = _arena(tmp_path, "check-policy", "firstseed")
+    assert checked.returncode == 1, checked.stdout
+    assert "depends on the process" in checked.stderr
+    assert differ  # what check-policy warns of
