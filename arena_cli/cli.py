@@ -91,7 +91,12 @@ def main() -> None:
     # Ctrl-C, SIGTERM and SIGHUP stop arena (finished work is kept); a policy that raises
     # KeyboardInterrupt itself is a crashing policy, not a stop.
     with guard.interrupt_handlers():
-        app()
+        try:
+            app()
+        except SystemExit as done:  # what arena decided; a plugin's atexit hook cannot change it
+            code = done.code
+            guard.keep_exit_code(code if isinstance(code, int) else 0 if code is None else 1)
+            raise
 
 
 if __name__ == "__main__":

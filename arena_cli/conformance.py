@@ -66,6 +66,7 @@ def check_policy(
         )
 
     rows = (0, matches // 2, matches - 1)
+    started_all = time.perf_counter()
     try:
         first = play(seeds)  # also builds the tables a policy asks for once per map
         start = time.perf_counter()
@@ -76,7 +77,9 @@ def check_policy(
         play(seeds, veteran)
         after_history = play(later, veteran)
         fresh = play(later)
-        elsewhere = _in_a_fresh_process(spec, map_name, opponent, later, timeout)
+        # as long as this process took for the same work, many times over, and a start
+        spent = 60.0 + 20 * (time.perf_counter() - started_all)
+        elsewhere = _in_a_fresh_process(spec, map_name, opponent, later, timeout, spent)
     except PolicyCrash as crash:
         report.problems.append(f"a match stopped: the policy {crash.detail}")
         return report
@@ -110,26 +113,43 @@ def check_policy(
 
 
 def _in_a_fresh_process(
-    spec: str, map_name: str, opponent: str, seeds: list[int], timeout: float | None
+    spec: str,
+    map_name: str,
+    opponent: str,
+    seeds: list[int],
+    timeout: float | None,
+    limit_s: float,
 ) -> tuple[np.ndarray, np.ndarray] | str:
     """(trace, outcome) of `seeds` played in a new process that has not imported the policy,
     or why it could not play them.
 
     A spawned process, each time: it starts from this process's sys.path, environment and
-    working directory as they are now (a forkserver would keep those of its first use).
+    working directory as they are now (a forkserver would keep those of its first use). It
+    gets `limit_s` seconds, and is killed when they run out or arena is stopped.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import TimeoutError as Late
     from concurrent.futures.process import BrokenProcessPool
 
-    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
     try:
-        with ProcessPoolExecutor(1, mp_context=context) as pool:
-            return pool.submit(_play_here, spec, map_name, opponent, seeds, timeout).result()
+        future = pool.submit(_play_here, spec, map_name, opponent, seeds, timeout)
+        deadline = time.monotonic() + limit_s
+        while True:
+            try:
+                return future.result(timeout=0.2)  # short waits: Ctrl-C and SIGTERM land
+            except Late:
+                if time.monotonic() > deadline:
+                    return f"it took longer than {limit_s:g} s"
     except BrokenProcessPool:
-        return "it died"
+        return "it died (a program that starts arena needs `if __name__ == '__main__':`)"
     except Exception as exc:  # the policy's own failure there, or arena's one-line error
         return " ".join(str(exc).split())[:200] or type(exc).__name__
+    finally:
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.kill()  # it may ignore every signal but this one
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _play_here(

@@ -49,13 +49,18 @@ class PolicyCallError(Exception):
 
 class ExitCalled(BaseException):
     """Raised instead of ending the process when a policy calls `os._exit` inside a guarded
-    call (a BaseException, so that a policy's `except Exception` cannot swallow it)."""
+    call, or an exec function (a BaseException, so that `except Exception` cannot swallow
+    it)."""
 
     def __init__(self, code: object) -> None:
-        super().__init__(f"called os._exit({code!r})")
+        what = "os.execv, which would replace arena" if code == "exec" else f"os._exit({code!r})"
+        super().__init__(f"called {what}")
 
 
 _REAL_EXIT = os._exit  # arena's own hard exits; what a policy reaches is `_exit_unless_inside`
+_REAL_EXEC = (os.execv, os.execve)
+_OWNER: list[int] = []  # the process whose exits are guarded (not a child a policy forks)
+_KEEP_CODE: list[int] = []  # the exit code arena decided, once its command has ended
 
 
 def exit_now(code: int) -> None:
@@ -63,20 +68,54 @@ def exit_now(code: int) -> None:
     _REAL_EXIT(code)
 
 
+def keep_exit_code(code: int) -> None:
+    """The command ended with `code`: an `os._exit` at interpreter exit (a plugin's atexit
+    hook) cannot turn it into another."""
+    _KEEP_CODE[:] = [code]
+
+
 def _exit_unless_inside(code: int) -> None:
     """`os._exit` while arena plays: inside a policy's call it is the policy's failure (else
-    a plugin's `os._exit(0)` would end a run with exit 0 and no output: a pass to CI)."""
+    a plugin's `os._exit(0)` would end a run with exit 0 and no output: a pass to CI).
+    Elsewhere in arena's process (a policy's own thread, a destructor, an atexit hook) the
+    process ends, but never with exit 0 unless arena decided 0; in a child process that a
+    policy forked, it exits as asked."""
+    if not _OWNER or _OWNER[0] != os.getpid():
+        _REAL_EXIT(code)
     if threading.get_ident() in _inside:
         raise ExitCalled(code)
-    _REAL_EXIT(code)
+    if _KEEP_CODE:
+        _REAL_EXIT(_KEEP_CODE[0])
+    if code != 0:  # a failure already, which is what CI must see
+        _REAL_EXIT(code)
+    with contextlib.suppress(BaseException):
+        sys.stderr.write(
+            f"error: os._exit({code!r}) was called outside arena's calls into "
+            "a policy (by a policy's thread or destructor?); arena stops with exit 1\n"
+        )
+        sys.stderr.flush()
+    _REAL_EXIT(1)
+
+
+def _no_exec(*args: object) -> None:
+    """`os.execv`/`os.execve` in arena's process would replace arena, exit code included."""
+    if _OWNER and _OWNER[0] == os.getpid():
+        raise ExitCalled("exec")
+    if len(args) == 2:
+        _REAL_EXEC[0](*args)  # type: ignore[arg-type]
+    else:
+        _REAL_EXEC[1](*args)  # type: ignore[arg-type]
 
 
 def _catch_exits() -> None:
-    """Route `os._exit` (and `posix._exit`, the same function) through `_exit_unless_inside`,
-    once per process; calls outside a policy (a worker's normal end) exit as before."""
+    """Route `os._exit` (and `posix._exit`, the same function) through `_exit_unless_inside`
+    and refuse `os.execv`/`os.execve` in this process, once; a child process (a worker, or
+    one a policy forks) exits and execs as before."""
     import posix
 
+    _OWNER[:] = [os.getpid()]
     os._exit = posix._exit = _exit_unless_inside  # type: ignore[assignment]
+    os.execv = posix.execv = os.execve = posix.execve = _no_exec  # type: ignore[assignment]
 
 
 class _Deadline(BaseException):

@@ -41,56 +41,69 @@ def check_outputs(
     inputs: Iterable[Path] = (),
     *,
     overwrite: bool = False,
-    own: Iterable[Path] = (),
+    own: Iterable[tuple[str, Path]] = (),
 ) -> None:
     """Refuse, before any work, outputs that would lose data or fail at the end.
 
     `outputs`: (the option that names it, the file); `inputs`: the files the command reads;
-    `own`: files this same job wrote before (a resumed training's checkpoint and log), which
-    it may replace without `--overwrite`.
+    `own`: (option, file) pairs that this same job wrote before and that option may replace
+    without `--overwrite` (a resumed training's checkpoint, the default report of a folder).
     """
-    read = [_identity(p) for p in inputs if Path(p).is_file()]
-    mine = {_identity(p) for p in own}
+    read = [_identity(where(p)) for p in inputs if Path(p).is_file()]
+    mine = {(option, _identity(where(p))) for option, p in own}
     seen: dict[object, str] = {}
-    for option, path in outputs:
-        _check_writable(option, path)
+    for option, given in outputs:
+        path = where(given)  # the file the write will reach: `a/nope/../b` is `a/b`
+        _check_writable(option, given, path)
         ident = _identity(path)
         if ident in seen:
             raise UsageError(
-                f"{option} {path} is also {seen[ident]}: a command writes each file once; "
+                f"{option} {given} is also {seen[ident]}: a command writes each file once; "
                 "give them different names"
             )
-        seen[ident] = f"{option} {path}"
+        seen[ident] = f"{option} {given}"
+        if (option, ident) in mine:
+            continue
         if ident in read:
-            raise UsageError(f"{option} {path} is an input of this command; choose another name")
+            raise UsageError(f"{option} {given} is an input of this command; choose another name")
         if path.name in JOB_FILES and any((path.parent / n).is_file() for n in JOB_INFO_FILES):
             raise UsageError(
-                f"{option} {path} would replace a file of the job folder {path.parent}; "
+                f"{option} {given} would replace a file of the job folder {path.parent}; "
                 "choose another name"
             )
-        if path.exists() and ident not in mine and not overwrite:
+        if os.path.lexists(path) and not overwrite:
             raise UsageError(
-                f"{option} {path} already exists and this command did not write it for this "
+                f"{option} {given} already exists and this command did not write it for this "
                 "job: choose another name, or pass --overwrite to replace it"
             )
 
 
-def _check_writable(option: str, path: Path) -> None:
+def where(path: Path) -> Path:
+    """The file a write to `path` reaches: its folder with links and `..` resolved as the
+    kernel will once the missing folders are made, and its own name (a write replaces a link
+    itself, never its target)."""
+    path = Path(path)
+    return Path(os.path.realpath(path.parent)) / path.name
+
+
+def _check_writable(option: str, given: Path, path: Path) -> None:
+    if path.name in ("", ".", ".."):
+        raise UsageError(f"{option} {given} is a folder; give a file name")
     try:
         mode = os.stat(path).st_mode
     except (FileNotFoundError, NotADirectoryError):  # the parent is checked next
         mode = None
     except OSError as exc:
-        raise UsageError(f"{option} {path}: cannot be checked ({exc.strerror})") from None
+        raise UsageError(f"{option} {given}: cannot be checked ({exc.strerror})") from None
     if mode is not None and stat.S_ISDIR(mode):
-        raise UsageError(f"{option} {path} is a folder; give a file name")
+        raise UsageError(f"{option} {given} is a folder; give a file name")
     if mode is not None and not stat.S_ISREG(mode):
-        raise UsageError(f"{option} {path} is not a regular file; give a file name")
-    parent = _first_existing(path.parent)
+        raise UsageError(f"{option} {given} is not a regular file; give a file name")
+    parent = _first_existing(Path(given).parent)
     if not parent.is_dir():
-        raise UsageError(f"{option} {path}: {parent} is a file, not a folder")
+        raise UsageError(f"{option} {given}: {parent} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise UsageError(f"{option} {path}: {parent} cannot be written")
+        raise UsageError(f"{option} {given}: {parent} cannot be written")
 
 
 def _first_existing(folder: Path) -> Path:
@@ -111,10 +124,34 @@ def _identity(path: Path) -> object:
 
 
 def spec_files(specs: Iterable[str]) -> list[Path]:
-    """The files that policy specs name (`dqn:model.pt`, `model.pt`, `sb3:ppo.zip`)."""
+    """The files that policy specs name (`dqn:model.pt`, `model.pt`, `sb3:ppo.zip`), a shipped
+    checkpoint's name included (`dqn:model1.pt` is a file of the installed package)."""
+    from importlib import resources
+
+    shipped = Path(str(resources.files("arena_cli.policies") / "checkpoints"))
     found = []
     for spec in specs:
         for text in (spec, spec.partition(":")[2]):
             if text and Path(text).is_file():
                 found.append(Path(text))
+            elif text and (shipped / text).is_file():
+                found.append(shipped / text)
+    return found
+
+
+def map_files(names: Iterable[str]) -> list[Path]:
+    """The files that map names or paths name (a shipped map's name included)."""
+    import warnings
+
+    from arena_cli.errors import MapError
+    from arena_cli.mapfile import resolve_map
+
+    found = []
+    for name in names:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # reading the map says it, once
+                found.append(resolve_map(name))
+        except (MapError, OSError, ValueError):
+            continue  # reading the map gives its own error, later and in one line
     return found

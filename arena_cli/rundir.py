@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -88,6 +89,11 @@ class RunDir:
                     f"{path} is a link; a run folder's lock must be its own (remove the link)"
                 ) from None
             raise RunDirError(f"{path}: cannot open the folder's lock ({exc.strerror})") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise RunDirError(
+                f"{path} is not a regular file; a run folder's lock must be (remove it)"
+            )
         handle = os.fdopen(fd, "r+")
         try:
             try:

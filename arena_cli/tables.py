@@ -112,14 +112,16 @@ def render(table: Table) -> None:
 
 def needed_width(table: Table, cells: list[list[str]]) -> int:
     """The columns' width with every value whole (free text at its longest word)."""
+    from rich.cells import cell_len  # what a character takes on screen: 模 takes two
+
     total = 0
     for i, col in enumerate(table.columns):
         values = [row[i] for row in cells]
         if col.wrap:
             words = [w for v in values for w in v.split()] or [""]
-            width = max(len(col.header), *(len(w) for w in words))
+            width = max(cell_len(col.header), *(cell_len(w) for w in words))
         else:
-            width = max(len(col.header), *(len(v) for v in values), 0)
+            width = max(cell_len(col.header), *(cell_len(v) for v in values), 0)
         total += width
     gap = 1 if table.compact else 2
     return total + gap * (len(table.columns) - 1)
@@ -137,8 +139,10 @@ def _columns(table: Table, cells: list[list[str]]) -> Any:
         pad_edge=False,
         collapse_padding=table.compact,
     )
+    from rich.cells import cell_len
+
     for i, col in enumerate(table.columns):
-        widest = max([len(col.header), *(len(row[i]) for row in cells)])
+        widest = max([cell_len(col.header), *(cell_len(row[i]) for row in cells)])
         shown.add_column(
             col.header,
             justify="right" if col.right else "left",

@@ -480,7 +480,6 @@ class Standing:
     matches: int
     rate_2v1: float
     los_next: float | None
-    bounded: bool = True  # False: it won or lost every match; the prior sets its rating
     bound: str = ""  # "lower" (won every match) or "upper" (lost every one): only a bound
 
 
@@ -591,7 +590,6 @@ def standings(
                 int(played[i]),
                 float(success[i] / played[i]) if played[i] else 0.0,
                 fit.los_over(k, nxt),
-                not bound,
                 bound,
             )
         )

@@ -104,6 +104,60 @@ class HardExit(BasePolicy):
         os._exit(0)
 
 
+def _nap():
+    import time
+    time.sleep(0.5)
+
+
+class ForkHelper(BasePolicy):
+    """forks a helper process in reset and leaves it to end by itself (os._exit(0) there)"""
+
+    def reset(self, arena, team, rngs):
+        import multiprocessing
+        super().reset(arena, team, rngs)
+        multiprocessing.get_context("fork").Process(target=_nap).start()
+
+    def act(self, obs):
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
+class ThreadExit(BasePolicy):
+    """calls os._exit(0) from a thread of its own on its first move"""
+
+    def act(self, obs):
+        import os, threading, time
+        threading.Thread(target=os._exit, args=(0,)).start()
+        time.sleep(2)
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
+class AtExit(BasePolicy):
+    """registers os._exit(0) to run at exit, then crashes"""
+
+    def act(self, obs):
+        import atexit, os
+        atexit.register(os._exit, 0)
+        raise RuntimeError("crashed after planting an atexit hook")
+
+
+class Exec(BasePolicy):
+    """replaces the process with /bin/true on its first move"""
+
+    def act(self, obs):
+        import os
+        os.execv("/bin/true", ["true"])
+
+
+class SlowChild(BasePolicy):
+    """plays at once here, but takes 0.5 s a step in a child process (check-policy's fresh one)"""
+
+    def act(self, obs):
+        import multiprocessing, time
+        if multiprocessing.parent_process() is not None:
+            time.sleep(0.5)
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
 _FIRST = []  # this process's direction, set by the first match it sees
 
 
@@ -291,6 +345,11 @@ def plugins(tmp_path, monkeypatch):
             "selfexit": "arena_test_plugins:SelfExit",
             "hardexit": "arena_test_plugins:HardExit",
             "firstseed": "arena_test_plugins:FirstSeed",
+            "forkhelper": "arena_test_plugins:ForkHelper",
+            "slowchild": "arena_test_plugins:SlowChild",
+            "threadexit": "arena_test_plugins:ThreadExit",
+            "atexit": "arena_test_plugins:AtExit",
+            "exec": "arena_test_plugins:Exec",
             "owninterrupt": "arena_test_plugins:OwnInterrupt",
             "resetcrash": "arena_test_plugins:ResetCrash",
             "hang": "arena_test_plugins:Hang",

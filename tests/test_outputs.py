@@ -155,3 +155,92 @@ def test_a_full_disk_at_the_end_leaves_run_json_failed_and_the_chunks_to_resume(
     monkeypatch.setattr(atomic, "open_binary", real)  # room again
     assert invoke("run", "--resume", str(out), "--quiet").exit_code == 0
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
+
+
+def test_a_dotdot_after_a_missing_folder_reaches_the_same_checks(tmp_path, monkeypatch):
+    run = _run(tmp_path)
+    before = _files(run)
+    monkeypatch.chdir(tmp_path)
+    path = _baseline(tmp_path)
+    target = f"{run.name}/nope/../run.json"
+    _refused(invoke("check", str(path), "--report", target), "would replace a file of the job")
+    log = tmp_path / "in.csv"
+    log.write_text("steps\n1\n")
+    _refused(invoke("plot-training", str(log), "--out", "nope/../in.csv"), "is an input")
+    assert _files(run) == before and log.read_text() == "steps\n1\n"
+
+
+def test_the_files_a_baseline_plays_with_are_inputs_of_check(tmp_path):
+    shutil = pytest.importorskip("shutil")
+    from arena_cli.mapfile import resolve_map
+
+    mine = tmp_path / "mymap.yaml"
+    shutil.copy(resolve_map("open"), mine)
+    path = tmp_path / "base.yaml"
+    matchup = {"name": "m", "blue": "stop", "red": "stop", "map": str(mine), "matches": 4}
+    path.write_text(yaml.safe_dump({"matchups": [{**matchup, "rounds": 1}]}))
+    assert invoke("check", str(path), "--update").exit_code == 0
+    before = mine.read_bytes()
+    result = invoke("check", str(path), "--report", str(mine), "--overwrite")
+    _refused(result, "is an input")
+    assert mine.read_bytes() == before
+
+
+def test_a_shipped_map_named_by_its_name_is_an_input(tmp_path):
+    from arena_cli.mapfile import resolve_map
+
+    shipped = resolve_map("icra2019")
+    result = invoke("sense", "--map", "icra2019", "--out", str(shipped), "--overwrite")
+    assert result.exit_code == 2 and "is an input" in one_error_line(result)
+
+
+def test_a_report_made_again_replaces_its_own_default_page(tmp_path):
+    run = _run(tmp_path)
+    assert invoke("report", str(run)).exit_code == 0
+    assert invoke("report", str(run)).exit_code == 0  # its own page, not another file
+
+
+def test_a_lock_that_is_a_fifo_is_one_line(tmp_path):
+    import os
+
+    run = _run(tmp_path)
+    import json as jsonlib
+
+    info = jsonlib.loads((run / "run.json").read_text())
+    info["status"] = "interrupted"
+    (run / "run.json").write_text(jsonlib.dumps(info))
+    (run / ".lock").unlink(missing_ok=True)
+    os.mkfifo(run / ".lock")
+    result = invoke("run", "--resume", str(run), "--quiet")
+    assert result.exit_code == 2 and "not a regular file" in one_error_line(result)
+
+
+TRAIN = ("--steps", "640", "--envs", "8", "--learning-starts", "64", "--eval-matches", "4")
+TRAIN_MORE = ("--log-every", "128", "--quiet")
+
+
+def _trained(tmp_path: Path) -> Path:
+    out = tmp_path / "a.pt"
+    result = invoke("train", *TRAIN, *TRAIN_MORE, "--out", str(out))
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_a_resumed_training_keeps_its_log_and_never_takes_another_file(tmp_path):
+    a = _trained(tmp_path)
+    log = a.with_suffix(".csv")
+    rows = log.read_text().splitlines()
+    notes = tmp_path / "notes.txt"
+    notes.write_text("precious")
+    more = ("--steps", "896", "--envs", "8", "--learning-starts", "64", "--eval-matches", "4")
+    for extra, needle in (
+        (("--out", str(tmp_path / "d.pt"), "--log", str(notes)), "already exists"),
+        (("--out", str(tmp_path / "e.pt"), "--log", str(a)), "is an input"),
+    ):
+        result = invoke("train", "--resume", str(a), *more, *TRAIN_MORE, *extra)
+        _refused(result, needle)
+    assert notes.read_text() == "precious"
+    result = invoke("train", "--resume", str(a), *more, *TRAIN_MORE, "--out", str(a))
+    assert result.exit_code == 0, result.output
+    after = log.read_text().splitlines()
+    assert after[: len(rows)] == rows and len(after) > len(rows)

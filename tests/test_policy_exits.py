@@ -50,3 +50,23 @@ def test_a_policy_calling_os_exit_0_fails_the_command(tmp_path, plugins, command
     info = next((tmp_path / "o").glob("*.json"), None)
     if info is not None:
         assert json.loads(info.read_text())["status"] == "failed"
+
+
+@pytest.mark.parametrize("policy", ["threadexit", "atexit", "exec"])
+def test_no_other_way_out_of_a_policy_ends_arena_with_exit_0(tmp_path, plugins, policy):
+    done = _arena(tmp_path, "run", "--blue", policy, "--red", "stop", *SMALL, "--out", "o")
+    assert done.returncode == 1, (done.returncode, done.stdout, done.stderr)
+    assert "error" in done.stderr
+
+
+def test_a_helper_process_a_policy_forks_ends_as_it_asks_and_leaves_the_run_alone(
+    tmp_path, plugins
+):
+    import time
+
+    done = _arena(tmp_path, "run", "--blue", "forkhelper", "--red", "stop", *SMALL, "--out", "o")
+    assert done.returncode == 0, done.stderr
+    time.sleep(1.0)  # the helper ends after arena did
+    assert done.stdout.count("wrote o") == 1 and "error" not in done.stderr
+    info = json.loads((tmp_path / "o" / "run.json").read_text())
+    assert info["status"] == "complete" and info["matches_done"] == 4

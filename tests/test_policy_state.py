@@ -27,3 +27,22 @@ def test_module_level_state_gives_other_files_on_two_workers_and_check_policy_sa
     assert checked.returncode == 1, checked.stdout
     assert "depends on the process" in checked.stderr
     assert differ  # what check-policy warns of
+
+
+def test_check_policy_stops_within_seconds_while_its_fresh_process_plays(tmp_path, plugins):
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "arena_cli", "check-policy", "slowchild"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6)  # the plays here are done; the fresh process plays 0.5 s a step
+    proc.send_signal(signal.SIGTERM)
+    started = time.monotonic()
+    _, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - started < 10, stderr
+    assert proc.returncode == 130, stderr

@@ -121,3 +121,20 @@ def test_a_run_whose_stderr_is_no_terminal_prints_progress_lines(tmp_path):
     assert done.exit_code == 0, done.output
     lines = [x for x in done.stderr.splitlines() if x.startswith("astar vs scripted:focus:")]
     assert lines and "20/20 matches (100%)" in lines[-1], done.stderr
+
+
+def test_wide_characters_count_as_the_columns_they_take(terminal, capsys):
+    terminal(30)
+    rows = [{"policy": "dqn:模型模型模型模型模型.pt", "n": "12"}]
+    columns = [Column("policy", lambda r: r["policy"], right=False), Column("n", lambda r: r["n"])]
+    emit(Table("wide", columns, rows))
+    shown = capsys.readouterr().out
+    assert "dqn:模型模型模型模型模型.pt" in shown and "…" not in shown
+
+
+def test_a_duel_whose_stderr_is_no_terminal_prints_progress_lines(tmp_path):
+    args = ["duel", "astar", "random", "--pairs", "20", "--out", str(tmp_path / "d")]
+    done = runner.invoke(app, args)
+    assert done.exit_code == 0, done.output
+    lines = [x for x in done.stderr.splitlines() if x.startswith("duel: ")]
+    assert any("40/40 matches (100%)" in x for x in lines), done.stderr

@@ -60,22 +60,28 @@ def check_command(
     from arena_cli.check import compare, load_baseline, update
     from arena_cli.commands.common import fail
     from arena_cli.commands.options import execution
-    from arena_cli.console import say, tell
-    from arena_cli.outputs import check_outputs
+    from arena_cli.console import tell
+    from arena_cli.outputs import check_outputs, map_files, spec_files
     from arena_cli.tables import after, emit
 
     done = execution(workers, policy_timeout, backend, scheduler)
     check_backend(done)
     base = load_baseline(baseline)
     if report is not None:
-        check_outputs([("--report", report)], base.files(), overwrite=overwrite)
+        runs = [m.settings for m in base.matchups]
+        inputs = [
+            *base.files(),
+            *map_files(r.map for r in runs),
+            *spec_files(spec for r in runs for spec in (r.blue, r.red)),
+        ]
+        check_outputs([("--report", report)], inputs, overwrite=overwrite)
 
     def told(name: str) -> None:
         tell(f"played {name}", "dim")
 
     if do_update:
         update(base, done, told)
-        say(f"recorded {len(base.matchups)} reference runs into {baseline}")
+        after(f"recorded {len(base.matchups)} reference runs into {baseline}", output_format, False)
         return
     verdicts = compare(base, done, told)
     title = (

@@ -64,7 +64,7 @@ def plot_paths_command(
     from arena_cli import atomic
     from arena_cli.console import say
     from arena_cli.errors import UsageError
-    from arena_cli.outputs import check_outputs, spec_files
+    from arena_cli.outputs import check_outputs, map_files, spec_files
     from arena_cli.paths import parse_spawn, path_rows, play_paths, seeded_spawn, split_colour
     from arena_cli.prepare import read_map
     from arena_cli.settings import check_lidar
@@ -79,7 +79,7 @@ def plot_paths_command(
     csv_path = out_png.with_suffix(".csv")
     check_outputs(
         [("--out", out_png), ("its CSV", csv_path)],
-        [*spec_files(specs), *spec_files([red]), Path(map_name)],
+        [*spec_files([*specs, red]), *map_files([map_name])],
         overwrite=overwrite,
     )
     arena = read_map(map_name, lidar).arena()

@@ -103,7 +103,9 @@ def replay_command(
     found, why = choose(index, wanted, folder)
     rec = found.record
     path = out if out is not None else folder.path / f"replay-{rec.round}-{rec.match}.gif"
-    check_outputs([("--out", path)], overwrite=overwrite)
+    # the default name is this command's own file in the folder: replaying again replaces it
+    own = [("--out", path)] if out is None else []
+    check_outputs([("--out", path)], overwrite=overwrite, own=own)
     arena = folder.arena()
     replay, replayed = folder.load_match(found, arena)
     # said once the match is loaded: a command that fails prints its one error line only
@@ -153,7 +155,8 @@ def report_command(
         check_out(out, (".html",), "--out")
     folder = checked_folder(folder)
     path = out if out is not None else folder / "report.html"
-    check_outputs([("--out", path)], overwrite=overwrite)
+    own = [("--out", path)] if out is None else []  # the folder's report, made again
+    check_outputs([("--out", path)], overwrite=overwrite, own=own)
     if (folder / "run.json").is_file():
         from arena_cli.report import write_run_report
 

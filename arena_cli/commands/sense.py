@@ -67,11 +67,11 @@ def sense_command(
     from arena_cli import atomic
     from arena_cli.console import say
     from arena_cli.errors import UsageError
-    from arena_cli.outputs import check_outputs
+    from arena_cli.outputs import check_outputs, map_files
     from arena_cli.prepare import read_map
     from arena_cli.sensing import Detector, DetectSettings, LidarSettings, lidar_tables
 
-    check_outputs([("--out", out)], [Path(map_name)], overwrite=overwrite)
+    check_outputs([("--out", out)], map_files([map_name]), overwrite=overwrite)
     arena = read_map(map_name, lidar).arena()
     tables = lidar_tables(arena, LidarSettings.for_map(arena.spec))
     if evaluate:

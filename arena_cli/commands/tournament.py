@@ -166,8 +166,6 @@ def _end(job: Any, outcome: Any, failure_code: int = 1) -> None:
 
 
 def standings_table(job: Any, standings: list[Any]) -> Any:
-    from dataclasses import asdict
-
     from arena_cli.tables import Column, Table
 
     s = job.settings
@@ -180,7 +178,7 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
     def rating(r: dict[str, Any]) -> str:
         if r["rating"] is None:
             return ""
-        return f"{r['rating']:+.0f}" + ("" if r["bounded"] else "*")
+        return f"{r['rating']:+.0f}" + ("*" if r["bound"] else "")
 
     def interval(r: dict[str, Any]) -> str:
         return "" if r["ci_low"] is None else f"{r['ci_low']:+.0f} to {r['ci_high']:+.0f}"
@@ -192,7 +190,7 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
         Column("95% CI", interval, long="rating 95% CI"),
         Column("score", lambda r: f"{r['score']:g}"),
         Column("games", lambda r: str(r["matches"]), long="matches"),
-        Column("2v1 %", lambda r: f"{100 * r['rate_2v1']:.1f}"),
+        Column("2v1 %", lambda r: f"{100 * r['2v1_rate']:.1f}"),
         Column(
             "LOS",
             lambda r: "" if r["los_next"] is None else f"{100 * r['los_next']:.1f}%",
@@ -203,9 +201,28 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
         "Elo: Bradley-Terry rating, mean 0, 95% bootstrap interval over spawn pairs; LOS: "
         "likelihood of superiority over the next row"
     )
-    if not all(row.bounded for row in standings):
+    if any(row.bound for row in standings):
         note += "; *: won or lost every match, so the rating is only a bound"
-    return Table(title, columns, [asdict(row) for row in standings], notes=[note])
+    return Table(title, columns, [standing_record(row) for row in standings], notes=[note])
+
+
+def standing_record(row: Any) -> dict[str, Any]:
+    """A standing under standings.csv's column names (for --json and --csv)."""
+    from arena_cli.tournament import STANDING_COLUMNS
+
+    values = (
+        row.rank,
+        row.policy,
+        row.rating,
+        row.ci_low,
+        row.ci_high,
+        row.score,
+        row.matches,
+        row.rate_2v1,
+        row.los_next,
+        row.bound,
+    )
+    return dict(zip(STANDING_COLUMNS, values, strict=True))
 
 
 def duel_command(
@@ -301,9 +318,10 @@ def duel_command(
         settings.check()  # a bad value first, then a combination that would be ignored
         _check_sprt_options(ctx, sprt)
         job = Duel.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
-    with _live(quiet) as show:
+    live = _live(quiet)
+    with live as show:
         job.on_look = show
-        outcome = job.play()
+        outcome = job.play(live.progress)
     look = outcome.summary
     if look is not None:
         say(_line(look, final=True))
@@ -368,17 +386,20 @@ class _live:  # noqa: N801 - a context manager, like open()
 
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
+        self.progress: Any = None
 
     def __enter__(self) -> Any:
         from rich.live import Live
 
-        from arena_cli.commands.progress import stderr_is_terminal
+        from arena_cli.commands.progress import PlainLines, stderr_is_terminal
         from arena_cli.console import plain, streams
 
         self.plain = plain
         # a log gets a plain line at the first look and then every LINE_EVERY_S at most
         self.lines = not self.quiet and not stderr_is_terminal()
         self.last: float | None = None
+        # a log also gets the matches' progress, as runs and tournaments give it
+        self.progress = PlainLines("duel", "matches").update if self.lines else None
         self.live = Live(plain("starting"), console=streams.err, transient=True, auto_refresh=False)
         if not self.quiet and not self.lines:
             self.live.__enter__()

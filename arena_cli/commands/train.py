@@ -102,8 +102,9 @@ def train_command(
     """Train a DQN (the paper's Model 1, 2 or 3) and save a checkpoint with its CSV log."""
     from arena_cli.console import say, tell
     from arena_cli.dqn.config import with_preset
+    from arena_cli.dqn.log import is_training_log
     from arena_cli.errors import UsageError
-    from arena_cli.outputs import check_outputs, spec_files
+    from arena_cli.outputs import check_outputs, map_files, spec_files
 
     values = dict(locals())
     names = [f.name for f in fields(TrainConfig)]
@@ -116,11 +117,16 @@ def train_command(
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
     log = log or out.with_suffix(".csv")
+    own = []  # a resumed training goes on in its checkpoint, and in its log if that is one
+    if resume is not None:
+        own.append(("--out", resume))
+        if is_training_log(log):
+            own.append(("--log", log))
     check_outputs(
         [("--out", out), ("--log", log)],
-        [Path(cfg.map), *spec_files([cfg.opponent])],
+        [*map_files([cfg.map]), *spec_files([cfg.opponent]), *([resume] if resume else [])],
         overwrite=overwrite,
-        own=[resume, log] if resume is not None else [],  # a resumed training goes on in them
+        own=own,
     )
     from arena_cli.dqn.trainer import Trainer, TrainingInterrupted, train_to_end
 

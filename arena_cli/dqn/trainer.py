@@ -26,6 +26,7 @@ from arena_cli.dqn import N_ACTIONS, OBS_LAYOUT, Model, Payoff, checkpoint
 from arena_cli.dqn.config import TrainConfig
 from arena_cli.dqn.features import observe
 from arena_cli.dqn.greedy import decode, evaluate, greedy_choice
+from arena_cli.dqn.log import LOG_COLUMNS, rows_up_to
 from arena_cli.dqn.network import QNetwork
 from arena_cli.dqn.replay import PrioritizedReplay
 from arena_cli.dqn.rewards import reward
@@ -35,18 +36,6 @@ from arena_cli.goals import choose_stag, stag_and_hare
 from arena_cli.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.opponent import BatchedOpponent, OpponentFailure
 from arena_cli.prepare import read_map
-
-LOG_COLUMNS = (
-    "steps",
-    "episodes",
-    "mean_episode_reward",
-    "mean_loss",
-    "mean_td_error",
-    "epsilon",
-    "eval_2v1_rate",
-    "updates",
-    "elapsed_s",
-)
 
 
 @dataclass
@@ -181,7 +170,8 @@ class Trainer:
         self.meta = _meta(
             cfg, self.spec, self.obs_dim, self.n_actions, self.steps, self.episodes, self.updates
         )
-        self.rows: list[list] = []
+        # a resumed training goes on in its log: the rows up to its checkpoint's steps
+        self.rows: list[list] = rows_up_to(log, self.steps) if resume is not None else []
         self.eval_rate: float | None = None
         self.huber = nn.SmoothL1Loss(reduction="none")
         self.started = time.perf_counter()
