@@ -59,3 +59,16 @@ def test_help_lists_every_command_with_its_whole_summary_in_80_columns():
     listing = done.stdout.split("Commands:", 1)[1]
     assert "..." not in listing and "…" not in listing
     assert len(re.findall(r"^  \S", listing, re.M)) >= 15
+
+
+def test_the_readmes_bench_table_is_made_from_the_committed_bench_file():
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("bench_table", ROOT / "scripts/bench_table.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    made = script.table(json.loads(script.BENCH.read_text()))
+    readme = (ROOT / "README.md").read_text()
+    assert script.readme_with(readme, made) == readme, "run python scripts/bench_table.py --write"
