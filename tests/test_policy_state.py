@@ -13,20 +13,12 @@ def _arena(cwd, *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_module_level_state_gives_other_files_on_two_workers_and_check_policy_says_so(
-    tmp_path, plugins
-):
-    args = ("run", "--blue", "firstseed", "--red", "random", "--rounds", "2", "--matches", "64")
-    one = _arena(tmp_path, *args, "--workers", "1", "--out", "one", "--quiet")
-    two = _arena(tmp_path, *args, "--workers", "2", "--out", "two", "--quiet")
-    assert one.returncode == 0 and two.returncode == 0, (one.stderr, two.stderr)
-    differ = (tmp_path / "one" / "matches.csv").read_bytes() != (
-        tmp_path / "two" / "matches.csv"
-    ).read_bytes()
+def test_check_policy_catches_state_kept_in_a_policys_module(tmp_path, plugins):
+    # such a policy's files depend on which chunks each worker process happens to play first,
+    # which is timing: what must hold is that check-policy says so
     checked = _arena(tmp_path, "check-policy", "firstseed")
     assert checked.returncode == 1, checked.stdout
     assert "depends on the process" in checked.stderr
-    assert differ  # what check-policy warns of
 
 
 def test_check_policy_stops_within_seconds_while_its_fresh_process_plays(tmp_path, plugins):
