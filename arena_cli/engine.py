@@ -393,6 +393,7 @@ def play_batch(
                     team.value, 0, f"in reset {exc.detail}", batch.result(), np.zeros(n, dtype=bool)
                 ) from None
         while batch.active.any():
+            guard.raise_if_stopped()
             actions = []
             for team, policy in policies:
                 try:

@@ -132,6 +132,14 @@ def stop_requested() -> bool:
     return bool(_received)
 
 
+def raise_if_stopped() -> None:
+    """Raise arena's stop in a loop that the handler's own KeyboardInterrupt may have missed:
+    a signal handled while Python ran a finalizer (a `__del__`, a weakref callback) has its
+    exception printed and dropped, and the loop would go on for ever."""
+    if _received:
+        raise KeyboardInterrupt
+
+
 GRACE_S = 3.0  # how long a call may ignore its deadline before arena gives up on the process
 STUCK_EXIT = 1
 INTERRUPTED_EXIT = 130
@@ -199,6 +207,7 @@ def interrupt_handlers(
     finally:
         for s, handler in previous.items():
             signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        _received.clear()  # handled: a later loop in this process must not stop for it
 
 
 def describe_exception(exc: BaseException) -> str:

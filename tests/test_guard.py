@@ -54,3 +54,19 @@ def test_whatever_a_policy_raises_is_one_line():
     with pytest.raises(guard.PolicyCallError) as info:
         guard.call(bad)
     assert info.value.detail == "raised SystemExit: bye now"
+
+
+def test_a_stop_whose_interrupt_was_lost_in_a_finalizer_still_ends_the_loops():
+    """A signal handled while Python runs a `__del__` has its KeyboardInterrupt printed and
+    dropped; the step loops look at arena's record of the stop too."""
+    from arena_cli.arena import Arena
+    from arena_cli.engine import play_batch
+    from arena_cli.mapfile import load_map
+    from arena_cli.registry import make_policy
+
+    arena = Arena(load_map("open"))
+    with guard.interrupt_handlers():
+        guard._received.append(signal.SIGINT)  # what the handler records before it raises
+        with pytest.raises(KeyboardInterrupt):
+            play_batch(arena, make_policy("random"), make_policy("random"), [1, 2])
+    assert not guard.stop_requested()  # handled: nothing left for a later loop

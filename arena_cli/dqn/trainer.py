@@ -221,6 +221,7 @@ class Trainer:
         next_log = (self.steps // cfg.log_every + 1) * cfg.log_every
         loop = 0
         while self.steps < cfg.steps:
+            guard.raise_if_stopped()
             eps = _epsilon(cfg, self.steps)
             greedy = greedy_choice(self.network, obs)
             explore = rng.random((env.n, agents)) < eps
