@@ -23,7 +23,7 @@ from arena_cli.readonly import read_only
 CAMERA_FOV_DEG = 90.0  # observability `camera`: the field of view, centred on the heading
 
 
-class _shared(cached_property):  # noqa: N801 - used as a decorator, like cached_property
+class _shared(cached_property):  # used as a decorator, like cached_property
     """A table built once per arena on first use: a view builds it on the arena it was made
     from (so views share the work), then keeps it for itself."""
 

@@ -123,7 +123,7 @@ class DaskCluster:
             if cluster is not None:
                 cluster.close()
 
-    def _connect(self, local: bool = True):  # noqa: ANN202 - (Client | None, LocalCluster | None)
+    def _connect(self, local: bool = True):  # (Client | None, LocalCluster | None)
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:

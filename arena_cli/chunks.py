@@ -73,7 +73,7 @@ class Job:
     timeout: float | None
     pinned: dict[str, str] = field(default_factory=dict)  # spec -> its file's sha256 at start
 
-    def arena(self, matchup: Matchup):  # noqa: ANN201 - Arena, built once per process
+    def arena(self, matchup: Matchup):  # Arena, built once per process
         return self.maps[matchup.map].arena()
 
     def warm(self) -> None:
@@ -156,7 +156,7 @@ class _CreateFailed(Exception):
     pass
 
 
-def _fresh(spec: str, job: Job):  # noqa: ANN202
+def _fresh(spec: str, job: Job):
     """A new policy object for this chunk: nothing one chunk's play leaves in it can reach
     another's, so results do not depend on how chunks are shared among workers. A policy
     that records a file's sha256 (a checkpoint) must still have the file it started with."""

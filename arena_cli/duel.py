@@ -203,7 +203,7 @@ class Duel(Tournament):
         settings: DuelSettings,
         execution: Execution,
         out: Path,
-        sources: list,  # noqa: ANN001
+        sources: list,
         info: dict[str, Any],
     ) -> None:
         self.duel = settings

@@ -173,7 +173,7 @@ class LidarSensing:
 _DETECTORS: dict[tuple, object] = {}
 
 
-def _detector(arena: Arena, detector_class, tables):  # noqa: ANN001, ANN202
+def _detector(arena: Arena, detector_class, tables):
     """The map's detector, built once per process (its tables take about a second)."""
     key = (arena.spec.sha256, arena.spec.lidar)
     if key not in _DETECTORS:

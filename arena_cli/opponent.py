@@ -80,7 +80,7 @@ class BatchedOpponent:
         self.steps += obs.active
         return actions
 
-    def _call(self, fn, *args, row: int) -> None:  # noqa: ANN001
+    def _call(self, fn, *args, row: int) -> None:
         try:
             guard.call(fn, *args, timeout=self.timeout)
         except guard.PolicyCallError as exc:

@@ -277,7 +277,7 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
     return data
 
 
-def _read_regular(path: Path, limit: int, refuse) -> bytes:  # noqa: ANN001 - refuse(why)
+def _read_regular(path: Path, limit: int, refuse) -> bytes:  # refuse(why)
     """The file's bytes, at most `limit`: a FIFO, a device or a folder is refused before it is
     opened (reading a FIFO waits for a writer forever; /dev/zero never ends)."""
     import os
@@ -300,7 +300,7 @@ def _read_regular(path: Path, limit: int, refuse) -> bytes:  # noqa: ANN001 - re
     return raw
 
 
-def _check_steps(steps: np.ndarray, refuse) -> None:  # noqa: ANN001 - refuse(why)
+def _check_steps(steps: np.ndarray, refuse) -> None:  # refuse(why)
     """The x axis: every row's step count, as arena train counts them."""
     bad = ~((steps >= 0) & (steps <= limits.MAX_TRAIN_STEPS))  # NaN is bad too
     if bad.any():

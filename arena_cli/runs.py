@@ -75,7 +75,7 @@ class Run(FolderJob):
         settings: RunSettings,
         execution: Execution,
         out: Path,
-        source,  # noqa: ANN001
+        source,
         info: dict,
     ) -> None:
         self.settings, self.source, self.map = settings, source, source.spec()

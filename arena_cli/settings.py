@@ -31,7 +31,7 @@ BATCH = 100  # matches per chunk: the unit of work, of saving and of resuming
 MAX_BATCH = 10_000
 
 
-def _meta(help: str, low: float | None = None, high: float | None = None) -> dict[str, Any]:  # noqa: A002
+def _meta(help: str, low: float | None = None, high: float | None = None) -> dict[str, Any]:
     return {"help": help, "min": low, "max": high}
 
 

@@ -26,13 +26,13 @@ from arena_cli.seeds import match_seed
 class Told:
     """A policy that also keeps what it was told each step (the engine plays it as it is)."""
 
-    def __init__(self, policy) -> None:  # noqa: ANN001 - any policy
+    def __init__(self, policy) -> None:  # any policy
         self.policy, self.told = policy, []
 
-    def reset(self, arena, team, rngs) -> None:  # noqa: ANN001
+    def reset(self, arena, team, rngs) -> None:
         self.policy.reset(arena, team, rngs)
 
-    def act(self, obs):  # noqa: ANN001, ANN201
+    def act(self, obs):
         known = np.ones_like(obs.enemy_cells, bool) if obs.enemy_known is None else obs.enemy_known
         self.told.append((obs.enemy_cells.copy(), known.copy(), obs.active.copy()))
         return self.policy.act(obs)

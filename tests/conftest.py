@@ -13,9 +13,9 @@ import pytest
 # Keep a developer's own installed plugins out of the tests (arena's built-ins always load).
 os.environ["ARENA_PLUGINS"] = ""
 
-from arena_cli import registry  # noqa: E402
-from arena_cli.arena import Arena  # noqa: E402
-from arena_cli.mapfile import parse_map  # noqa: E402
+from arena_cli import registry
+from arena_cli.arena import Arena
+from arena_cli.mapfile import parse_map
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

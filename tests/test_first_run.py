@@ -34,7 +34,7 @@ def test_a_scan_figure_is_titled_with_the_seed_the_user_gave(tmp_path, monkeypat
 
     seen = {}
 
-    def fake(out, *args, shown_seed=None, **kwargs):  # noqa: ANN001, ANN202
+    def fake(out, *args, shown_seed=None, **kwargs):
         seen["title"] = shown_seed
         Path(out).write_bytes(b"png")
 

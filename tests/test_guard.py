@@ -22,7 +22,7 @@ def _busy(seconds: float) -> str:
 def test_a_programs_own_alarm_handler_and_timer_are_left_alone():
     fired = []
 
-    def mine(signum, frame):  # noqa: ANN001
+    def mine(signum, frame):
         fired.append(signum)
 
     previous = signal.signal(signal.SIGALRM, mine)

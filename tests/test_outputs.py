@@ -140,7 +140,7 @@ def test_a_full_disk_at_the_end_leaves_run_json_failed_and_the_chunks_to_resume(
 
     real = atomic.open_binary
 
-    def full(path):  # noqa: ANN001, ANN202
+    def full(path):
         if Path(path).name == "matches.csv":
             raise OSError(errno.ENOSPC, "cannot write (No space left on device)", str(path))
         return real(path)

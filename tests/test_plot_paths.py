@@ -96,10 +96,10 @@ def test_exposure_counts_robot_steps_the_hare_can_attack():
     right = np.array([[4, 0]] * 8)
 
     class Walk:
-        def reset(self, arena, team, rngs):  # noqa: ANN001
+        def reset(self, arena, team, rngs):
             self.t = 0
 
-        def act(self, obs):  # noqa: ANN001
+        def act(self, obs):
             self.t += 1
             return right[self.t - 1 : self.t].repeat(obs.batch, axis=0)
 

@@ -609,7 +609,7 @@ def test_rules7_a_chunk_file_under_another_rounds_name_is_played_again(tmp_path,
     assert (cut / "matches.csv").read_bytes() == (full / "matches.csv").read_bytes()
 
 
-def _edit_run_json(out: Path, change) -> None:  # noqa: ANN001
+def _edit_run_json(out: Path, change) -> None:
     info = json.loads((out / "run.json").read_text())
     change(info)
     (out / "run.json").write_text(json.dumps(info))
@@ -1089,7 +1089,7 @@ def test_a_baseline_update_that_fails_halfway_changes_no_file(tmp_path, monkeypa
     real = atomic._Stage.__call__
     calls = []
 
-    def full_disk_on_the_second(self, target, payload):  # noqa: ANN001
+    def full_disk_on_the_second(self, target, payload):
         calls.append(target)
         if len(calls) == 2:
             raise OSError(28, "cannot write (No space left on device)", str(target))

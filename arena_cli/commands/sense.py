@@ -119,7 +119,7 @@ def _f(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
-def _evaluate(arena, tables, first_seed: int, matches: int) -> dict:  # noqa: ANN001
+def _evaluate(arena, tables, first_seed: int, matches: int) -> dict:
     from dataclasses import replace
 
     import numpy as np

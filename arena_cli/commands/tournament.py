@@ -63,7 +63,7 @@ def tournament_command(
     specs: Annotated[
         list[str] | None, typer.Argument(help="Two or more policy specs.", metavar="SPEC...")
     ] = None,
-    format: Annotated[  # noqa: A002 - the option's name
+    format: Annotated[  # the option's name
         Format,
         typer.Option(
             help="round-robin: every pair of specs; gauntlet: the first spec "
@@ -381,7 +381,7 @@ def _line(look: Any, final: bool = False) -> str:
     return text
 
 
-class _live:  # noqa: N801 - a context manager, like open()
+class _live:  # a context manager, like open()
     """The duel's one live line on stderr, rewritten after every look."""
 
     def __init__(self, quiet: bool) -> None:

@@ -71,7 +71,7 @@ def train_command(
     model: Annotated[Model, _opt("model")] = _d("model"),
     reward: Annotated[Reward | None, _opt("reward")] = _d("reward"),
     payoff: Annotated[Payoff, _opt("payoff")] = _d("payoff"),
-    map: Annotated[str, _opt("map")] = _d("map"),  # noqa: A002 - the option's name
+    map: Annotated[str, _opt("map")] = _d("map"),  # the option's name
     opponent: Annotated[str, _opt("opponent")] = _d("opponent"),
     observability: Annotated[Observability, _opt("observability")] = _d("observability"),
     lidar: Annotated[str, _opt("lidar")] = _d("lidar"),
@@ -155,7 +155,7 @@ def default_out(cfg: TrainConfig) -> Path:
     return Path("results") / "train" / f"{name}__{cfg.model}__{cfg.seed}__{stamp}" / "model.pt"
 
 
-class _training_bar:  # noqa: N801 - used as a context manager, like open()
+class _training_bar:  # used as a context manager, like open()
     """The training progress bar: steps, steps/s, mean episode reward, epsilon, 2 vs 1 rate."""
 
     def __init__(self, cfg: TrainConfig, quiet: bool) -> None:

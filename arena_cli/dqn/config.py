@@ -25,7 +25,7 @@ from arena_cli.mapfile import DEFAULT_MAP
 from arena_cli.settings import canonical_lidar, check_lidar
 
 
-def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:  # noqa: A002
+def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:
     return field(default=default, metadata={"help": help, "min": low, "max": high})
 
 

@@ -58,7 +58,7 @@ class ArenaParallelEnv(ParallelEnv):
 
     def __init__(
         self,
-        map: str = DEFAULT_MAP,  # noqa: A002
+        map: str = DEFAULT_MAP,
         max_steps: int | None = None,
         observability: str = "full",
         reward: str = "r2",
@@ -192,7 +192,7 @@ def _steps(max_steps: int | None, max_cycles: int | None) -> int | None:
 
 
 def parallel_env(
-    map: str = DEFAULT_MAP,  # noqa: A002
+    map: str = DEFAULT_MAP,
     max_steps: int | None = None,
     observability: str = "full",
     reward: str = "r2",

@@ -29,7 +29,7 @@ class SB3VecEnv(VecEnv):
         self,
         num_envs: int,
         map: str = DEFAULT_MAP,
-        team: str = "blue",  # noqa: A002
+        team: str = "blue",
         opponent: str = "stop",
         max_steps: int | None = None,
         observability: str = "full",

@@ -55,7 +55,7 @@ class TeamEnv(gym.Env):
 
     def __init__(
         self,
-        map: str = DEFAULT_MAP,  # noqa: A002
+        map: str = DEFAULT_MAP,
         team: str = "blue",
         opponent: str = "stop",
         max_steps: int | None = None,
@@ -116,7 +116,7 @@ class TeamEnv(gym.Env):
             self.render()
         return self.episodes.observe()[0], float(reward[0]), terminated, truncated, info
 
-    def arena_observation(self, team: str | None = None):  # noqa: ANN201 - an Observation
+    def arena_observation(self, team: str | None = None):  # an Observation
         """What an arena policy playing `team` (default: the env's) would be told now."""
         assert self.episodes.batch is not None
         return self.episodes.batch.observe(team or self.team)

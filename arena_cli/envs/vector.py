@@ -36,7 +36,7 @@ class TeamVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int,
-        map: str = DEFAULT_MAP,  # noqa: A002
+        map: str = DEFAULT_MAP,
         team: str = "blue",
         opponent: str = "stop",
         max_steps: int | None = None,
