@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from arena_cli.policies.scripted import RandomPolicy, StopPolicy
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from arena_cli.arena import build_arena
@@ -82,8 +82,7 @@ def test_rules3_into_a_cell_being_vacated_is_fine():
 def test_rules3_moves_never_share_a_cell_and_go_at_most_one_step(start, actions):
     a = make_arena("..#...\n......\n.#..#.\n......\n...#..")
     ids = np.array([start]) % a.n_cells
-    if len(set(ids[0].tolist())) < 4:
-        return
+    assume(len(set(ids[0].tolist())) == 4)
     out = resolve_moves(a.move, ids, np.array([actions]))[0]
     assert len(set(out.tolist())) == 4
     for before, after, act in zip(ids[0], out, actions, strict=True):

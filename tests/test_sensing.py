@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from arena_cli.arena import build_arena
@@ -92,8 +92,7 @@ def test_static_ranges_match_the_slab_method(world, angles, max_range):
     # a ray exactly along a grid line or through a lattice corner is a tie both methods may
     # break differently; the lidar's beams never do that (half-beam offset)
     angles = [a for a in angles if min(abs(np.cos(a)), abs(np.sin(a))) > 1e-6]
-    if not angles:
-        return
+    assume(angles)
     got = static_ranges(walls, np.array([origin]), np.array(angles), max_range)[0]
     want = [slab_range(walls, origin, a, max_range) for a in angles]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
@@ -109,8 +108,7 @@ def test_static_ranges_match_the_slab_method(world, angles, max_range):
 )
 def test_disc_ranges_match_the_analytic_formula(cx, cy, radius, phi, offset):
     d = np.hypot(cx, cy)
-    if d <= radius * 1.001:
-        return
+    assume(d > radius * 1.001)
     # a ray at angle theta from the disc's direction hits where the line enters the disc:
     # t = d cos(a) - sqrt(R^2 - d^2 sin^2(a)), a = theta - atan2(cy, cx)
     alpha = np.arcsin(radius / d) * offset

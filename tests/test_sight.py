@@ -5,7 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from arena_cli.arena import Arena, build_arena
@@ -131,8 +131,7 @@ def arena_or_none(rows: list[str]) -> Arena | None:
 @given(layouts)
 def test_rules2_sight_is_symmetric_and_exact_on_random_maps(rows):
     a = arena_or_none(rows)
-    if a is None:
-        return
+    assume(a is not None)
     assert np.array_equal(a.sight, a.sight.T)
     for i in range(a.n_cells):
         for j in range(i, a.n_cells):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from arena_cli import tactics
@@ -25,8 +25,7 @@ def test_the_fast_path_for_teams_apart_is_exact(four):
     c = np.array([four], dtype=np.int64)
     xy = ICRA.cells[c[0]]
     apart = min(np.abs(xy[i] - xy[j]).sum() for i in (0, 1) for j in (2, 3)) >= 3
-    if not apart:
-        return
+    assume(apart)
     fast, slow = tactics._apart(ICRA, c), tactics._together(ICRA, c)
     assert (fast[0] == slow[0]).all() and (fast[1] == slow[1]).all()
 
