@@ -149,23 +149,27 @@ def test_replay_wraps_around_its_capacity():
     assert len(replay) == 4 and sorted(replay.action.tolist()) == [2, 3, 4, 5]
 
 
+# a checkpoint's metadata for a small model1 network (tests change what they test)
+META = {
+    "model": "model1",
+    "obs_dim": 8,
+    "n_actions": 5,
+    "hidden": [16, 16],
+    "dueling": False,
+    "reward": "r2",
+    "map_name": "icra2019",
+    "map_sha256": "0" * 64,
+    "steps_trained": 0,
+    "seed": 0,
+    "config": {},
+    "arena_version": "test",
+    "obs_layout": "x",
+}
+
+
 def make_checkpoint(path, model="model1", **meta_over):
     net = QNetwork(8, 25 if model == "model2" else 5, (16, 16), dueling=False)
-    meta = {
-        "model": model,
-        "obs_dim": 8,
-        "n_actions": 25 if model == "model2" else 5,
-        "hidden": [16, 16],
-        "dueling": False,
-        "reward": "r2",
-        "map_name": "icra2019",
-        "map_sha256": "0" * 64,
-        "steps_trained": 0,
-        "seed": 0,
-        "config": {},
-        "arena_version": "test",
-        "obs_layout": "x",
-    }
+    meta = {**META, "model": model, "n_actions": 25 if model == "model2" else 5}
     meta.update(meta_over)
     checkpoint.save(path, meta, net)
     return net

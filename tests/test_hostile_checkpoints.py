@@ -21,24 +21,10 @@ torch = pytest.importorskip("torch")
 from arena_cli.dqn import checkpoint  # noqa: E402
 from arena_cli.dqn.network import QNetwork  # noqa: E402
 from arena_cli.errors import CheckpointError  # noqa: E402
+from tests.test_dqn import META  # noqa: E402
 
 runner = CliRunner()
 SHIPPED_ZIP = Path(__file__).parent.parent / "policies" / "checkpoints" / "ppo-stop.zip"
-META = {
-    "model": "model1",
-    "obs_dim": 8,
-    "n_actions": 5,
-    "hidden": [16, 16],
-    "dueling": False,
-    "reward": "r2",
-    "map_name": "icra2019",
-    "map_sha256": "0" * 64,
-    "steps_trained": 0,
-    "seed": 0,
-    "config": {},
-    "arena_version": "test",
-    "obs_layout": "x",
-}
 
 
 class BuiltABigLayer(BaseException):
