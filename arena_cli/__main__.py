@@ -1,4 +1,4 @@
-from arena_cli.cli import main
+from arena_cli.cli.app import main
 
 if __name__ == "__main__":
     main()

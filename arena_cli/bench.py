@@ -9,12 +9,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from arena_cli.arena import build_arena
-from arena_cli.codes import Outcome
-from arena_cli.engine import play_batch
-from arena_cli.mapfile import load_map
-from arena_cli.policy import Observation
-from arena_cli.registry import make_policy
+from arena_cli.base.codes import Outcome
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.policy import Observation
+from arena_cli.engine.registry import make_policy
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 
 
 @dataclass
@@ -241,8 +241,8 @@ def training_throughput(steps: int, repeats: int) -> tuple[Measure, Measure]:
     import tempfile
     from pathlib import Path
 
-    from arena_cli.dqn.config import TrainConfig
-    from arena_cli.dqn.trainer import train
+    from arena_cli.learn.dqn.config import TrainConfig
+    from arena_cli.learn.dqn.trainer import train
 
     env_rates, update_rates = [], []
     for r in range(repeats):
@@ -284,8 +284,9 @@ def tournament_overhead(specs: list[str], pairs: int, repeats: int) -> Measure:
     import tempfile
     from pathlib import Path
 
-    from arena_cli.settings import Execution
-    from arena_cli.tournament import Tournament, TournamentSettings
+    from arena_cli.jobs.settings import Execution
+    from arena_cli.jobs.tournament import Tournament, TournamentSettings
+    from arena_cli.output.report import heat_map
 
     settings = TournamentSettings(tuple(specs), pairs=pairs)
     execution = Execution()
@@ -293,7 +294,9 @@ def tournament_overhead(specs: list[str], pairs: int, repeats: int) -> Measure:
     def full() -> float:
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
-            Tournament.start(settings, execution, Path(tmp) / "t", ["bench"]).play()
+            job = Tournament.start(settings, execution, Path(tmp) / "t", ["bench"])
+            job.heat_map = heat_map
+            job.play()
             return time.perf_counter() - t
 
     def plain() -> float:
@@ -339,8 +342,8 @@ def dask_overhead(repeats: int, workers: int = 2) -> Measure | None:
     import tempfile
     from pathlib import Path
 
-    from arena_cli.runs import Run
-    from arena_cli.settings import Backend, Execution, RunSettings
+    from arena_cli.jobs.run import Run
+    from arena_cli.jobs.settings import Backend, Execution, RunSettings
 
     settings = RunSettings(blue="astar", red="scripted:focus", rounds=4, matches=100)
 
@@ -369,7 +372,7 @@ def vector_env_speedup(n: int, steps: int, repeats: int) -> tuple[Measure, Measu
     try:
         import gymnasium
 
-        import arena_cli.envs  # noqa: F401 - registers arena/Team-v0
+        import arena_cli.learn.envs  # noqa: F401 - registers arena/Team-v0
     except ImportError:
         return None
 
@@ -421,7 +424,7 @@ def single_env_speed(steps: int, repeats: int) -> tuple[Measure, Measure] | None
         import gymnasium
         from minigrid.envs import EmptyEnv
 
-        import arena_cli.envs  # noqa: F401 - registers arena/Team-v0
+        import arena_cli.learn.envs  # noqa: F401 - registers arena/Team-v0
     except ImportError:
         return None
     arena_env = gymnasium.make("arena/Team-v0")
@@ -479,7 +482,7 @@ def gif_time(repeats: int, map_name: str = "icra2019") -> Measure:
     import tempfile
     from pathlib import Path
 
-    from arena_cli.replay import ReplayMatch, write_gif
+    from arena_cli.output.replay import ReplayMatch, write_gif
 
     arena = build_arena(load_map(map_name))
     seeds = list(range(16))

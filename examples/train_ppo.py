@@ -18,7 +18,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecMonitor
 
-from arena_cli.envs.sb3 import SB3VecEnv
+from arena_cli.learn.envs.sb3 import SB3VecEnv
 
 SUCCESS = ("blue", "draw")  # the outcomes where blue has 2 vs 1 at the final step
 

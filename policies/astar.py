@@ -7,9 +7,9 @@ Options (`astar:safe=R,stag=RULE,look=0|1`):
   path, so the planner walks around them whenever a way around exists and takes the cheapest
   path when none does. Default: the map's attack range plus one; `safe=0` is the paper's plain
   A* (no zone, and no tactics unless `look=1`).
-- `stag`: reach (default), isolated or nearest; see `arena_cli.goals.choose_stag`.
+- `stag`: reach (default), isolated or nearest; see `arena_cli.world.goals.choose_stag`.
 - `look`: 1 (the default, except with `safe=0`) plays the one-step tactics of
-  `arena_cli.tactics` whenever a 2 vs 1 may follow one step: the move that makes our 2 vs 1
+  `arena_cli.engine.tactics` whenever a 2 vs 1 may follow one step: the move that makes our 2 vs 1
   certain, else a move after which they cannot have theirs without ours, else the least
   punishable one; the plan among equals. An enemy robot that stood still for STILL steps is
   believed to stay, so that caution does not freeze the team before a passive enemy. 0 plays
@@ -43,13 +43,13 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli.arena import Arena
-from arena_cli.codes import Team
-from arena_cli.errors import SpecError
-from arena_cli.goals import StagRule, choose_stag, stag_and_hare
-from arena_cli.policy import BasePolicy, Observation, parse_options
-from arena_cli.search import EnemySearch
-from arena_cli.tactics import choose, near
+from arena_cli.base.codes import Team
+from arena_cli.base.errors import SpecError
+from arena_cli.engine.policy import BasePolicy, Observation, parse_options
+from arena_cli.engine.search import EnemySearch
+from arena_cli.engine.tactics import choose, near
+from arena_cli.world.arena import Arena
+from arena_cli.world.goals import StagRule, choose_stag, stag_and_hare
 
 SWITCH_MARGIN = 2  # steps by which another enemy must beat the current stag to take over
 STILL = 4  # steps an enemy robot must have stood still before it is believed to stay
@@ -227,7 +227,7 @@ class AStarPolicy(BasePolicy):
         stag: np.ndarray,
         plan: np.ndarray,
     ) -> np.ndarray:
-        """The plan, overruled near contact by the one-step lookahead (arena_cli.tactics).
+        """The plan, overruled near contact by the one-step lookahead (arena_cli.engine.tactics).
 
         An enemy robot that stood still for STILL steps is believed to stay (only its stop is
         a reply to fear), so caution does not freeze us in front of a passive team; but not

@@ -1,8 +1,9 @@
 """`dqn:PATH`: plays a trained checkpoint (Models 1-3) greedily, one forward pass per step.
 
 PATH is a checkpoint file, or the name of a shipped one (`dqn:model1.pt`). This module is a
-thin adapter: loading lives in `arena_cli.dqn.checkpoint`, play in `arena_cli.dqn.greedy`
-(imported on first use, so listing the policies does not import torch).
+thin adapter: loading lives in `arena_cli.learn.dqn.checkpoint`, play in
+`arena_cli.learn.dqn.greedy` (imported on first use, so listing the policies does not import
+torch).
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli.errors import ArenaWarning, CheckpointError, SpecError
-from arena_cli.policy import Observation
+from arena_cli.base.errors import ArenaWarning, CheckpointError, SpecError
+from arena_cli.engine.policy import Observation
 
 
 def shipped_checkpoints() -> dict[str, Path]:
@@ -60,8 +61,8 @@ class DQNPolicy:
             raise SpecError("policy dqn needs a checkpoint: dqn:FILE.pt or dqn:model1.pt")
         import torch
 
-        from arena_cli.dqn import checkpoint
-        from arena_cli.dqn.greedy import GreedyNetwork
+        from arena_cli.learn.dqn import checkpoint
+        from arena_cli.learn.dqn.greedy import GreedyNetwork
 
         # One thread: the nets are small, and a fixed thread count keeps every worker's floats,
         # and so its greedy actions, identical to the single-process run's.

@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli.codes import split_joint
-from arena_cli.errors import CheckpointError, SpecError
-from arena_cli.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
-from arena_cli.policy import Observation
+from arena_cli.base.codes import split_joint
+from arena_cli.base.errors import CheckpointError, SpecError
+from arena_cli.base.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
+from arena_cli.engine.policy import Observation
 
 MAX_MODEL_BYTES = 512 * MAX_FILE_BYTES
 MAX_DATA_BYTES = 16 * MAX_FILE_BYTES
@@ -106,7 +106,7 @@ def load_model(path: Path) -> tuple[Any, bool]:
     import torch
     from gymnasium import spaces
 
-    from arena_cli.dqn.checkpoint import load_weights, stored_shapes
+    from arena_cli.learn.dqn.checkpoint import load_weights, stored_shapes
 
     torch.set_num_threads(1)
     state = load_weights(weights, f"{where}: its policy.pth")
@@ -239,7 +239,7 @@ class SB3Policy:
     def act(self, obs: Observation) -> np.ndarray:
         import torch
 
-        from arena_cli.dqn.features import observe
+        from arena_cli.learn.dqn.features import observe
 
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)

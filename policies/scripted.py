@@ -6,11 +6,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from arena_cli.arena import Arena
-from arena_cli.codes import Action
-from arena_cli.errors import SpecError
-from arena_cli.policy import BasePolicy, Observation
-from arena_cli.search import EnemySearch
+from arena_cli.base.codes import Action
+from arena_cli.base.errors import SpecError
+from arena_cli.engine.policy import BasePolicy, Observation
+from arena_cli.engine.search import EnemySearch
+from arena_cli.world.arena import Arena
 
 _BLOCK = 64  # steps of actions drawn at once per match
 

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from arena_cli.arena import build_arena
-from arena_cli.dqn.rewards import HARE, NONE, STAG, targets
-from arena_cli.goals import choose_stag
-from arena_cli.mapfile import load_map
+from arena_cli.learn.dqn.rewards import HARE, NONE, STAG, targets
+from arena_cli.world.arena import build_arena
+from arena_cli.world.goals import choose_stag
+from arena_cli.world.mapfile import load_map
 
 
 def main(run: Path) -> None:

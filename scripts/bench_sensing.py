@@ -22,12 +22,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from arena_cli.arena import build_arena
-from arena_cli.engine import match_spawn
-from arena_cli.mapfile import load_map
-from arena_cli.sensing.detect import Detector, DetectSettings
-from arena_cli.sensing.fusion import MatchSensing, TrackState, fuse
-from arena_cli.sensing.lidar import LidarSettings, lidar_tables, match_noise_key, scan_keys
+from arena_cli.engine.lockstep import match_spawn
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
+from arena_cli.world.sensing.detect import Detector, DetectSettings
+from arena_cli.world.sensing.fusion import MatchSensing, TrackState, fuse
+from arena_cli.world.sensing.lidar import LidarSettings, lidar_tables, match_noise_key, scan_keys
 
 OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 

@@ -16,11 +16,11 @@ import argparse
 
 import numpy as np
 
-from arena_cli.codes import Team
-from arena_cli.engine import play_batch
-from arena_cli.prepare import read_map
-from arena_cli.registry import make_policy
-from arena_cli.seeds import match_seed
+from arena_cli.base.codes import Team
+from arena_cli.base.seeds import match_seed
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
 
 
 class Told:

@@ -15,11 +15,11 @@ import argparse
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from arena_cli.engine import play_batch
-from arena_cli.prepare import read_map
-from arena_cli.registry import make_policy
-from arena_cli.seeds import match_seed
-from arena_cli.stats import wilson
+from arena_cli.base.seeds import match_seed
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
+from arena_cli.stats.intervals import wilson
 
 
 def cell(args: tuple[str, str, str, int, int]) -> tuple[str, str, int, int, int, int, int, float]:

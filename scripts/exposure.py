@@ -2,7 +2,7 @@
 
 For each blue policy, the matches of `arena run --blue SPEC --red RED --map MAP --seed SEED
 --rounds R --matches 100`, traced: blue's success rate and the share of blue robot-steps in
-the hare's attack range (`arena_cli.exposure`). Writes a CSV and prints it.
+the hare's attack range (`arena_cli.world.exposure`). Writes a CSV and prints it.
 
     python scripts/exposure.py --blue dqn:model1-terminal.pt --blue dqn:model1-terminal-r2.pt \\
         --blue astar --red stop --out results/paper/exposure.csv
@@ -14,13 +14,13 @@ import argparse
 import csv
 import sys
 
-from arena_cli.codes import Team
-from arena_cli.engine import play_batch
-from arena_cli.exposure import Exposure, hare_exposure
-from arena_cli.prepare import read_map
-from arena_cli.registry import make_policy
-from arena_cli.seeds import match_seed
-from arena_cli.stats import wilson
+from arena_cli.base.codes import Team
+from arena_cli.base.seeds import match_seed
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
+from arena_cli.stats.intervals import wilson
+from arena_cli.world.exposure import Exposure, hare_exposure
 
 
 def measure(spec: str, red: str, map_name: str, seed: int, rounds: int) -> list:

@@ -13,9 +13,9 @@ import pytest
 # Keep a developer's own installed plugins out of the tests (arena's built-ins always load).
 os.environ["ARENA_PLUGINS"] = ""
 
-from arena_cli import registry
-from arena_cli.arena import Arena
-from arena_cli.mapfile import parse_map
+from arena_cli.engine import registry
+from arena_cli.world.arena import Arena
+from arena_cli.world.mapfile import parse_map
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -41,7 +41,7 @@ def cells(arena: Arena, *xy: tuple[int, int]) -> np.ndarray:
 
 PLUGIN_MODULE = '''
 import numpy as np
-from arena_cli.policy import BasePolicy
+from arena_cli.engine.policy import BasePolicy
 
 
 class Crash(BasePolicy):

@@ -13,13 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from arena_cli.arena import build_arena
-from arena_cli.cli import app
-from arena_cli.engine import play_batch
-from arena_cli.errors import SpecError
-from arena_cli.goals import choose_stag
-from arena_cli.mapfile import load_map, shipped_maps
-from arena_cli.policy import Observation
+from arena_cli.base.errors import SpecError
+from arena_cli.cli.app import app
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.policy import Observation
+from arena_cli.world.arena import build_arena
+from arena_cli.world.goals import choose_stag
+from arena_cli.world.mapfile import load_map, shipped_maps
 
 runner = CliRunner()
 MAPS = {name: build_arena(load_map(name)) for name in shipped_maps()}

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from arena_cli import atomic
+from arena_cli.base import atomic
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):

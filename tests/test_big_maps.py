@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli import arena as arena_module
-from arena_cli.arena import Arena
-from arena_cli.cli import app
-from arena_cli.mapfile import load_map, parse_map
+from arena_cli.cli.app import app
+from arena_cli.world import arena as arena_module
+from arena_cli.world.arena import Arena
+from arena_cli.world.mapfile import load_map, parse_map
 
 runner = CliRunner()
 

@@ -9,8 +9,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
-from arena_cli.stats import holm, mcnemar_one_sided, paired_difference_ci
+from arena_cli.cli.app import app
+from arena_cli.stats.intervals import holm, mcnemar_one_sided, paired_difference_ci
 
 runner = CliRunner()
 

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 pytest.importorskip("dask.distributed")
 runner = CliRunner()
@@ -74,7 +74,7 @@ def run_on(scheduler: str, tmp_path) -> tuple[object, float]:
 
 
 def test_a_server_that_answers_other_bytes_is_refused_at_once(tmp_path, monkeypatch):
-    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 1.0)
     with local_server(junk) as address:
         result, took = run_on(address, tmp_path)
     assert result.exit_code == 2, result.output
@@ -83,7 +83,7 @@ def test_a_server_that_answers_other_bytes_is_refused_at_once(tmp_path, monkeypa
 
 
 def test_a_server_that_never_answers_is_refused_after_the_timeout(tmp_path, monkeypatch):
-    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 1.0)
     with local_server(silent) as address:
         result, took = run_on(address, tmp_path)
     assert result.exit_code == 2, result.output
@@ -119,7 +119,7 @@ def scheduler() -> Iterator[str]:
 
 
 def test_a_scheduler_without_workers_is_refused_after_the_wait(tmp_path, monkeypatch):
-    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 2.0)
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 2.0)
     monkeypatch.setenv("ARENA_DASK_WORKER_WAIT_S", "0.5")
     with scheduler() as address:
         result, took = run_on(address, tmp_path)

@@ -10,16 +10,16 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from arena_cli.arena import build_arena
-from arena_cli.cli import app
-from arena_cli.dqn import checkpoint
-from arena_cli.dqn.config import TrainConfig
-from arena_cli.dqn.features import observe
-from arena_cli.dqn.network import QNetwork
-from arena_cli.dqn.replay import PrioritizedReplay, SumTree
-from arena_cli.dqn.rewards import HARE, NONE, STAG, reward, stag_hunt, targets
-from arena_cli.errors import CheckpointError
-from arena_cli.mapfile import load_map
+from arena_cli.base.errors import CheckpointError
+from arena_cli.cli.app import app
+from arena_cli.learn.dqn import checkpoint
+from arena_cli.learn.dqn.config import TrainConfig
+from arena_cli.learn.dqn.features import observe
+from arena_cli.learn.dqn.memory import PrioritizedReplay, SumTree
+from arena_cli.learn.dqn.network import QNetwork
+from arena_cli.learn.dqn.rewards import HARE, NONE, STAG, reward, stag_hunt, targets
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 from tests.conftest import cells, make_arena
 
 runner = CliRunner()
@@ -253,8 +253,8 @@ def test_dqn_policy_through_the_cli_and_a_bad_checkpoint(tmp_path):
 
 
 def test_model2_joint_actions_split_into_two_robot_actions():
-    from arena_cli.dqn.greedy import GreedyNetwork
-    from arena_cli.policy import Observation
+    from arena_cli.engine.policy import Observation
+    from arena_cli.learn.dqn.greedy import GreedyNetwork
 
     net = QNetwork(8, 25, (4,), dueling=False)
     with torch.no_grad():
@@ -276,7 +276,7 @@ def test_model2_joint_actions_split_into_two_robot_actions():
 
 
 def test_train_config_checks_its_values():
-    from arena_cli.errors import UsageError
+    from arena_cli.base.errors import UsageError
 
     for bad in (
         {"model": "model9"},
@@ -296,7 +296,7 @@ SMALL = "name: small\nattack_range: 2.0\nmax_steps: 40\nlayout: |\n" + "".join(
 
 def test_short_seeded_training_beats_an_untrained_network(tmp_path):
     """Deterministic: the same seed trains the same weights, so this cannot flake."""
-    from arena_cli.dqn.trainer import greedy_eval
+    from arena_cli.learn.dqn.trainer import greedy_eval
 
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -352,7 +352,7 @@ def test_short_seeded_training_beats_an_untrained_network(tmp_path):
 
 @pytest.mark.parametrize("payoff", ["every-step", "terminal"])
 def test_the_trainer_pays_the_terminal_payoff_only_when_the_episode_is_won(tmp_path, payoff):
-    from arena_cli.dqn.trainer import TrainingEnv
+    from arena_cli.learn.dqn.trainer import TrainingEnv
 
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -458,7 +458,7 @@ def test_plot_training_refuses_a_csv_that_is_not_a_log(tmp_path):
 
 
 def test_paper_preset_has_the_papers_settings():
-    from arena_cli.dqn.config import with_preset
+    from arena_cli.learn.dqn.config import with_preset
 
     cfg = with_preset("paper", {})
     assert (
@@ -545,7 +545,7 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
 
 
 def test_training_is_deterministic_under_a_seed(tmp_path):
-    from arena_cli.dqn.trainer import train
+    from arena_cli.learn.dqn.trainer import train
 
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -573,7 +573,7 @@ def test_train_has_one_option_per_config_field_with_its_default_and_help():
     import inspect
     from dataclasses import fields
 
-    from arena_cli.commands.train import train_command
+    from arena_cli.cli.commands.train import train_command
 
     params = inspect.signature(train_command).parameters
     names = [f.name for f in fields(TrainConfig)]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 runner = CliRunner()
 

@@ -8,11 +8,11 @@ from arena_cli.policies.scripted import RandomPolicy, StopPolicy
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from arena_cli.arena import build_arena
-from arena_cli.codes import Action, Outcome
-from arena_cli.engine import play_batch, resolve_moves, spawn, two_vs_one
-from arena_cli.mapfile import load_map
-from arena_cli.policy import BasePolicy
+from arena_cli.base.codes import Action, Outcome
+from arena_cli.engine.lockstep import play_batch, resolve_moves, spawn, two_vs_one
+from arena_cli.engine.policy import BasePolicy
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 from tests.conftest import cells, make_arena
 
 STOP, UP, DOWN, LEFT, RIGHT = Action

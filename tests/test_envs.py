@@ -10,11 +10,11 @@ gymnasium = pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 pytest.importorskip("stable_baselines3")
 
-from arena_cli.engine import play_batch  # noqa: E402
-from arena_cli.envs import parallel_env  # noqa: E402
-from arena_cli.prepare import read_map  # noqa: E402
-from arena_cli.registry import make_policy  # noqa: E402
-from arena_cli.seeds import match_seed, match_sequences  # noqa: E402
+from arena_cli.base.seeds import match_seed, match_sequences  # noqa: E402
+from arena_cli.engine.lockstep import play_batch  # noqa: E402
+from arena_cli.engine.prepare import read_map  # noqa: E402
+from arena_cli.engine.registry import make_policy  # noqa: E402
+from arena_cli.learn.envs import parallel_env  # noqa: E402
 
 ARENA = read_map("icra2019").arena()
 
@@ -43,7 +43,7 @@ def test_rules11_gymnasium_check_env_passes_on_team_v0():
 def test_rules11_stable_baselines3_check_env_passes():
     from stable_baselines3.common.env_checker import check_env
 
-    from arena_cli.envs.team import TeamEnv
+    from arena_cli.learn.envs.team import TeamEnv
 
     check_env(TeamEnv(opponent="scripted:focus"), warn=True)
 
@@ -157,8 +157,8 @@ def test_rules11_a_short_sb3_ppo_run_trains_saves_and_plays_through_arena_run(tm
     from stable_baselines3 import PPO
     from typer.testing import CliRunner
 
-    from arena_cli.cli import app
-    from arena_cli.envs.sb3 import SB3VecEnv
+    from arena_cli.cli.app import app
+    from arena_cli.learn.envs.sb3 import SB3VecEnv
 
     env = SB3VecEnv(16, opponent="stop", reward="win", seed=0)
     model = PPO(
@@ -202,7 +202,7 @@ def test_rules11_a_short_sb3_ppo_run_trains_saves_and_plays_through_arena_run(tm
 def test_rules11_sb3_dqn_on_the_joint_actions_plays(tmp_path):
     from stable_baselines3 import DQN
 
-    from arena_cli.envs.team import TeamEnv
+    from arena_cli.learn.envs.team import TeamEnv
 
     model = DQN(
         "MlpPolicy",
@@ -229,7 +229,7 @@ def test_rules11_sb3_dqn_on_the_joint_actions_plays(tmp_path):
 def test_rules11_a_zip_that_is_not_a_fitting_sb3_model_is_one_line(tmp_path, damage, needle):
     from typer.testing import CliRunner
 
-    from arena_cli.cli import app
+    from arena_cli.cli.app import app
 
     path = tmp_path / "m.zip"
     if damage == "text":
@@ -238,7 +238,7 @@ def test_rules11_a_zip_that_is_not_a_fitting_sb3_model_is_one_line(tmp_path, dam
         import torch
         from stable_baselines3 import PPO
 
-        from arena_cli.envs.team import TeamEnv
+        from arena_cli.learn.envs.team import TeamEnv
 
         env = TeamEnv()
         if damage == "space":
@@ -259,7 +259,7 @@ def test_rules11_scripted_runs_import_none_of_the_rl_libraries(tmp_path):
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
-        "from arena_cli.cli import app\n"
+        "from arena_cli.cli.app import app\n"
         "r = CliRunner()\n"
         "assert r.invoke(app, ['--help']).exit_code == 0\n"
         "assert r.invoke(app, ['policies']).exit_code == 0\n"
@@ -292,7 +292,7 @@ def test_rules11_an_action_outside_0_to_4_is_a_clear_value_error(make, action, n
 
 
 def test_rules11_a_bad_opponent_fails_when_the_env_is_made():
-    from arena_cli.errors import UnknownPolicyError
+    from arena_cli.base.errors import UnknownPolicyError
 
     with pytest.raises(UnknownPolicyError, match="unknown policy 'nosuch'"):
         gymnasium.make("arena/Team-v0", opponent="nosuch")
@@ -304,7 +304,7 @@ def test_rules11_the_gymnasium_env_does_not_need_pettingzoo(tmp_path):
 
     code = (
         "import sys; sys.modules['pettingzoo'] = None\n"
-        "import gymnasium, arena_cli.envs\n"
+        "import gymnasium, arena_cli.learn.envs\n"
         "env = gymnasium.make('arena/Team-v0'); env.reset(seed=1); print('ok')\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -318,7 +318,7 @@ def test_rules11_the_gymnasium_env_does_not_need_pettingzoo(tmp_path):
 def test_rules11_pettingzoo_api_test_passes_on_the_aec_env():
     from pettingzoo.test import api_test
 
-    from arena_cli.envs import parallel
+    from arena_cli.learn.envs import parallel
 
     api_test(parallel.env(), num_cycles=300)
     api_test(parallel.env(observability="fused", reward="win"), num_cycles=100)
@@ -327,7 +327,7 @@ def test_rules11_pettingzoo_api_test_passes_on_the_aec_env():
 def test_rules11_pettingzoo_seed_test_passes_on_the_aec_env():
     from pettingzoo.test import seed_test
 
-    from arena_cli.envs import parallel
+    from arena_cli.learn.envs import parallel
 
     seed_test(lambda: parallel.env(reward="r1"), num_cycles=100)
 
@@ -335,7 +335,7 @@ def test_rules11_pettingzoo_seed_test_passes_on_the_aec_env():
 def test_rules11_pettingzoo_render_test_passes_and_human_prints_the_text_frame(capsys):
     from pettingzoo.test import render_test
 
-    from arena_cli.envs import parallel
+    from arena_cli.learn.envs import parallel
 
     render_test(parallel.env)
     env = parallel_env(render_mode="human")
@@ -351,7 +351,7 @@ def _seeded_module(seed: int):  # a stand-in for a PettingZoo env module
     could spawn robots that reach a 2 vs 1 within the test's 4 steps."""
     from types import SimpleNamespace
 
-    from arena_cli.envs import parallel
+    from arena_cli.learn.envs import parallel
 
     def seeded(env):  # an env of either kind, reset and with seeded action spaces
         env.reset(seed=seed)  # later resets without a seed draw from this seed's generator
@@ -370,11 +370,11 @@ def _seeded_module(seed: int):  # a stand-in for a PettingZoo env module
 def test_rules11_pettingzoo_max_cycles_test_passes(seed):
     from pettingzoo.test import max_cycles_test
 
-    import arena_cli.envs
-    from arena_cli.envs import parallel
+    import arena_cli.learn.envs
+    from arena_cli.learn.envs import parallel
 
     max_cycles_test(_seeded_module(seed))
-    assert arena_cli.envs.env is parallel.env  # the package is a PettingZoo env module too
+    assert arena_cli.learn.envs.env is parallel.env  # the package is a PettingZoo env module too
     env = parallel.parallel_env(max_cycles=7)
     env.reset(seed=seed)
     assert env.max_steps == 7
@@ -383,7 +383,7 @@ def test_rules11_pettingzoo_max_cycles_test_passes(seed):
 def test_rules11_pettingzoo_state_and_bombardment_tests_pass():
     from pettingzoo.test import bombardment_test, state_test
 
-    from arena_cli.envs import parallel
+    from arena_cli.learn.envs import parallel
 
     state_test(parallel.env(), parallel.parallel_env())
     bombardment_test(parallel.env(), cycles=50)
@@ -393,19 +393,19 @@ def test_rules11_pettingzoo_state_and_bombardment_tests_pass():
 
 
 def _team_env(**kw):
-    from arena_cli.envs.team import TeamEnv
+    from arena_cli.learn.envs.team import TeamEnv
 
     return TeamEnv(**kw)
 
 
 def _vector_env(**kw):
-    from arena_cli.envs.vector import TeamVectorEnv
+    from arena_cli.learn.envs.vector import TeamVectorEnv
 
     return TeamVectorEnv(kw.pop("num_envs", 2), **kw)
 
 
 def _sb3_env(**kw):
-    from arena_cli.envs.sb3 import SB3VecEnv
+    from arena_cli.learn.envs.sb3 import SB3VecEnv
 
     return SB3VecEnv(kw.pop("num_envs", 2), **kw)
 
@@ -466,7 +466,7 @@ def test_rules11_max_cycles_and_max_steps_must_agree():
 
 @pytest.mark.parametrize("ending", ["truncated", "terminated"])
 def test_rules11_a_team_env_step_after_the_episode_ended_raises(ending):
-    from arena_cli.envs.team import TeamEnv
+    from arena_cli.learn.envs.team import TeamEnv
 
     env = TeamEnv(max_steps=3) if ending == "truncated" else TeamEnv(opponent="scripted:focus")
     env.reset(seed=5)
@@ -482,7 +482,7 @@ def test_rules11_a_team_env_step_after_the_episode_ended_raises(ending):
 
 
 def test_rules11_a_step_before_reset_raises():
-    from arena_cli.envs.team import TeamEnv
+    from arena_cli.learn.envs.team import TeamEnv
 
     with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         TeamEnv().step(np.array([0, 0]))

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from arena_cli.codes import Team
-from arena_cli.engine import Lockstep, resolve_moves, two_vs_one
-from arena_cli.prepare import read_map
+from arena_cli.base.codes import Team
+from arena_cli.engine.lockstep import Lockstep, resolve_moves, two_vs_one
+from arena_cli.engine.prepare import read_map
 
 ARENA = read_map("icra2019").arena()
 
@@ -76,8 +76,8 @@ def test_rules4_observations_stay_read_only_snapshots(observability):
 @pytest.mark.parametrize("observability", ["full", "fused", "camera"])
 def test_rules11_env_features_are_the_dqn_features(observability):
     pytest.importorskip("gymnasium")
-    from arena_cli.dqn.features import observe
-    from arena_cli.envs.core import features
+    from arena_cli.learn.dqn.features import observe
+    from arena_cli.learn.envs.core import features
 
     rng = np.random.default_rng(11)
     batch = Lockstep(ARENA, _crowded(rng, 20), max_steps=40, observability=observability)

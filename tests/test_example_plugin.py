@@ -7,8 +7,8 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
-from arena_cli import registry
-from arena_cli.cli import app
+from arena_cli.cli.app import app
+from arena_cli.engine import registry
 from tests.conftest import install_plugin
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "arena-plugin-example"

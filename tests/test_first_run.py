@@ -17,7 +17,7 @@ def test_resuming_a_folder_that_does_not_exist_says_so(tmp_path):
 def test_a_run_folders_default_name_says_its_observability_and_drops_file_suffixes(
     tmp_path, monkeypatch
 ):
-    from arena_cli.runs import slug
+    from arena_cli.jobs.run import slug
 
     monkeypatch.chdir(tmp_path)
     args = ("--rounds", "1", "--matches", "2", "--quiet")
@@ -30,7 +30,7 @@ def test_a_run_folders_default_name_says_its_observability_and_drops_file_suffix
 
 
 def test_a_scan_figure_is_titled_with_the_seed_the_user_gave(tmp_path, monkeypatch):
-    import arena_cli.sensing.figure as figure
+    import arena_cli.output.scan as figure
 
     seen = {}
 

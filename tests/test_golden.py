@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 GOLDEN = Path(__file__).parent / "golden" / "focus-vs-random"
 FILES = ("matches.csv", "summary.csv", "trace.jsonl")

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from arena_cli import guard
+from arena_cli.engine import guard
 
 
 def _busy(seconds: float) -> str:
@@ -59,10 +59,10 @@ def test_whatever_a_policy_raises_is_one_line():
 def test_a_stop_whose_interrupt_was_lost_in_a_finalizer_still_ends_the_loops():
     """A signal handled while Python runs a `__del__` has its KeyboardInterrupt printed and
     dropped; the step loops look at arena's record of the stop too."""
-    from arena_cli.arena import Arena
-    from arena_cli.engine import play_batch
-    from arena_cli.mapfile import load_map
-    from arena_cli.registry import make_policy
+    from arena_cli.engine.lockstep import play_batch
+    from arena_cli.engine.registry import make_policy
+    from arena_cli.world.arena import Arena
+    from arena_cli.world.mapfile import load_map
 
     arena = Arena(load_map("open"))
     with guard.interrupt_handlers():

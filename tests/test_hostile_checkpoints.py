@@ -15,12 +15,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 torch = pytest.importorskip("torch")
-from arena_cli.dqn import checkpoint  # noqa: E402
-from arena_cli.dqn.network import QNetwork  # noqa: E402
-from arena_cli.errors import CheckpointError  # noqa: E402
+from arena_cli.base.errors import CheckpointError  # noqa: E402
+from arena_cli.learn.dqn import checkpoint  # noqa: E402
+from arena_cli.learn.dqn.network import QNetwork  # noqa: E402
 from tests.test_dqn import META  # noqa: E402
 
 runner = CliRunner()
@@ -122,7 +122,7 @@ def test_a_checkpoint_whose_zip_members_are_compressed_is_refused_unread(tmp_pat
 
 
 def test_a_shape_check_accepts_every_model_arena_trains():
-    from arena_cli.dqn.network import parameter_shapes
+    from arena_cli.learn.dqn.network import parameter_shapes
 
     for n_actions, hidden, dueling in ((5, (16,), False), (25, (8, 4, 2), True)):
         built = QNetwork(8, n_actions, hidden, dueling).state_dict()
@@ -197,8 +197,8 @@ def test_hostile_files_are_refused_in_little_memory(tmp_path):
     script = (
         "import resource, sys\n"
         "resource.setrlimit(resource.RLIMIT_AS, (1536 << 20, resource.RLIM_INFINITY))\n"
-        "from arena_cli.dqn import checkpoint\n"
-        "from arena_cli.errors import CheckpointError\n"
+        "from arena_cli.learn.dqn import checkpoint\n"
+        "from arena_cli.base.errors import CheckpointError\n"
         "from policies.sb3 import load_model\n"
         "from pathlib import Path\n"
         "for name in sys.argv[1:]:\n"

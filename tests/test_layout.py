@@ -16,9 +16,9 @@ SOURCES = {
 }
 
 
-def modules() -> dict[str, Path]:
+def modules(sources: dict[str, Path] = SOURCES) -> dict[str, Path]:
     found = {}
-    for package, folder in SOURCES.items():
+    for package, folder in sources.items():
         for path in folder.rglob("*.py"):
             rel = path.relative_to(folder).with_suffix("")
             parts = [p for p in rel.parts if p != "__init__"]
@@ -59,18 +59,64 @@ def graph(top_only: bool = False) -> dict[str, set[str]]:
     return {name: imports_of(path, name, known, top_only) for name, path in mods.items()}
 
 
-def component(name: str) -> str:
-    """The layer a module belongs to: arena_cli.X (a module, or a subpackage like dqn)."""
-    return ".".join(name.split(".")[:2])
+# The layers, bottom first. A module may import from its own layer and the layers below it;
+# layers in one tuple are siblings and may not import each other. arena_cli itself (the
+# version) and arena_cli.maps (data) sit under every layer; arena_cli.__main__ above them all.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("base",),
+    ("stats",),
+    ("world",),
+    ("engine",),
+    ("jobs",),
+    ("output", "learn"),
+    ("policies",),
+    ("bench",),
+    ("cli",),
+)
+FLOOR = {"arena_cli", "arena_cli.maps"}
+
+
+def layer(name: str) -> str | None:
+    """The layer a module belongs to (the folder under arena_cli), or None for the floor."""
+    if name in FLOOR or name == "arena_cli.__main__":
+        return None
+    return name.split(".")[1]
+
+
+def level(name: str) -> tuple[int, str]:
+    own = layer(name)
+    for height, siblings in enumerate(LAYERS):
+        if own in siblings:
+            return height, own
+    raise AssertionError(f"{name} is in no layer of LAYERS: add its folder to the table")
+
+
+def violations(edges: dict[str, set[str]]) -> list[str]:
+    """Every import the layer table does not allow: upward, or sideways between siblings."""
+    out = []
+    for name, targets in sorted(edges.items()):
+        if layer(name) is None:
+            continue
+        height, own = level(name)
+        for target in sorted(targets):
+            if target == "arena_cli.__main__" or (layer(target) is None and target in FLOOR):
+                continue
+            there, other = level(target)
+            if there > height or (there == height and other != own):
+                out.append(f"{name} imports {target} ({own} may not import {other})")
+    return out
 
 
 def components(edges: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The import graph between layers (arena_cli.X), counting imports inside functions."""
     out: dict[str, set[str]] = {}
     for name, targets in edges.items():
         if name == "arena_cli.__main__":
             continue
-        own = component(name)
-        out.setdefault(own, set()).update(component(t) for t in targets if component(t) != own)
+        own = ".".join(name.split(".")[:2])
+        out.setdefault(own, set()).update(
+            ".".join(t.split(".")[:2]) for t in targets if ".".join(t.split(".")[:2]) != own
+        )
     return out
 
 
@@ -101,8 +147,8 @@ def find_cycle(edges: dict[str, set[str]]) -> list[str] | None:
 
 
 def test_the_import_graph_has_no_loop():
-    """Between layers (arena_cli.X), counting imports inside functions, which is where the
-    old trainer -> dqn policy -> arena_cli.dqn loop hid; and between modules at import time."""
+    """Between layers, counting imports inside functions (where the old trainer -> dqn
+    policy -> dqn loop hid), and between modules at import time."""
     cycle = find_cycle(components(graph()))
     assert cycle is None, " -> ".join(cycle or [])
     cycle = find_cycle(graph(top_only=True))
@@ -114,13 +160,47 @@ def test_the_detector_finds_a_loop():
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
-def test_the_engine_and_the_policies_never_import_the_command_line():
-    edges = graph()
-    for name, targets in edges.items():
-        if not name.startswith(("arena_cli.cli", "arena_cli.commands", "arena_cli.__main__")):
-            assert not {
-                t for t in targets if t.startswith(("arena_cli.cli", "arena_cli.commands"))
-            }, name
+def test_every_folder_of_the_package_is_a_layer():
+    folders = {p.name for p in (ROOT / "arena_cli").iterdir() if (p / "__init__.py").exists()}
+    modules_on_top = {p.stem for p in (ROOT / "arena_cli").glob("*.py")} - {"__init__", "__main__"}
+    named = {n for siblings in LAYERS for n in siblings}
+    assert folders | modules_on_top | {"policies"} == named
+
+
+def test_every_import_goes_down_the_layers():
+    """Function-level imports count: a lazy import is still a dependency."""
+    assert violations(graph()) == []
+
+
+def test_the_layer_check_fails_on_a_planted_upward_import(tmp_path):
+    """A copy of the package with one upward import (the world importing the command line,
+    inside a function) and one sideways (learn importing output) is caught, both of them."""
+    import shutil
+
+    copy = tmp_path / "arena_cli"
+    shutil.copytree(ROOT / "arena_cli", copy, ignore=shutil.ignore_patterns("__pycache__"))
+    planted = copy / "world" / "goals.py"
+    planted.write_text(
+        planted.read_text() + "\n\ndef _planted():\n    from arena_cli.cli.app import main\n"
+    )
+    sideways = copy / "learn" / "dqn" / "log.py"
+    sideways.write_text(sideways.read_text() + "\nfrom arena_cli.output.plots import *  # noqa\n")
+    mods = modules({**SOURCES, "arena_cli": copy})
+    known = set(mods)
+    edges = {name: imports_of(path, name, known) for name, path in mods.items()}
+    found = violations(edges)
+    assert found == [
+        "arena_cli.learn.dqn.log imports arena_cli.output.plots (learn may not import output)",
+        "arena_cli.world.goals imports arena_cli.cli.app (world may not import cli)",
+    ]
+
+
+def test_the_architecture_page_lists_the_layers_in_order():
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    rows = re.findall(r"^\| `([a-z_/.]+)` \|", text, flags=re.M)
+    names = [r.strip("/").removesuffix(".py").removeprefix("arena_cli.") for r in rows]
+    expected = [n for siblings in reversed(LAYERS) for n in siblings]
+    assert [n for n in names if n in expected] == expected
 
 
 def test_every_rules_section_is_pinned_by_a_test_named_for_it():

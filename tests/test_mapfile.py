@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from arena_cli.errors import MapError, UnknownMapError
-from arena_cli.mapfile import load_map, parse_map, resolve_map, shipped_maps
+from arena_cli.base.errors import MapError, UnknownMapError
+from arena_cli.world.mapfile import load_map, parse_map, resolve_map, shipped_maps
 
 GOOD = b"name: t\nlayout: |\n  ....\n  .#..\n  ....\n"
 
@@ -169,7 +169,7 @@ def test_cli_maps_lists_the_shipped_maps():
 
     from typer.testing import CliRunner
 
-    from arena_cli.cli import app
+    from arena_cli.cli.app import app
 
     result = CliRunner().invoke(app, ["maps", "--json"])
     assert result.exit_code == 0
@@ -182,7 +182,7 @@ def test_cli_maps_lists_the_shipped_maps():
 def test_cli_map_show_draws_and_validates(tmp_path):
     from typer.testing import CliRunner
 
-    from arena_cli.cli import app
+    from arena_cli.cli.app import app
 
     runner = CliRunner()
     good = runner.invoke(app, ["map", "show", "icra2019-start"])

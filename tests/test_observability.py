@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.arena import CAMERA_FOV_DEG
-from arena_cli.cli import app
-from arena_cli.engine import Lockstep, play_batch
-from arena_cli.policy import Observation
-from arena_cli.prepare import read_map
-from arena_cli.registry import make_policy
-from arena_cli.search import EnemySearch
+from arena_cli.cli.app import app
+from arena_cli.engine.lockstep import Lockstep, play_batch
+from arena_cli.engine.policy import Observation
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
+from arena_cli.engine.search import EnemySearch
+from arena_cli.world.arena import CAMERA_FOV_DEG
 from tests.conftest import cells, make_arena
 from tests.test_engine import Recorder
 
@@ -195,7 +195,7 @@ def _map_with(tmp_path, section: str):
 
 
 def test_rules5_lidar_settings_come_from_the_map_file_and_then_the_command_line(tmp_path):
-    from arena_cli.sensing import LidarSettings
+    from arena_cli.world.sensing import LidarSettings
 
     default = LidarSettings.for_map(ICRA.spec)
     path = _map_with(tmp_path, "lidar:\n  beams: 400\n  dropout: 0.1\n  range: 20\n")
@@ -307,7 +307,7 @@ def test_lidar_settings_that_cannot_work_on_the_map_are_refused(
     tmp_path, monkeypatch, section, needle
 ):
     # a limit the test can reach on icra2019 (the real one takes a map of over 2,000 cells)
-    monkeypatch.setattr("arena_cli.lidar_options.MAX_LIDAR_BYTES", 512 << 20)
+    monkeypatch.setattr("arena_cli.world.lidar_options.MAX_LIDAR_BYTES", 512 << 20)
     path = _map_with(tmp_path, section)
     result = runner.invoke(app, ["run", "--blue", "astar", "--red", "stop", "--map", str(path)])
     assert result.exit_code == 2 and needle in result.output, result.output

@@ -136,7 +136,7 @@ def test_a_full_disk_at_the_end_leaves_run_json_failed_and_the_chunks_to_resume(
     import errno
     import json
 
-    from arena_cli import atomic
+    from arena_cli.base import atomic
 
     real = atomic.open_binary
 
@@ -172,7 +172,7 @@ def test_a_dotdot_after_a_missing_folder_reaches_the_same_checks(tmp_path, monke
 
 def test_the_files_a_baseline_plays_with_are_inputs_of_check(tmp_path):
     shutil = pytest.importorskip("shutil")
-    from arena_cli.mapfile import resolve_map
+    from arena_cli.world.mapfile import resolve_map
 
     mine = tmp_path / "mymap.yaml"
     shutil.copy(resolve_map("open"), mine)
@@ -187,7 +187,7 @@ def test_the_files_a_baseline_plays_with_are_inputs_of_check(tmp_path):
 
 
 def test_a_shipped_map_named_by_its_name_is_an_input(tmp_path):
-    from arena_cli.mapfile import resolve_map
+    from arena_cli.world.mapfile import resolve_map
 
     shipped = resolve_map("icra2019")
     result = invoke("sense", "--map", "icra2019", "--out", str(shipped), "--overwrite")

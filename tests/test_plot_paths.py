@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
-from arena_cli.codes import Team
-from arena_cli.engine import play_batch
-from arena_cli.exposure import hare_exposure
-from arena_cli.paths import PathRun, split_colour
-from arena_cli.registry import make_policy
+from arena_cli.base.codes import Team
+from arena_cli.cli.app import app
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.registry import make_policy
+from arena_cli.jobs.trajectories import PathRun, split_colour
+from arena_cli.world.exposure import hare_exposure
 from tests.conftest import cells, make_arena
 
 runner = CliRunner()
@@ -63,13 +63,13 @@ def test_a_bad_colour_is_one_line(tmp_path):
 
 
 def _run(colour: str | None) -> PathRun:
-    from arena_cli.exposure import Exposure
+    from arena_cli.world.exposure import Exposure
 
     return PathRun("x", np.zeros((1, 4, 2), dtype=np.int64), "draw", 0, Exposure(0, 0), colour)
 
 
 def test_the_enemy_team_changes_colour_when_a_path_is_red():
-    from arena_cli.plots import RED, run_colours
+    from arena_cli.output.plots import RED, run_colours
 
     colours, enemy = run_colours([_run(None), _run(None)])
     assert enemy == RED and len(set(colours)) == 2

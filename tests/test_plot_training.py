@@ -12,7 +12,7 @@ import time
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 runner = CliRunner()
 HEADER = "steps,mean_episode_reward,mean_loss,mean_td_error,eval_2v1_rate\n"
@@ -64,7 +64,7 @@ def test_a_device_or_a_folder_is_refused_unread(tmp_path, where):
 
 
 def test_a_log_over_the_size_limit_is_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr("arena_cli.limits.MAX_LOG_BYTES", 1000)
+    monkeypatch.setattr("arena_cli.base.limits.MAX_LOG_BYTES", 1000)
     log = tmp_path / "big.csv"
     log.write_text(HEADER + "100,1,1,1,0.5\n" * 100)
     result, out = plot(tmp_path, log)

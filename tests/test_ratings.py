@@ -9,7 +9,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from arena_cli.ratings import (
+from arena_cli.stats.ratings import (
     ELO_PER_NATURAL,
     PRIOR_GAMES,
     SpawnPair,
@@ -295,5 +295,5 @@ def test_spawn_pairs_validate():
 
 def test_bootstrap_fits_in_blocks_give_the_same_samples(five, monkeypatch):
     whole = bootstrap_ratings(5, five, resamples=60, seed=2)
-    monkeypatch.setattr("arena_cli.ratings._BATCH_VALUES", 7 * 25)  # blocks of 7 resamples
+    monkeypatch.setattr("arena_cli.stats.ratings._BATCH_VALUES", 7 * 25)  # blocks of 7 resamples
     assert np.array_equal(bootstrap_ratings(5, five, resamples=60, seed=2), whole)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli import registry
-from arena_cli.arena import build_arena
-from arena_cli.cli import app
-from arena_cli.conformance import check_policy
-from arena_cli.engine import play_batch, two_vs_one
-from arena_cli.mapfile import load_map, shipped_maps
-from arena_cli.registry import make_policy
+from arena_cli.cli.app import app
+from arena_cli.engine import registry
+from arena_cli.engine.lockstep import play_batch, two_vs_one
+from arena_cli.engine.registry import make_policy
+from arena_cli.jobs.conformance import check_policy
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map, shipped_maps
 
 # the specs each built-in name is played with; a third-party name is played bare
 SPECS = {
@@ -58,7 +58,7 @@ def test_check_policy_catches_a_policy_that_shares_state_across_rows(plugins, tm
 
     source = (
         "import numpy as np\n"
-        "from arena_cli.policy import BasePolicy\n"
+        "from arena_cli.engine.policy import BasePolicy\n"
         "class Shared(BasePolicy):\n"
         "    def reset(self, arena, team, rngs):\n"
         "        super().reset(arena, team, rngs)\n"

@@ -7,10 +7,10 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli import registry
-from arena_cli.cli import app
-from arena_cli.errors import SpecError, UnknownPolicyError
-from arena_cli.registry import make_policy, parse_spec
+from arena_cli.base.errors import SpecError, UnknownPolicyError
+from arena_cli.cli.app import app
+from arena_cli.engine import registry
+from arena_cli.engine.registry import make_policy, parse_spec
 
 runner = CliRunner()
 

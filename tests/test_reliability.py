@@ -18,7 +18,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 runner = CliRunner()
 ARENA = [sys.executable, "-m", "arena_cli"]
@@ -158,8 +158,8 @@ def test_rules2_a_policy_cannot_change_the_rules_for_its_opponent(tmp_path, plug
 
 
 def test_rules4_every_table_and_observation_array_is_read_only():
-    from arena_cli.engine import Lockstep
-    from arena_cli.prepare import read_map
+    from arena_cli.engine.lockstep import Lockstep
+    from arena_cli.engine.prepare import read_map
 
     arena = read_map("icra2019").arena()
     for name in (
@@ -649,7 +649,7 @@ def test_resume_refuses_a_run_json_that_is_not_json(tmp_path):
 
 
 def test_resume_works_from_another_working_directory(tmp_path, plugins, monkeypatch):
-    from arena_cli.mapfile import resolve_map
+    from arena_cli.world.mapfile import resolve_map
 
     home = tmp_path / "home"
     home.mkdir()
@@ -885,8 +885,8 @@ def test_a_full_disk_names_the_file_it_could_not_write(tmp_path, monkeypatch):
 def test_junk_is_not_a_checkpoint_and_code_is_refused_for_safety(tmp_path):
     import pickle
 
-    from arena_cli.dqn import checkpoint
-    from arena_cli.errors import CheckpointError
+    from arena_cli.base.errors import CheckpointError
+    from arena_cli.learn.dqn import checkpoint
 
     class Evil:
         def __reduce__(self):
@@ -988,16 +988,16 @@ def test_a_number_thousands_of_digits_long_is_one_line(tmp_path, where, text):
 
 
 def test_an_integer_too_large_to_print_is_described_not_printed():
-    from arena_cli.errors import UsageError
-    from arena_cli.settings import check_int
+    from arena_cli.base.errors import UsageError
+    from arena_cli.jobs.settings import check_int
 
     with pytest.raises(UsageError, match="got a number of about 5,001 digits"):
         check_int("--rounds", 10**5000, 1, 100)  # str() of it would raise ValueError
 
 
 def test_a_warning_shown_with_its_source_line_is_printed_not_a_crash(capsys):
-    from arena_cli.commands.common import _show_warning
-    from arena_cli.errors import ArenaWarning
+    from arena_cli.base.errors import ArenaWarning
+    from arena_cli.cli.commands.common import _show_warning
 
     _show_warning(ArenaWarning("careful"), ArenaWarning, "f.py", 3, None, "x = 1")
     _show_warning(UserWarning("a library's"), UserWarning, "f.py", 3, None, "x = 1")
@@ -1024,7 +1024,7 @@ def test_a_dask_scheduler_that_does_not_answer_is_refused_before_anything_is_wri
     tmp_path, command, monkeypatch
 ):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
     out = tmp_path / "o"
     dask = ["--backend", "dask", "--scheduler", "tcp://127.0.0.1:9"]
     if command == "run":
@@ -1041,10 +1041,10 @@ def test_a_dask_scheduler_that_does_not_answer_is_refused_before_anything_is_wri
 
 
 def test_a_checkpoint_replaced_while_a_job_plays_fails_its_next_chunk(tmp_path):
-    from arena_cli import chunks
-    from arena_cli.chunks import Chunk, Job, Matchup
-    from arena_cli.prepare import describe_specs, read_map
-    from arena_cli.runner import pinned
+    from arena_cli.engine.prepare import describe_specs, read_map
+    from arena_cli.jobs import chunks
+    from arena_cli.jobs.chunks import Chunk, Job, Matchup
+    from arena_cli.jobs.runner import pinned
 
     checkpoints = Path(__file__).parents[1] / "policies" / "checkpoints"
     model = tmp_path / "m.pt"
@@ -1077,7 +1077,7 @@ def test_an_outcomes_file_named_for_another_matchup_is_refused(tmp_path):
 
 
 def test_a_baseline_update_that_fails_halfway_changes_no_file(tmp_path, monkeypatch):
-    from arena_cli import atomic
+    from arena_cli.base import atomic
 
     path = _baseline(tmp_path)
     assert invoke("check", str(path), "--update").exit_code == 0
@@ -1131,9 +1131,10 @@ def test_ctrl_c_ends_a_run_whose_policy_swallows_it(tmp_path, plugins):
 
 
 def test_a_spawn_no_draw_finds_is_a_chunk_failure_not_a_crash(monkeypatch):
-    from arena_cli import chunks, engine
-    from arena_cli.chunks import Chunk, Job, Matchup
-    from arena_cli.prepare import read_map
+    from arena_cli.engine import lockstep as engine
+    from arena_cli.engine.prepare import read_map
+    from arena_cli.jobs import chunks
+    from arena_cli.jobs.chunks import Chunk, Job, Matchup
 
     source = read_map("icra2019")
     job = Job({source.sha256: source}, (Matchup("stop", "stop", source.sha256, 50),), None)

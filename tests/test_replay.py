@@ -21,11 +21,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from arena_cli.arena import build_arena
-from arena_cli.engine import play_batch
-from arena_cli.mapfile import load_map
-from arena_cli.registry import make_policy
-from arena_cli.replay import (
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.registry import make_policy
+from arena_cli.output.replay import (
     GEOMETRY,
     STYLE,
     ReplayMatch,
@@ -38,6 +36,8 @@ from arena_cli.replay import (
     write_gif,
     write_player_html,
 )
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 
 HOSTILE = "<b>\"round\" & </script><!-- '0'</b>"
 

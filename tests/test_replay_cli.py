@@ -19,10 +19,10 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from arena_cli.arena import build_arena
-from arena_cli.cli import app
-from arena_cli.mapfile import load_map
-from arena_cli.replay import STYLE, ReplayMatch, write_gif
+from arena_cli.cli.app import app
+from arena_cli.output.replay import STYLE, ReplayMatch, write_gif
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 
 RUN = ("--blue", "scripted:focus", "--red", "astar", "--rounds", "2", "--matches", "10")
 

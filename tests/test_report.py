@@ -9,10 +9,8 @@ import re
 import numpy as np
 import pytest
 
-from arena_cli.arena import build_arena
-from arena_cli.mapfile import load_map
-from arena_cli.replay import ReplayMatch
-from arena_cli.report import (
+from arena_cli.output.replay import ReplayMatch
+from arena_cli.output.report import (
     PAIRINGS_SHOWN,
     STANDINGS_SHOWN,
     SUMMARY_SHOWN,
@@ -30,7 +28,9 @@ from arena_cli.report import (
     write_run_report,
     write_tournament_report,
 )
-from arena_cli.stats import wilson
+from arena_cli.stats.intervals import wilson
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 
 HOSTILE = "<script>alert(\"x\")</script> & 'quoted' $x^2$"
 ESCAPED = "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; &#x27;quoted&#x27; $x^2$"

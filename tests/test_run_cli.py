@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.arena import build_arena
-from arena_cli.cli import app
-from arena_cli.engine import two_vs_one
-from arena_cli.mapfile import load_map
-from arena_cli.seeds import match_seed
-from arena_cli.stats import wilson
+from arena_cli.base.seeds import match_seed
+from arena_cli.cli.app import app
+from arena_cli.engine.lockstep import two_vs_one
+from arena_cli.stats.intervals import wilson
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
 
 runner = CliRunner()
 FILES = ("matches.csv", "summary.csv", "trace.jsonl")
@@ -313,7 +313,7 @@ def test_start_up_imports_neither_torch_nor_matplotlib(tmp_path):
     code = (
         "import sys\n"
         "from typer.testing import CliRunner\n"
-        "from arena_cli.cli import app\n"
+        "from arena_cli.cli.app import app\n"
         "r = CliRunner()\n"
         "assert r.invoke(app, ['--help']).exit_code == 0\n"
         "assert r.invoke(app, ['maps']).exit_code == 0\n"
@@ -417,7 +417,7 @@ def test_usage_errors_are_one_line_with_exit_2(args, needle):
 def test_resume_refuses_a_map_that_changed(tmp_path, plugins):
     import shutil
 
-    from arena_cli.mapfile import resolve_map
+    from arena_cli.world.mapfile import resolve_map
 
     mine = tmp_path / "mine.yaml"
     shutil.copy(resolve_map("open"), mine)

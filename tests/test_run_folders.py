@@ -68,7 +68,7 @@ def test_finishing_deletes_only_the_planned_chunk_files(tmp_path, plugins):
 
 
 def _refingerprint(info: dict) -> None:
-    from arena_cli.settings import RunSettings
+    from arena_cli.jobs.settings import RunSettings
 
     info["settings_sha256"] = RunSettings.from_json(info["settings"], "x").fingerprint()
 
@@ -124,7 +124,7 @@ def _traced(out: Path, blue: str):
 
 
 def test_traced_positions_on_a_wall_are_played_again(tmp_path, plugins):
-    from arena_cli.mapfile import load_map, resolve_map
+    from arena_cli.world.mapfile import load_map, resolve_map
 
     full = tmp_path / "full"
     assert _traced(full, "stop").exit_code == 0
@@ -152,7 +152,7 @@ def test_a_lock_that_is_a_link_is_refused_and_its_target_untouched(tmp_path, plu
 def test_chunks_played_on_another_map_at_the_same_path_are_played_again(
     tmp_path, plugins, monkeypatch
 ):
-    from arena_cli.mapfile import resolve_map
+    from arena_cli.world.mapfile import resolve_map
 
     monkeypatch.chdir(tmp_path)
     shipped = resolve_map("icra2019").read_text()

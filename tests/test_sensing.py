@@ -1,4 +1,4 @@
-"""The lidar sensing pipeline (arena_cli.sensing): ray ranges, circles, filters, fusion."""
+"""The lidar sensing pipeline (arena_cli.world.sensing): ray ranges, circles, filters, fusion."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from arena_cli.arena import build_arena
-from arena_cli.mapfile import load_map
-from arena_cli.sensing.detect import (
+from arena_cli.world.arena import build_arena
+from arena_cli.world.mapfile import load_map
+from arena_cli.world.sensing.detect import (
     KEPT,
     WALL,
     Detections,
@@ -21,7 +21,7 @@ from arena_cli.sensing.detect import (
     in_wall,
     secant_centre,
 )
-from arena_cli.sensing.fusion import (
+from arena_cli.world.sensing.fusion import (
     FusionSettings,
     MatchSensing,
     TrackState,
@@ -29,7 +29,7 @@ from arena_cli.sensing.fusion import (
     nearest_free_cell,
     team_candidates,
 )
-from arena_cli.sensing.lidar import (
+from arena_cli.world.sensing.lidar import (
     LidarSettings,
     ScanNoise,
     disc_ranges,
@@ -263,7 +263,7 @@ def test_two_touching_robots_are_two_detections():
 
 
 def test_background_between_two_points_separates_their_clusters():
-    from arena_cli.sensing.detect import Points, _breaks
+    from arena_cli.world.sensing.detect import Points, _breaks
 
     beams = np.array([10, 11, 13, 20, 21])
     x = 0.01 * np.arange(5.0)  # all close together in space
@@ -307,7 +307,7 @@ def test_the_paper_pipeline_turns_a_pillar_face_into_a_circle_the_wall_filter_dr
 
 # --- determinism and batching ----------------------------------------------------------------
 def _batch(arena, seeds, step=0):
-    from arena_cli.engine import match_spawn
+    from arena_cli.engine.lockstep import match_spawn
 
     c = np.array([match_spawn(arena, s) for s in seeds])
     keys = scan_keys(np.array([match_noise_key(s) for s in seeds], dtype=np.uint64), step)
@@ -499,8 +499,8 @@ def test_settings_replace_keeps_frozen_dataclasses_hashable():
 def test_evaluation_reports_json_figures(icra):
     import json
 
-    from arena_cli.engine import match_spawn
-    from arena_cli.sensing.evaluate import evaluate
+    from arena_cli.engine.lockstep import match_spawn
+    from arena_cli.world.sensing.evaluate import evaluate
 
     arena, det = icra
     cells = np.array([match_spawn(arena, s) for s in range(40)])

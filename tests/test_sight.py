@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from arena_cli.arena import Arena, build_arena
-from arena_cli.mapfile import load_map, parse_map
+from arena_cli.world.arena import Arena, build_arena
+from arena_cli.world.mapfile import load_map, parse_map
 from tests.conftest import make_arena
 
 

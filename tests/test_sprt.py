@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq, minimize
 
-from arena_cli.sprt import (
+from arena_cli.stats.sprt import (
     EPSILON,
     NORMALIZED,
     SprtResult,

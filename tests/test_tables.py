@@ -10,10 +10,10 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli import console
-from arena_cli.cli import app
-from arena_cli.commands.progress import PlainLines
-from arena_cli.tables import Column, Table, emit
+from arena_cli.base import console
+from arena_cli.cli.app import app
+from arena_cli.cli.commands.progress import PlainLines
+from arena_cli.cli.tables import Column, Table, emit
 
 runner = CliRunner()
 RUN = ("run", "--blue", "astar", "--red", "scripted:focus", "--rounds", "2", "--matches", "10")
@@ -100,7 +100,7 @@ def test_plain_progress_lines_at_every_tenth_and_every_30_s():
     lines = PlainLines("a vs b", "matches", clock=lambda: now[0])
     said: list[str] = []
     lines.line = lambda done, total, elapsed: said.append(f"{done}") or ""  # type: ignore
-    import arena_cli.console as c
+    import arena_cli.base.console as c
 
     real = c.tell
     c.tell = lambda text, style=None: None

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from arena_cli import tactics
-from arena_cli.codes import Team
-from arena_cli.engine import Lockstep, play_batch
-from arena_cli.prepare import read_map
-from arena_cli.registry import make_policy
+from arena_cli.base.codes import Team
+from arena_cli.engine import tactics
+from arena_cli.engine.lockstep import Lockstep, play_batch
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
 from tests.conftest import cells, make_arena
 
 ICRA = read_map("icra2019").arena()
@@ -101,7 +101,7 @@ def test_look_defaults_to_1_except_for_the_plain_planner(spec, look):
 
 @pytest.mark.parametrize("spec", ["astar:look=2", "astar:look=yes"])
 def test_a_bad_look_is_one_clear_error(spec):
-    from arena_cli.errors import SpecError
+    from arena_cli.base.errors import SpecError
 
     with pytest.raises(SpecError, match="look"):
         make_policy(spec)

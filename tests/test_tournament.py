@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
-from arena_cli.seeds import match_seed
-from arena_cli.tournament import Format, TournamentSettings, score_of
+from arena_cli.base.seeds import match_seed
+from arena_cli.cli.app import app
+from arena_cli.jobs.tournament import Format, TournamentSettings, score_of
 
 runner = CliRunner()
 FILES = ("matches.csv", "pairings.csv", "standings.csv", "crosstable.csv")
@@ -309,7 +309,7 @@ def test_rules10_the_dask_backend_gives_the_same_files_as_the_local_one(small, t
 
 def test_rules10_an_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr("arena_cli.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
     result = invoke(
         "run",
         "--blue",

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from arena_cli.cli import app
+from arena_cli.cli.app import app
 
 runner = CliRunner()
 ARENA = [sys.executable, "-m", "arena_cli"]
@@ -164,7 +164,7 @@ def test_a_sigterm_during_a_resumed_final_write_never_leaves_the_last_status(tmp
 
 
 def test_the_info_file_says_running_while_the_outputs_are_rewritten(tmp_path, plugins, monkeypatch):
-    from arena_cli.tournament import Tournament
+    from arena_cli.jobs.tournament import Tournament
 
     out = tmp_path / "o"
     base = ["--pairs", "20", "--bootstrap", "20", "--quiet", "--out", str(out)]
@@ -250,7 +250,7 @@ def test_a_spec_with_a_control_character_is_refused_before_anything_is_written(t
 
 
 def test_report_reads_a_table_whose_cells_hold_line_breaks(tmp_path):
-    from arena_cli.commands.replay import read_table
+    from arena_cli.cli.commands.watch import read_table
 
     path = tmp_path / "t.csv"
     path.write_bytes(b'a,b\n"x\ny",1\n"u\x1cv",2\n')

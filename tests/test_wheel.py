@@ -32,8 +32,8 @@ def test_wheel_contains_every_package_and_asset(wheel):
     for init in (ROOT / "arena_cli").rglob("__init__.py"):
         rel = init.relative_to(ROOT).as_posix()
         assert rel in names, f"{rel} is not in the wheel: list its package in pyproject.toml"
-    for asset in (ROOT / "arena_cli" / "assets").iterdir():
-        assert f"arena_cli/assets/{asset.name}" in names
+    for asset in (ROOT / "arena_cli" / "output" / "assets").iterdir():
+        assert f"arena_cli/output/assets/{asset.name}" in names
     for shipped in ("icra2019.yaml", "icra2019-start.yaml", "open.yaml"):
         assert f"arena_cli/maps/{shipped}" in names
     assert "arena_cli/policies/astar.py" in names
@@ -60,12 +60,12 @@ def test_installed_wheel_finds_the_shipped_maps(wheel, tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in {"PYTHONPATH"}}
     code = (
         "import arena_cli, sys\n"
-        "from arena_cli.mapfile import load_map, shipped_maps\n"
+        "from arena_cli.world.mapfile import load_map, shipped_maps\n"
         f"assert not arena_cli.__file__.startswith({str(ROOT)!r}), arena_cli.__file__\n"
         "assert {'icra2019', 'open'} <= set(shipped_maps())\n"
         "print(load_map('icra2019').free_cells)\n"
         "from typer.testing import CliRunner\n"
-        "from arena_cli.cli import app\n"
+        "from arena_cli.cli.app import app\n"
         "r = CliRunner().invoke(app, ['run', '--blue', 'astar', '--red', 'stop', '--rounds', '1',"
         " '--matches', '3', '--out', 'o', '--quiet'])\n"
         "assert r.exit_code == 0, r.output\n"

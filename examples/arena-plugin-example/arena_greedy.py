@@ -1,6 +1,6 @@
 import numpy as np
 
-from arena_cli.policy import BasePolicy
+from arena_cli.engine.policy import BasePolicy
 
 
 class GreedyPolicy(BasePolicy):

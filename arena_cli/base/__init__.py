@@ -1,0 +1,1 @@
+"""What every layer shares: codes, limits, errors, seeds, safe reads and writes, consoles."""

@@ -1,0 +1,1 @@
+"""The `arena` command line: the app and its commands."""

@@ -1,0 +1,108 @@
+"""`arena plot-paths`: the paths that policies take from one spawn, drawn (PNG) and listed (CSV)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from arena_cli.base.codes import Observability
+from arena_cli.base.limits import MAX_SEED, MAX_STEPS
+from arena_cli.cli.commands.options import (
+    LidarOption,
+    MapOption,
+    ObservabilityOption,
+    OverwriteOption,
+    PolicyTimeoutOption,
+    default,
+)
+from arena_cli.jobs.settings import Execution
+from arena_cli.world.mapfile import DEFAULT_MAP
+
+
+def register(app: typer.Typer) -> None:
+    from arena_cli.cli.commands.common import handled
+
+    app.command("plot-paths", short_help="Draw the paths policies take from one spawn.")(
+        handled(plot_paths_command)
+    )
+
+
+def plot_paths_command(
+    blue: Annotated[
+        list[str],
+        typer.Option(
+            help="Blue policy spec, SPEC or SPEC@COLOUR (a colour name or #rrggbb); repeat "
+            "to compare."
+        ),
+    ],
+    out_png: Annotated[Path, typer.Option("--out", help="The PNG to write (a .csv beside it).")],
+    red: Annotated[str, typer.Option(help="Red policy spec.")] = "stop",
+    map_name: MapOption = DEFAULT_MAP,
+    seed: Annotated[
+        int | None,
+        typer.Option(
+            help="Spawn of arena run --seed S's first match [default: 0].", min=0, max=MAX_SEED
+        ),
+    ] = None,
+    spawn: Annotated[
+        str | None,
+        typer.Option(help='Spawn "x,y x,y x,y x,y" (blue1 blue2 red1 red2), instead of --seed.'),
+    ] = None,
+    steps: Annotated[
+        int | None, typer.Option(help="Steps at most [default: the map's].", min=1, max=MAX_STEPS)
+    ] = None,
+    observability: ObservabilityOption = Observability.FULL,
+    lidar: LidarOption = "",
+    policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
+    overwrite: OverwriteOption = False,
+) -> None:
+    """Draw the paths that blue policies take from one spawn against a red policy (PNG + CSV)."""
+    from matplotlib.colors import is_color_like
+
+    from arena_cli.base import atomic
+    from arena_cli.base.console import say
+    from arena_cli.base.errors import UsageError
+    from arena_cli.cli.outputs import check_outputs, map_files, spec_files
+    from arena_cli.engine.prepare import read_map
+    from arena_cli.jobs.settings import check_lidar
+    from arena_cli.jobs.trajectories import (
+        parse_spawn,
+        path_rows,
+        play_paths,
+        seeded_spawn,
+        split_colour,
+    )
+
+    specs, colours = zip(*(split_colour(text, is_color_like) for text in blue), strict=True)
+
+    if spawn is not None and seed is not None:
+        raise UsageError("give --seed or --spawn, not both")
+    if out_png.suffix.lower() != ".png":
+        raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
+    check_lidar(lidar, observability)
+    csv_path = out_png.with_suffix(".csv")
+    check_outputs(
+        [("--out", out_png), ("its CSV", csv_path)],
+        [*spec_files([*specs, red]), *map_files([map_name])],
+        overwrite=overwrite,
+    )
+    arena = read_map(map_name, lidar).arena()
+    if spawn is not None:
+        match, cells = 0, parse_spawn(arena, spawn)
+    else:
+        match, cells = seeded_spawn(arena, seed or 0)
+    runs = play_paths(
+        arena, list(specs), red, cells, match, steps, observability, policy_timeout, list(colours)
+    )
+    from arena_cli.output.plots import plot_paths
+
+    plot_paths(arena, runs, red, out_png)
+    atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), path_rows(runs))
+    for r in runs:
+        say(
+            f"{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "
+            f"{r.exposure.robot_steps} robot-steps ({r.exposure.share:.1%}) in the hare's range"
+        )
+    say(f"wrote {out_png} and {csv_path}")

@@ -1,0 +1,161 @@
+"""`arena run`: rounds of matches between two policies, with success-rate tables."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from arena_cli.base.codes import Observability
+from arena_cli.cli.commands.options import (
+    BackendOption,
+    CsvOption,
+    JsonOption,
+    LidarOption,
+    ObservabilityOption,
+    PolicyTimeoutOption,
+    SchedulerOption,
+    WorkersOption,
+    default,
+    given_on_command_line,
+    run_option,
+)
+from arena_cli.cli.tables import Format
+from arena_cli.jobs.settings import Execution, RunSettings
+
+SETTING_OPTIONS = [
+    "blue",
+    "red",
+    "map_name",
+    "rounds",
+    "matches",
+    "seed",
+    "max_steps",
+    "observability",
+    "lidar",
+    "out_dir",
+    "trace",
+]
+
+
+def register(app: typer.Typer) -> None:
+    from arena_cli.cli.commands.common import handled
+
+    app.command("run", short_help="Play rounds of matches and write success rates.")(handled(run))
+
+
+def run(
+    ctx: typer.Context,
+    blue: Annotated[str | None, run_option("blue")] = None,
+    red: Annotated[str | None, run_option("red")] = None,
+    map_name: Annotated[str, run_option("map", "--map")] = default(RunSettings, "map"),
+    rounds: Annotated[int, run_option("rounds")] = default(RunSettings, "rounds"),
+    matches: Annotated[int, run_option("matches")] = default(RunSettings, "matches"),
+    seed: Annotated[int, run_option("seed")] = default(RunSettings, "seed"),
+    max_steps: Annotated[int | None, run_option("max_steps")] = None,
+    observability: ObservabilityOption = default(RunSettings, "observability"),
+    lidar: LidarOption = default(RunSettings, "lidar"),
+    workers: WorkersOption = default(Execution, "workers"),
+    policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
+    backend: BackendOption = default(Execution, "backend"),
+    scheduler: SchedulerOption = None,
+    out_dir: Annotated[
+        Path | None,
+        typer.Option("--out", help="Output folder [default: results/<UTC time>-<blue>-vs-<red>]."),
+    ] = None,
+    trace: Annotated[bool, run_option("trace", "--trace")] = False,
+    resume: Annotated[
+        Path | None, typer.Option(help="Continue the interrupted run in this folder.")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar and no table.")] = False,
+    as_json: JsonOption = False,
+    as_csv: CsvOption = False,
+) -> None:
+    """Play rounds of matches between two policies and write success-rate tables."""
+    from arena_cli.cli.commands.options import table_format
+
+    output_format = table_format(as_json, as_csv)
+    from arena_cli.cli.commands.common import fail
+    from arena_cli.cli.commands.options import execution as checked
+    from arena_cli.jobs.run import Run, check_resume_options, failure_error
+
+    execution = checked(workers, policy_timeout, backend, scheduler)
+    if resume is not None:
+        check_resume_options(given_on_command_line(ctx, SETTING_OPTIONS), resume)
+        job = Run.resume(resume, execution)
+    else:
+        missing = [k for k, v in (("--blue", blue), ("--red", red)) if v is None]
+        if missing:
+            raise fail(f"arena run needs {' and '.join(missing)} (a policy spec such as astar)", 2)
+        settings = RunSettings(
+            blue=blue,  # type: ignore[arg-type]
+            red=red,  # type: ignore[arg-type]
+            map=map_name,
+            rounds=rounds,
+            matches=matches,
+            seed=seed,
+            max_steps=max_steps,
+            observability=Observability(observability),
+            lidar=lidar,
+            trace=trace,
+        )
+        job = Run.start(settings, execution, out_dir, ["arena", *sys.argv[1:]])
+    from arena_cli.cli.commands.progress import progress_bar
+
+    s = job.settings
+    with progress_bar(f"{s.blue} vs {s.red}", s.total, quiet) as update:
+        outcome = job.play(update)
+    from arena_cli.cli.tables import after, emit
+
+    if outcome.summary is not None and (not quiet or output_format is not Format.TABLE):
+        emit(summary_table(job, outcome.summary), output_format)
+    after(f"wrote {outcome.out}", output_format, dim=not quiet)
+    if outcome.status == "failed":
+        raise failure_error(job, outcome)
+    if outcome.status == "interrupted":
+        raise fail(
+            f"interrupted: {outcome.matches_done} finished matches kept in {outcome.out}; "
+            f"continue with arena run --resume {outcome.out}",
+            130,
+        )
+
+
+def summary_table(job: Any, summary: list[Any]) -> Any:
+    from arena_cli.cli.tables import Column, Table
+
+    s = job.settings
+    title = (
+        f"{s.blue} (blue) vs {s.red} (red) on {job.map.name}, seed {s.seed}, "
+        f"{s.observability} observability"
+    )
+
+    def pct(key: str) -> Column:
+        return Column(key.split("_")[0] + " %", lambda r: f"{100 * r[key]:.1f}")
+
+    def ci(team: str) -> Column:
+        low, high = f"{team}_ci_low", f"{team}_ci_high"
+        shown = lambda r: f"{100 * r[low]:.1f}-{100 * r[high]:.1f}"  # noqa: E731
+        return Column("95% CI", shown, long=f"{team} 95% CI")
+
+    columns = [
+        Column("round", lambda r: str(r["round"])),
+        Column("matches", lambda r: str(r["matches"])),
+        pct("blue_success_rate"),
+        ci("blue"),
+        pct("red_success_rate"),
+        ci("red"),
+        Column("draws", lambda r: str(r["draws"])),
+        Column("timeouts", lambda r: str(r["timeouts"])),
+        Column("steps", lambda r: f"{r['mean_steps']:.1f}"),
+    ]
+    return Table(
+        title,
+        columns,
+        [row.record() for row in summary],
+        notes=["success: 2 vs 1 at the final step, with 95% Wilson intervals"],
+        bold=lambda r: r["round"] == "all",
+        pooled_last=True,
+        compact=True,
+    )

@@ -1,0 +1,143 @@
+"""The policy protocol that built-in and third-party policies implement (docs/rules.md
+"Policies").
+
+A policy controls one team (two robots) in a batch of matches that advance in lockstep:
+
+    policy = Factory(arg)                     # arg: the text after "NAME:" in the spec, or None
+    policy.reset(arena, team, rngs)           # once per batch; rngs: one Generator per match
+    actions = policy.act(observation)         # every step: (matches, 2) integers 0-4
+    policy.reset_rows(rows, rngs)             # optional: new matches start in these rows
+
+One generator per match (not one per batch) keeps every match's play independent of which
+matches share its batch, so results are identical for any number of workers. arena makes a
+fresh policy object for every batch it plays, so nothing a policy keeps can leak from one
+batch into another. `reset_rows` lets an environment that restarts single matches of a batch
+(the vector environments) keep one batched policy; a policy without it is played one object
+per match there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from arena_cli.base.codes import TEAMS
+
+if TYPE_CHECKING:
+    from arena_cli.world.arena import Arena
+
+__all__ = ["TEAMS", "BasePolicy", "Observation", "Policy", "parse_options"]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What one team may know at one step, for every match of the batch (read-only arrays).
+
+    Cells are the arena's cell ids; `own`, `enemies` give the same positions as (x, y).
+    Enemies are given as the team knows them under the match's observability: where
+    `enemy_known` is False the team has never located that enemy, and `enemy_cells` holds a
+    placeholder there, the arena's `centre_cell` (never a cell the team has not seen it on).
+    """
+
+    step: int  # steps played since the batch started: 0 before the first move
+    team: str  # "blue" or "red"
+    own_cells: np.ndarray  # (B, 2) int: our robot 1 and robot 2
+    enemy_cells: np.ndarray  # (B, 2) int: the enemies' known cells (placeholder if unknown)
+    active: np.ndarray  # (B,) bool: matches still being played (others' actions are ignored)
+    arena: Arena
+    visible: np.ndarray | None = None  # (B, 2) bool, when the engine computed it already
+    known: np.ndarray | None = None  # (B, 2) bool; None: every enemy is known
+
+    @property
+    def batch(self) -> int:
+        return len(self.active)
+
+    @property
+    def own(self) -> np.ndarray:
+        """(B, 2, 2) int (x, y) of our two robots."""
+        return self.arena.cells[self.own_cells]
+
+    @property
+    def enemies(self) -> np.ndarray:
+        """(B, 2, 2) int (x, y) of the enemies as known."""
+        return self.arena.cells[self.enemy_cells]
+
+    @property
+    def enemy_known(self) -> np.ndarray:
+        """(B, 2) bool: the team knows where this enemy is (or was last seen)."""
+        if self.known is None:
+            return np.ones(self.enemy_cells.shape, dtype=bool)
+        return self.known
+
+    @property
+    def enemy_visible(self) -> np.ndarray:
+        """(B, 2) bool: enemy seen by either of our robots right now."""
+        if self.visible is not None:
+            return self.visible
+        return self.arena.vision[self.own_cells[:, :, None], self.enemy_cells[:, None, :]].any(1)
+
+
+@runtime_checkable
+class Policy(Protocol):
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None: ...
+
+    def act(self, obs: Observation) -> np.ndarray: ...
+
+
+class BasePolicy:
+    """Convenience base: stores what reset receives; subclasses implement `act`."""
+
+    #: one line of help, shown by `arena policies`
+    help = ""
+
+    def __init__(self, arg: str | None = None) -> None:
+        self.arg = arg
+
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
+        self.arena, self.team, self.rngs = arena, team, rngs
+
+    def act(self, obs: Observation) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def describe(self) -> dict[str, Any]:
+        """Metadata for run.json (a checkpoint's sha256, resolved options)."""
+        return {}
+
+
+def parse_options(arg: str | None, allowed: dict[str, type], policy: str) -> dict[str, Any]:
+    """Parse `key=value,key=value` policy options; unknown or malformed ones raise SpecError."""
+    from arena_cli.base.errors import SpecError
+
+    out: dict[str, Any] = {}
+    if not arg:
+        return out
+    for part in arg.split(","):
+        key, sep, value = part.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SpecError(
+                f"policy {policy}: option {part!r} is not key=value (options: {', '.join(allowed)})"
+            )
+        if key not in allowed:
+            raise SpecError(
+                f"policy {policy}: unknown option {key!r} (options: {', '.join(allowed)})"
+            )
+        if key in out:  # which one was meant? Neither is taken silently
+            raise SpecError(f"policy {policy}: option {key} is given twice; give it once")
+        kind = allowed[key]
+        try:
+            out[key] = kind(value.strip())
+        except ValueError:
+            if isinstance(kind, type) and issubclass(kind, Enum):
+                choices = ", ".join(str(c.value) for c in kind)
+                raise SpecError(
+                    f"policy {policy}: option {key}={value!r} is not one of {choices}"
+                ) from None
+            raise SpecError(
+                f"policy {policy}: option {key}={value!r} is not a valid {kind.__name__}"
+            ) from None
+    return out

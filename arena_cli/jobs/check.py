@@ -1,0 +1,428 @@
+"""`arena check`: replay recorded matchups and flag a team whose success rate got worse.
+
+A baseline file (YAML) lists matchups and, for each, a reference run: both success rates and,
+in a CSV beside the file, every match's outcome (its sha256 recorded in the file). The check
+replays each matchup with the same seeds, so every match meets the same spawn as in the
+reference, and compares each team's successes match by match:
+
+- `same`: every match's success is identical;
+- `worse`: the current rate is lower, the drop is at least `min_effect`, and an exact one-sided
+  McNemar test on the discordant matches rejects "no change" at `level` after Holm's
+  correction over every (matchup, team) test in the file;
+- `better`: the same test in the other direction;
+- `changed`: some matches differ, but not significantly.
+
+Everything read back is checked first: the YAML's shape and types (the same rules as
+`arena run`'s options), that no two matchups share an outcomes file, and each reference CSV
+against its matchup (its sha256, every seed, the count), before any match is played.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import re
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from arena_cli import __version__
+from arena_cli.base import atomic, safeyaml
+from arena_cli.base.errors import ArenaError, UsageError
+from arena_cli.base.limits import MAX_FILE_BYTES
+from arena_cli.engine.prepare import describe_specs, read_map
+from arena_cli.jobs import chunks
+from arena_cli.jobs.backends import backend_for
+from arena_cli.jobs.chunks import Job, Matchup
+from arena_cli.jobs.runner import pinned
+from arena_cli.jobs.settings import Execution, RunSettings
+from arena_cli.stats.intervals import holm, mcnemar_one_sided, paired_difference_ci
+from arena_cli.world.lidar_options import check_overrides, show
+
+TEAMS = ("blue", "red")
+SETTING_KEYS = (
+    "blue",
+    "red",
+    "map",
+    "rounds",
+    "matches",
+    "seed",
+    "max_steps",
+    "observability",
+    "lidar",
+)
+MATCHUP_KEYS = {"name", "reference", *SETTING_KEYS}
+FILE_KEYS = {"level", "min_effect", "matchups"}
+REFERENCE_COLUMNS = ("round", "match", "seed", "blue_success", "red_success", "outcome")
+VERDICTS = ("same", "better", "worse", "changed")
+
+
+class BaselineError(UsageError):
+    """A baseline file that cannot be read (exit 2)."""
+
+
+@dataclass
+class BaselineMatchup:
+    name: str
+    settings: RunSettings
+    reference: dict[str, Any] | None
+
+
+@dataclass
+class Verdict:
+    matchup: str
+    team: str
+    baseline: float
+    current: float
+    losses: int  # succeeded in the reference, fail now
+    gains: int
+    n: int
+    p_worse: float
+    p_better: float
+    p_adjusted: float = 1.0
+    verdict: str = ""
+    ci: tuple[float, float] = (0.0, 0.0)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "matchup": self.matchup,
+            "team": self.team,
+            "baseline_rate": self.baseline,
+            "current_rate": self.current,
+            "difference": self.current - self.baseline,
+            "difference_ci95": list(self.ci),
+            "losses": self.losses,
+            "gains": self.gains,
+            "matches": self.n,
+            "p_value": self.p_adjusted,
+            "verdict": self.verdict,
+        }
+
+
+@dataclass
+class Baseline:
+    path: Path
+    level: float
+    min_effect: float
+    matchups: list[BaselineMatchup]
+    raw: dict[str, Any] = field(repr=False)
+
+    def files(self) -> list[Path]:
+        """The baseline file and its matchups' reference CSVs."""
+        folder = self.path.parent
+        return [self.path, *(folder / outcomes_name(self, m.name) for m in self.matchups)]
+
+
+Outcomes = dict[tuple[int, int], tuple[int, bool, bool, str]]  # (round, match) -> ...
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")[:60]
+
+
+def outcomes_name(base: Baseline, name: str) -> str:
+    return f"{base.path.stem}.{slug(name)}.csv"
+
+
+def load_baseline(path: Path) -> Baseline:
+    where = str(path)
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise BaselineError(f"baseline file {where} not found") from None
+    except OSError as exc:
+        raise BaselineError(f"{where}: cannot read ({exc.strerror})") from None
+    try:
+        data = safeyaml.load(raw)
+    except safeyaml.YamlRefused as exc:
+        raise BaselineError(f"{where}{exc.at}: {exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("matchups"), list):
+        raise BaselineError(f"{where}: a baseline is a mapping with a list of matchups")
+    unknown = sorted(str(k) for k in data if k not in FILE_KEYS)
+    if unknown:
+        raise BaselineError(
+            f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(FILE_KEYS))})"
+        )
+    if not data["matchups"]:
+        raise BaselineError(f"{where}: the baseline lists no matchups; add at least one")
+    level = _number(data.get("level", 0.01), f"{where}: level", 0, 1)
+    min_effect = _number(data.get("min_effect", 0.0), f"{where}: min_effect", 0, 1)
+    base = Baseline(Path(path), level, min_effect, [], data)
+    files: dict[str, str] = {}
+    for i, item in enumerate(data["matchups"]):
+        m = _matchup(item, f"{where}: matchup {i + 1}")
+        if m.name in {x.name for x in base.matchups}:
+            raise BaselineError(f"{where}: matchup {i + 1}: a second matchup named {m.name!r}")
+        csv_name = outcomes_name(base, m.name)
+        if csv_name in files:
+            raise BaselineError(
+                f"{where}: matchups {files[csv_name]!r} and {m.name!r} would share the outcomes "
+                f"file {csv_name}; rename one"
+            )
+        files[csv_name] = m.name
+        base.matchups.append(m)
+    return base
+
+
+def _matchup(item: Any, at: str) -> BaselineMatchup:
+    if not isinstance(item, dict):
+        raise BaselineError(f"{at} is not a mapping")
+    bad = sorted(str(k) for k in item if k not in MATCHUP_KEYS)
+    if bad:
+        raise BaselineError(f"{at}: unknown key {bad[0]!r}")
+    for key in ("blue", "red"):
+        if not isinstance(item.get(key), str):
+            raise BaselineError(f"{at}: {key} must be a policy spec")
+    given = {k: item[k] for k in SETTING_KEYS if k in item}
+    if isinstance(given.get("lidar"), dict):  # written as a map file writes it
+        try:
+            given["lidar"] = show(check_overrides(given["lidar"]))
+        except ValueError as exc:
+            raise BaselineError(f"{at}: {exc}") from None
+    try:
+        settings = RunSettings.from_json(given, at)
+    except UsageError as exc:
+        raise BaselineError(str(exc)) from None
+    name = item.get("name")
+    if name is not None and (not isinstance(name, str) or not name.strip()):
+        raise BaselineError(f"{at}: name must be a non-empty text")
+    name = name or f"{settings.blue} vs {settings.red} on {settings.map}"
+    if not slug(name):
+        raise BaselineError(f"{at}: name {name!r} needs a letter or digit (it names a file)")
+    reference = item.get("reference")
+    if reference is not None and not isinstance(reference, dict):
+        raise BaselineError(f"{at}: reference must be a mapping (record one with --update)")
+    return BaselineMatchup(name, settings, reference)
+
+
+def _number(value: Any, what: str, low: float, high: float) -> float:
+    if not isinstance(value, int | float) or isinstance(value, bool) or not low <= value <= high:
+        raise BaselineError(f"{what} must be a number from {low} to {high}, got {value!r}")
+    return float(value)
+
+
+def play_matchups(
+    base: Baseline,
+    execution: Execution,
+    on_matchup: Callable[[str], None] | None = None,
+) -> dict[str, Outcomes]:
+    """Every matchup played afresh: (round, match) -> (seed, blue, red success, outcome)."""
+    results = {}
+    for m in base.matchups:
+        s = m.settings
+        source = read_map(s.map, s.lidar)
+        timeout = execution.policy_timeout
+        described = describe_specs([s.blue, s.red], [source], timeout)  # a bad spec: one line
+        matchup = Matchup(
+            s.blue,
+            s.red,
+            source.sha256,
+            s.max_steps or source.spec().max_steps,
+            s.observability,
+            label=f"matchup {m.name}",
+        )
+        job = Job({source.sha256: source}, (matchup,), timeout, pinned(described))
+        todo = chunks.plan(0, s.rounds, s.matches, s.batch, s.seed)
+        n_chunks = s.rounds * -(-s.matches // s.batch)
+        out: Outcomes = {}
+        for outcome in backend_for(execution, n_chunks).play(job, todo):
+            if outcome.failure:
+                raise ArenaError(outcome.failure)
+            for r in outcome.records:
+                out[(r.round, r.match)] = (r.seed, r.blue_success, r.red_success, r.outcome)
+        results[m.name] = out
+        if on_matchup:
+            on_matchup(m.name)
+    return results
+
+
+def read_reference(
+    base: Baseline, m: BaselineMatchup
+) -> dict[tuple[int, int], tuple[int, bool, bool]]:
+    """A matchup's reference outcomes, checked against the file's record and the matchup."""
+    ref = m.reference
+    if not ref or not isinstance(ref.get("outcomes"), str):
+        raise BaselineError(
+            f"{base.path}: matchup {m.name!r} has no reference run; record "
+            f"one with arena check {base.path} --update"
+        )
+    name = ref["outcomes"]
+    if Path(name).name != name or name in ("", ".", ".."):
+        raise BaselineError(
+            f"{base.path}: matchup {m.name!r}: outcomes must be a file name "
+            f"beside the baseline, got {name!r}"
+        )
+    if name != outcomes_name(base, m.name):
+        raise BaselineError(
+            f"{base.path}: matchup {m.name!r}: its outcomes file is named {name!r}, not "
+            f"{outcomes_name(base, m.name)!r} (another matchup's?); record it with --update"
+        )
+    csv_path = base.path.parent / name
+    try:
+        with open(csv_path, "rb") as handle:
+            raw = handle.read(64 * MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise BaselineError(f"{csv_path}: the outcomes of {m.name!r} are missing") from None
+    except OSError as exc:
+        raise BaselineError(f"{csv_path}: cannot read ({exc.strerror})") from None
+    recorded = ref.get("outcomes_sha256")
+    if recorded is not None and recorded != hashlib.sha256(raw).hexdigest():
+        raise BaselineError(
+            f"{csv_path}: its sha256 differs from the one {base.path} records "
+            "(edited, or an --update that did not finish); record again with "
+            "--update"
+        )
+    table = _parse_reference(raw, csv_path)
+    s = m.settings
+    expected = {(r, i) for r in range(s.rounds) for i in range(s.matches)}
+    if set(table) != expected:
+        raise BaselineError(
+            f"{csv_path}: {len(table)} outcomes, not the {len(expected)} "
+            f"matches (rounds x matches) of {m.name!r}"
+        )
+    from arena_cli.base.seeds import match_seed
+
+    for (r, i), (seed, *_rest) in table.items():
+        if seed != match_seed(s.seed, r, i):
+            raise BaselineError(
+                f"{csv_path}: round {r} match {i} has seed {seed}, not the seed "
+                f"{m.name!r} plays there (was the file edited?)"
+            )
+    return table
+
+
+def _parse_reference(raw: bytes, csv_path: Path) -> dict[tuple[int, int], tuple[int, bool, bool]]:
+    bad = BaselineError(f"{csv_path}: not an outcomes CSV that arena check wrote")
+    try:
+        rows = list(csv.reader(io.StringIO(raw.decode("utf-8"))))
+    except (UnicodeDecodeError, csv.Error):
+        raise bad from None
+    if not rows or tuple(rows[0]) != REFERENCE_COLUMNS:
+        raise bad
+    table = {}
+    flag = {"1": True, "0": False}
+    for row in rows[1:]:
+        if len(row) != len(REFERENCE_COLUMNS) or row[3] not in flag or row[4] not in flag:
+            raise bad  # successes are written 1 and 0; TRUE/FALSE is a spreadsheet's re-save
+        try:
+            key = (int(row[0]), int(row[1]))
+            table[key] = (int(row[2]), flag[row[3]], flag[row[4]])
+        except ValueError:
+            raise bad from None
+    if len(table) != len(rows) - 1:
+        raise BaselineError(f"{csv_path}: a match is listed twice")
+    return table
+
+
+def compare(
+    base: Baseline,
+    execution: Execution | None = None,
+    on_matchup: Callable[[str], None] | None = None,
+) -> list[Verdict]:
+    refs = {m.name: read_reference(base, m) for m in base.matchups}  # all checked first
+    played = play_matchups(base, execution or Execution(), on_matchup)
+    verdicts = []
+    for m in base.matchups:
+        ref, now = refs[m.name], played[m.name]
+        keys = sorted(ref)
+        for t, team in enumerate(TEAMS):
+            before = [ref[k][1 + t] for k in keys]
+            after = [now[k][1 + t] for k in keys]
+            losses = sum(b and not a for b, a in zip(before, after, strict=True))
+            gains = sum(a and not b for b, a in zip(before, after, strict=True))
+            n = len(before)
+            verdicts.append(
+                Verdict(
+                    m.name,
+                    team,
+                    sum(before) / n,
+                    sum(after) / n,
+                    losses,
+                    gains,
+                    n,
+                    mcnemar_one_sided(losses, gains),
+                    mcnemar_one_sided(gains, losses),
+                    ci=paired_difference_ci(losses, gains, n),
+                )
+            )
+    worse_p = holm([v.p_worse for v in verdicts])
+    better_p = holm([v.p_better for v in verdicts])
+    for v, pw, pb in zip(verdicts, worse_p, better_p, strict=True):
+        drop = v.baseline - v.current
+        if v.losses == 0 and v.gains == 0:
+            v.verdict, v.p_adjusted = "same", 1.0
+        elif drop > 0 and drop >= base.min_effect and pw <= base.level:
+            v.verdict, v.p_adjusted = "worse", pw
+        elif -drop > 0 and -drop >= base.min_effect and pb <= base.level:
+            v.verdict, v.p_adjusted = "better", pb
+        else:
+            v.verdict, v.p_adjusted = "changed", min(pw, pb)
+    return verdicts
+
+
+def update(
+    base: Baseline,
+    execution: Execution | None = None,
+    on_matchup: Callable[[str], None] | None = None,
+) -> None:
+    """Record a fresh reference run of every matchup: all of it, or (if stopped) none of it.
+
+    Every matchup is played before anything is written; then each CSV is written aside, the
+    new files are renamed into place and the YAML, which records each CSV's sha256, last,
+    with Ctrl-C and SIGTERM held back meanwhile.
+    """
+    played = play_matchups(base, execution or Execution(), on_matchup)
+    staged: list[tuple[Path, bytes]] = []
+    for m, item in zip(base.matchups, base.raw["matchups"], strict=True):
+        name = outcomes_name(base, m.name)
+        lines = io.StringIO()
+        writer = csv.writer(lines, lineterminator="\n")
+        writer.writerow(REFERENCE_COLUMNS)
+        rows = sorted(played[m.name].items())
+        for (r, i), (seed, b, red, outcome) in rows:
+            writer.writerow([r, i, seed, int(b), int(red), outcome])
+        data = lines.getvalue().encode()
+        staged.append((base.path.parent / name, data))
+        n = len(rows)
+        item["reference"] = {
+            "blue_success_rate": round(sum(v[1] for _, v in rows) / n, 6),
+            "red_success_rate": round(sum(v[2] for _, v in rows) / n, 6),
+            "outcomes": name,
+            "outcomes_sha256": hashlib.sha256(data).hexdigest(),
+            "arena_version": __version__,
+            "recorded_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+    header = (
+        "# arena check baseline: matchups and their reference runs.\n"
+        "# Re-record every reference with: arena check THIS_FILE --update\n"
+    )
+    staged.append((base.path, (header + yaml.safe_dump(base.raw, sort_keys=False)).encode()))
+    # every file written aside first; only then renamed, the YAML last, signals held back
+    with atomic.staged([path for path, _ in staged]) as stage:
+        for path, data in staged:
+            stage(path, data)
+        with _signals_held():
+            stage.commit()
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Deliver Ctrl-C, SIGTERM and SIGHUP only after the block: a few renames, not a hang."""
+    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)

@@ -1,0 +1,1 @@
+"""What people look at: GIF and HTML replays, report pages, figures."""

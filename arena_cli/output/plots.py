@@ -1,0 +1,386 @@
+"""Figures (matplotlib, imported only here): policies' paths on a map."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from arena_cli.base import atomic, limits
+from arena_cli.jobs.trajectories import PathRun
+from arena_cli.world.arena import Arena
+
+# Paper's figure: green (r1), yellow (r2), red (variant A*); `--blue SPEC@COLOUR` picks them.
+PALETTE = ("#2ca02c", "#e6a700", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f")
+BLUE, RED = "#1f4fd6", "#d62728"
+ENEMY_SPARES = ("#222222", "#8c564b", "#17becf")  # the enemy team's colour if red is taken
+
+
+def _close(a: str, b: str) -> bool:
+    from matplotlib.colors import to_rgb
+
+    return sum((x - y) ** 2 for x, y in zip(to_rgb(a), to_rgb(b), strict=True)) < 0.12
+
+
+def run_colours(runs: list[PathRun]) -> tuple[list[str], str]:
+    """Each run's colour (its own, else the palette's next unused) and the enemy team's: red,
+    unless a path is drawn in a red, then a spare no path uses."""
+    chosen = [r.colour for r in runs if r.colour]
+    free = iter([c for c in PALETTE if not any(_close(c, k) for k in chosen)] or PALETTE)
+    colours = [r.colour or next(free, PALETTE[i % len(PALETTE)]) for i, r in enumerate(runs)]
+    enemy = RED
+    if any(_close(c, RED) for c in colours):
+        enemy = next(
+            (e for e in ENEMY_SPARES if not any(_close(c, e) for c in colours)), ENEMY_SPARES[0]
+        )
+    return colours, enemy
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, out: Path) -> None:
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=130, bbox_inches="tight")
+    atomic.write_bytes(out, buffer.getvalue())
+
+
+def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> None:
+    plt = _figure()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Rectangle
+
+    w, h = arena.width, arena.height
+    fig, ax = plt.subplots(figsize=(max(6.0, w * 0.32), max(4.5, h * 0.32 + 1.6)))
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)  # row 0 at the top, as in the map file
+    ax.set_aspect("equal")
+    ax.set_xticks(range(0, w + 1, 2))
+    ax.set_yticks(range(0, h + 1, 2))
+    ax.set_xticks(range(w + 1), minor=True)
+    ax.set_yticks(range(h + 1), minor=True)
+    ax.grid(which="minor", color="#e5e5e5", linewidth=0.5)
+    ax.tick_params(labelsize=7)
+    ax.set_axisbelow(True)
+    ys, xs = np.nonzero(arena.spec.walls)
+    for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
+        ax.add_patch(Rectangle((x, y), 1, 1, facecolor="#8c8c8c", edgecolor="#6b6b6b", lw=0.5))
+
+    spawn = runs[0].positions[0] + 0.5
+    handles = []
+    titles = []
+    colours, enemy = run_colours(runs)
+    for i, run in enumerate(runs):
+        colour = colours[i]
+        pos = run.positions + 0.5
+        # a small offset per policy keeps paths that share cells side by side, not hidden
+        shift = 0.14 * (i - (len(runs) - 1) / 2)
+        for robot, style in ((0, "-"), (1, "--")):
+            ax.plot(
+                pos[:, robot, 0] + shift,
+                pos[:, robot, 1] + shift,
+                style,
+                color=colour,
+                lw=2.2,
+                alpha=0.9,
+                solid_capstyle="round",
+                zorder=3,
+            )
+        for robot in (2, 3):  # enemies that move leave a thin trail
+            if (run.positions[:, robot] != run.positions[0, robot]).any():
+                ax.plot(
+                    pos[:, robot, 0],
+                    pos[:, robot, 1],
+                    ":",
+                    color=enemy,
+                    lw=1.2,
+                    alpha=0.7,
+                    zorder=2,
+                )
+        final = pos[-1]
+        ax.scatter(
+            final[:2, 0],
+            final[:2, 1],
+            s=70,
+            facecolors="white",
+            edgecolors=colour,
+            linewidths=2,
+            zorder=5,
+            marker="o",
+        )
+        ax.scatter(final[2:, 0], final[2:, 1], s=40, color=enemy, alpha=0.5, zorder=4, marker="x")
+        stag = _stag(arena, run)
+        if stag is not None:
+            ring = Circle(
+                tuple(final[stag]),
+                arena.spec.attack_range,
+                fill=False,
+                ec=colour,
+                ls=(0, (4, 3)),
+                lw=1.2,
+                alpha=0.8,
+                zorder=2,
+            )
+            ax.add_patch(ring)
+            hare = Circle(
+                tuple(final[5 - stag]),
+                arena.spec.attack_range,
+                fill=False,
+                ec=enemy,
+                ls=(0, (1, 2)),
+                lw=1.0,
+                alpha=0.6,
+                zorder=2,
+            )
+            ax.add_patch(hare)
+        if run.outcome in ("blue", "draw"):
+            target = _two_vs_one_target(arena, run, team="blue")
+            for robot in (0, 1):
+                ax.plot(
+                    [final[robot, 0], final[target, 0]],
+                    [final[robot, 1], final[target, 1]],
+                    color=colour,
+                    lw=1,
+                    alpha=0.6,
+                    zorder=3,
+                )
+            ax.scatter(
+                [final[target, 0]],
+                [final[target, 1]],
+                s=380,
+                marker="*",
+                color=colour,
+                edgecolors="black",
+                linewidths=0.8,
+                zorder=6,
+            )
+        if run.outcome in ("red", "draw"):
+            caught = _two_vs_one_target(arena, run, team="red")
+            ax.scatter(
+                [final[caught, 0]],
+                [final[caught, 1]],
+                s=380,
+                marker="*",
+                color=enemy,
+                edgecolors=colour,
+                linewidths=1.5,
+                zorder=6,
+            )
+        share = f"{100 * run.exposure.share:.0f}% of robot-steps in the hare's range"
+        handles.append(Line2D([], [], color=colour, lw=2.2, label=f"{run.spec} ({share})"))
+        titles.append(f"{run.spec}: {run.outcome} after {run.steps} steps")
+
+    # spawn markers: robot 1 a square, robot 2 a triangle
+    for robot, marker in ((0, "s"), (1, "^"), (2, "s"), (3, "^")):
+        ax.scatter(
+            [spawn[robot, 0]],
+            [spawn[robot, 1]],
+            marker=marker,
+            s=120,
+            color=BLUE if robot < 2 else enemy,
+            edgecolors="black",
+            linewidths=0.8,
+            zorder=7,
+        )
+    legend = handles + [
+        Line2D([], [], marker="s", ls="", color="grey", mec="black", label="robot 1 (spawn)"),
+        Line2D([], [], marker="^", ls="", color="grey", mec="black", label="robot 2 (spawn)"),
+        Line2D([], [], color="grey", ls="-", label="robot 1 path"),
+        Line2D([], [], color="grey", ls="--", label="robot 2 path"),
+        Line2D([], [], marker="o", ls="", mfc="white", mec="grey", label="blue at the end"),
+        Line2D([], [], marker="x", ls=":", color=enemy, label="red's paths and ends"),
+        Line2D([], [], marker="*", ls="", color="grey", ms=12, label="blue's 2 vs 1 on it"),
+        Line2D([], [], marker="*", ls="", color=enemy, ms=12, label="red's 2 vs 1 on it"),
+        Line2D([], [], color="grey", ls=(0, (4, 3)), label="stag's attack range"),
+        Line2D([], [], color=enemy, ls=(0, (1, 2)), label="hare's attack range"),
+        Line2D([], [], marker="s", ls="", color=BLUE, label="blue team"),
+        Line2D([], [], marker="s", ls="", color=enemy, label=f"red team ({red_spec})"),
+    ]
+    ax.legend(
+        handles=legend,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.06),
+        ncol=4,
+        fontsize=7,
+        frameon=False,
+    )
+    ax.set_title(f"{arena.spec.name}: paths against {red_spec}\n" + "\n".join(titles), fontsize=9)
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _two_vs_one_target(arena: Arena, run: PathRun, team: str) -> int:
+    """The robot (index 0-3) that `team` has 2 vs 1 on at the end."""
+    ids = arena.ids(run.positions[-1])
+    a = arena.attack
+    ours, theirs = ((0, 1), (2, 3)) if team == "blue" else ((2, 3), (0, 1))
+    for enemy in theirs:
+        if a[ids[ours[0]], ids[enemy]] and a[ids[ours[1]], ids[enemy]]:
+            return enemy
+    return theirs[0]
+
+
+def _stag(arena: Arena, run: PathRun) -> int | None:
+    """The enemy blue hunted: the 2 vs 1 target, else the reach rule's stag at the end."""
+    from arena_cli.world.goals import choose_stag
+
+    if run.outcome in ("blue", "draw"):
+        return _two_vs_one_target(arena, run, "blue")
+    ids = arena.ids(run.positions[-1])
+    return 2 + int(choose_stag(arena, ids[None, :2], ids[None, 2:])[0])
+
+
+def read_log(path: Path) -> dict[str, np.ndarray]:
+    """A training CSV log as columns of floats (empty and nan cells are NaN); UsageError if it
+    is not one (not a regular text file, a short or long row, a non-number, too large, steps
+    that are no step count). Values no axis can span are left out, with one warning."""
+    import csv
+    import io
+
+    from arena_cli.base.errors import UsageError
+
+    def refuse(why: str) -> UsageError:
+        return UsageError(f"training log {path}: {why}")
+
+    raw = _read_regular(path, limits.MAX_LOG_BYTES, refuse)
+    try:
+        rows = list(csv.reader(io.StringIO(raw.decode("utf-8"))))
+    except (UnicodeDecodeError, csv.Error):
+        raise refuse("not a text CSV, so not a log that arena train wrote") from None
+    need = ("steps", "mean_episode_reward", "mean_loss", "mean_td_error")
+    if len(rows) < 2 or any(k not in rows[0] for k in need):
+        raise refuse(
+            f"not a log that arena train wrote (it needs the columns {', '.join(need)} "
+            "and at least one row)"
+        )
+    header = rows[0]
+    columns: dict[str, list[float]] = {k: [] for k in header}
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise refuse(f"row {line} has {len(row)} cells, the header {len(header)}")
+        for key, cell in zip(header, row, strict=True):
+            try:
+                columns[key].append(float(cell) if cell != "" else np.nan)
+            except ValueError:
+                raise refuse(f"row {line}, column {key} holds a non-number") from None
+    data = {k: np.array(v) for k, v in columns.items()}
+    _check_steps(data["steps"], refuse)
+    _leave_out_unplottable(data, path)
+    return data
+
+
+def _read_regular(path: Path, limit: int, refuse) -> bytes:  # refuse(why)
+    """The file's bytes, at most `limit`: a FIFO, a device or a folder is refused before it is
+    opened (reading a FIFO waits for a writer forever; /dev/zero never ends)."""
+    import os
+    import stat
+
+    not_regular = "not a regular file (a FIFO, a device or a folder); give a CSV log"
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise refuse(not_regular)
+        # O_NONBLOCK: should a FIFO replace the file after the check, opening it does not wait
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                raise refuse(not_regular)
+            raw = handle.read(limit + 1)
+    except OSError as exc:
+        raise refuse(exc.strerror or "cannot be read") from None
+    if len(raw) > limit:
+        raise refuse(f"over the {limit:,}-byte limit, too large for a log that arena train wrote")
+    return raw
+
+
+def _check_steps(steps: np.ndarray, refuse) -> None:  # refuse(why)
+    """The x axis: every row's step count, as arena train counts them."""
+    bad = ~((steps >= 0) & (steps <= limits.MAX_TRAIN_STEPS))  # NaN is bad too
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise refuse(
+            f"row {row + 2}, column steps holds {steps[row]:g}, not a step count of arena "
+            f"train (0 to {limits.MAX_TRAIN_STEPS:,})"
+        )
+
+
+def _leave_out_unplottable(data: dict[str, np.ndarray], path: Path) -> None:
+    """Infinite values and values past MAX_LOG_VALUE become gaps, with one warning: an axis
+    that spans them overflows (matplotlib raises on -1e308 to 1e308)."""
+    import warnings
+
+    from arena_cli.base.errors import ArenaWarning
+
+    first, count = None, 0
+    for key, values in data.items():
+        if key == "steps":
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = np.isinf(values) | (np.abs(values) > limits.MAX_LOG_VALUE)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            if first is None or row < first[0]:
+                first = (row, key, values[row])
+            count += int(bad.sum())
+            values[bad] = np.nan
+    if first is not None:
+        row, key, value = first
+        warnings.warn(
+            f"training log {path}: {count:,} values beyond +-{limits.MAX_LOG_VALUE:g} or "
+            f"infinite are left out of the plot (the first: row {row + 2}, column {key}, "
+            f"{value:g})",
+            ArenaWarning,
+            stacklevel=2,
+        )
+
+
+def plot_training(logs: list[Path], out: Path) -> None:
+    """The paper's three curves (mean episode reward, loss, TD error) and the 2 vs 1 rate."""
+    data = [(Path(p), read_log(Path(p))) for p in logs]
+    plt = _figure()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    panels = (
+        ("mean_episode_reward", "mean episode reward (per robot)"),
+        ("mean_loss", "loss (Huber, importance-weighted)"),
+        ("mean_td_error", "mean |TD error|"),
+        ("eval_2v1_rate", "greedy 2 vs 1 rate on fixed seeds"),
+    )
+    labels = _labels([p for p, _ in data])
+    for ax, (key, title) in zip(axes.flat, panels, strict=True):
+        for i, (_, cols) in enumerate(data):
+            if key in cols:
+                ax.plot(
+                    cols["steps"],
+                    cols[key],
+                    marker="o",
+                    ms=2.5,
+                    lw=1.6,
+                    color=PALETTE[i % len(PALETTE)],
+                    label=labels[i],
+                )
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    axes[1, 1].set_ylim(-0.02, 1.02)
+    for ax in axes[1]:
+        ax.set_xlabel("environment steps", fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("arena train: training curves", fontsize=11)
+    fig.tight_layout()
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _labels(paths: list[Path]) -> list[str]:
+    """Each log's name, with its folder when two logs share a name."""
+    names = [p.stem for p in paths]
+    if len(set(names)) < len(names):
+        names = [f"{p.parent.name}/{p.stem}" for p in paths]
+    return names

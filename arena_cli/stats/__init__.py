@@ -1,0 +1,1 @@
+"""Statistics: intervals for success rates, Bradley-Terry ratings, the sequential test."""
