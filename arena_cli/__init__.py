@@ -1,8 +1,18 @@
 """arena: tournaments and benchmarks for multi-robot strategy (ICRA-DJI RoboMaster AI Challenge)."""
 
-from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
-try:
-    __version__ = version("arena-cli")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.0.0+unknown"
+
+def __getattr__(name: str) -> Any:
+    # read from the installed metadata on first use: importlib.metadata costs `arena --help`
+    # a tenth of its start-up, and only --version and the files a job writes need it
+    if name != "__version__":
+        raise AttributeError(f"module 'arena_cli' has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        found = version("arena-cli")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        found = "0.0.0+unknown"
+    globals()["__version__"] = found
+    return found

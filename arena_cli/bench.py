@@ -286,7 +286,7 @@ def tournament_overhead(specs: list[str], pairs: int, repeats: int) -> Measure:
 
     from arena_cli.jobs.settings import Execution
     from arena_cli.jobs.tournament import Tournament, TournamentSettings
-    from arena_cli.output.report import heat_map
+    from arena_cli.output.report_figures import heat_map
 
     settings = TournamentSettings(tuple(specs), pairs=pairs)
     execution = Execution()
@@ -482,7 +482,8 @@ def gif_time(repeats: int, map_name: str = "icra2019") -> Measure:
     import tempfile
     from pathlib import Path
 
-    from arena_cli.output.replay import ReplayMatch, write_gif
+    from arena_cli.output.replay_facts import ReplayMatch
+    from arena_cli.output.replay_gif import write_gif
 
     arena = build_arena(load_map(map_name))
     seeds = list(range(16))
@@ -510,6 +511,48 @@ def gif_time(repeats: int, map_name: str = "icra2019") -> Measure:
     )
 
 
+START_BUDGET = 2.0  # `arena --help` over the start-up every typer and rich app pays
+
+
+def startup_ratio(repeats: int) -> Measure:
+    """`arena --help` against `python -c "import typer, rich"` (the floor of any typer and rich
+    command line), alternated in one run: the median of the per-repeat ratios. Each is a
+    fresh interpreter, as a user's shell starts it."""
+    import os
+    import subprocess
+    import sys
+
+    floor = [sys.executable, "-c", "import typer, rich"]
+    arena = [sys.executable, "-m", "arena_cli", "--help"]
+    env = {**os.environ, "COLUMNS": "80"}
+
+    def once(command: list[str]) -> float:
+        t = time.perf_counter()
+        subprocess.run(command, stdout=subprocess.DEVNULL, env=env, check=True)
+        return time.perf_counter() - t
+
+    once(floor), once(arena)  # warm up: the file cache, and bytecode where it is written
+    pairs = [(once(arena), once(floor)) for _ in range(repeats)]
+    ratios = [a / f for a, f in pairs]
+    value = statistics.median(ratios)
+    note = (
+        f"{statistics.median(a for a, _ in pairs) * 1e3:.0f} ms against "
+        f"{statistics.median(f for _, f in pairs) * 1e3:.0f} ms"
+    )
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        note += "; PYTHONDONTWRITEBYTECODE is set, so every start compiles arena's modules"
+    return Measure(
+        "arena --help start-up / python -c 'import typer, rich'",
+        value,
+        "x",
+        repeats,
+        target=f"<= {START_BUDGET:g}",
+        met=value <= START_BUDGET,
+        note=note,
+        samples=ratios,
+    )
+
+
 def run_all(quick: bool, progress=None) -> list[Measure]:
     """Every measurement of `arena bench`, in one run."""
     from arena_cli.policies.dqn import shipped_checkpoints
@@ -523,6 +566,7 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
             if progress:
                 progress(m)
 
+    add(startup_ratio(3 * reps))
     for n in (1, 100, 1000):
         add(engine_throughput(n, max(1, reps // (3 if n == 1000 else 1))))
     mini = minigrid_throughput(reps)

@@ -1,38 +1,8 @@
 """`astar`: the paper's variant A*. Both robots walk into attack range of one enemy (the stag)
 while keeping a safe distance from the other (the hare); replanned every step, with one-step
-tactics near contact.
+tactics near contact. Options: `astar:safe=R,stag=reach|isolated|nearest,look=0|1`.
 
-Options (`astar:safe=R,stag=RULE,look=0|1`):
-- `safe`: cells closer than R (Euclidean, in cells) to the hare cost a penalty larger than any
-  path, so the planner walks around them whenever a way around exists and takes the cheapest
-  path when none does. Default: the map's attack range plus one; `safe=0` is the paper's plain
-  A* (no zone, and no tactics unless `look=1`).
-- `stag`: reach (default), isolated or nearest; see `arena_cli.world.goals.choose_stag`.
-- `look`: 1 (the default, except with `safe=0`) plays the one-step tactics of
-  `arena_cli.engine.tactics` whenever a 2 vs 1 may follow one step: the move that makes our 2 vs 1
-  certain, else a move after which they cannot have theirs without ours, else the least
-  punishable one; the plan among equals. An enemy robot that stood still for STILL steps is
-  believed to stay, so that caution does not freeze the team before a passive enemy. 0 plays
-  the plan alone.
-
-The plan: each robot walks to the nearest goal cell, a free cell other than an enemy's that
-attacks the stag. It stops in range rather than walking onto the stag, holds a goal cell it
-already stands on, and never plans into its ally's next cell (robot 1 plans first, around
-robot 2 when robot 2 holds a goal cell); a robot holding its cell steps to a neighbouring goal
-cell when its ally cannot move (a dead-end corridor). Both enemies' cells are obstacles. The
-heuristic is the exact wall-aware distance to the goal set (`Arena.goal_path`), admissible
-because penalties and obstacles only add cost.
-
-The stag is re-chosen every step by the rule, but a team switches to the other enemy only if
-the planner's own danger-aware cost to it is lower by SWITCH_MARGIN: the straight reach of the
-stag grows while a robot walks round the hare's zone, and a switch on it would turn the team
-round and round. Of the actions that descend along a shortest path, a robot never takes the
-one back into the cell it just left if another descends too, and otherwise keeps its heading:
-a goal that moves every step would turn it round every step (a two-cell oscillation).
-
-Speed: when no danger cell or obstacle lies on any shortest path (checked for the whole batch
-with table look-ups), the first step of a shortest path is the plan; only the other robots run
-the heap-based A*, and the tactics run only where a 2 vs 1 may follow one step.
+Design (the options, the plan, the tactics, the fast path): docs/policies.md#the-variant-a-astar
 """
 
 from __future__ import annotations

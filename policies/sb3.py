@@ -1,16 +1,7 @@
-"""`sb3:PATH.zip`: plays a Stable-Baselines3 model (PPO, A2C or DQN) trained on `arena/Team-v0`.
+"""`sb3:PATH.zip`: plays a Stable-Baselines3 model (PPO, A2C or DQN) trained on `arena/Team-v0`,
+loaded without unpickling.
 
-The model must observe arena's team view, `Box(0, 1, (16,), float32)`, and act with
-`MultiDiscrete([5, 5])` (PPO, A2C) or the joint `Discrete(25)` (`a1 * 5 + a2`; DQN), as the
-team environments give them. Actions are deterministic (the policy's mode), batched over the
-matches of a batch. PATH is a file, or the name of a zip under `policies/checkpoints/`.
-
-Loading never unpickles: SB3's own `load` deserialises cloudpickled fields of the zip, which
-can run any code. This reads the zip's plain JSON fields (the spaces, the policy class's name,
-`policy_kwargs`), builds the policy from arena's own spaces, and loads its weights with
-`torch.load(weights_only=True)`. A model whose `policy_kwargs` are pickled (a custom
-activation, say) is refused for safety. Its `net_arch` is held to arena's limits and to the
-weights the zip stores before SB3 builds anything, so a small zip cannot ask for gigabytes.
+Design (the spaces it needs, how and why it loads): docs/policies.md#stable-baselines3-models-sb3
 """
 
 from __future__ import annotations
@@ -26,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli.base.codes import split_joint
+from arena_cli.base.actions import split_joint
 from arena_cli.base.errors import CheckpointError, SpecError
 from arena_cli.base.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
 from arena_cli.engine.policy import Observation

@@ -1,4 +1,4 @@
-"""What blue's robots attack at the end of each match of a traced run (README, DQN section).
+"""What blue's robots attack at the end of each match of a traced run (docs/paper.md).
 
     arena run --blue dqn:model1.pt --red stop --trace --out results/tmp/m1 --quiet
     python scripts/attack_states.py results/tmp/m1

@@ -1,10 +1,11 @@
-"""The README's bench table, made from the committed `results/bench/bench.json`.
+"""docs/benchmarks.md's bench table, made from the committed `results/bench/bench.json`.
 
     arena bench --out results/bench/bench.json --overwrite
-    python scripts/bench_table.py --write     # rewrite the table in README.md
+    python scripts/bench_table.py --write     # rewrite the table in docs/benchmarks.md
 
-Every speed figure the README quotes comes from that one file, so no figure is quoted twice
-with two values; a test checks that the README's table is what this script makes.
+Every speed figure the docs quote is in that table and comes from that one file, so no figure
+is quoted twice with two values; tests/test_readme.py checks that the page's table is what this
+script makes.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "results" / "bench" / "bench.json"
-README = ROOT / "README.md"
+PAGE = ROOT / "docs" / "benchmarks.md"
 BEGIN = "<!-- bench table: made by scripts/bench_table.py from results/bench/bench.json -->"
 END = "<!-- end of bench table -->"
 
@@ -42,19 +43,26 @@ def table(bench: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def readme_with(text: str, made: str) -> str:
-    head, _, rest = text.partition(BEGIN + "\n")
-    _, _, tail = rest.partition(END)
+def page_with(text: str, made: str) -> str:
+    """`text` with the block between the markers replaced by `made`."""
+    head, found, rest = text.partition(BEGIN + "\n")
+    if not found:
+        raise SystemExit(f"{PAGE.name} has no line {BEGIN}")
+    _, found, tail = rest.partition(END)
+    if not found:
+        raise SystemExit(f"{PAGE.name} has no line {END}")
     return f"{head}{BEGIN}\n{made}{END}{tail}"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", action="store_true", help="rewrite the table in README.md")
+    parser.add_argument(
+        "--write", action="store_true", help="rewrite the table in docs/benchmarks.md"
+    )
     args = parser.parse_args()
     made = table(json.loads(BENCH.read_text()))
     if args.write:
-        README.write_text(readme_with(README.read_text(), made))
+        PAGE.write_text(page_with(PAGE.read_text(), made))
     else:
         print(made, end="")
 

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Remake results/paper/: the paper's head-to-head table, the static-enemy rates, perception's
 # cost, the path figure with its exposure figures, and the training curves. Every figure in
-# README.md's "The paper's experiment, reproduced" comes from this script (about 6 minutes on
-# 2 cores). Each run is an ordinary `arena run`, kept in results/paper/runs/NAME.
+# docs/paper.md comes from this script (several minutes on 2 cores). Each run is an ordinary
+# `arena run`, kept in results/paper/runs/NAME.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=results/paper

@@ -1,5 +1,5 @@
-"""`--scheduler` that is not a usable Dask scheduler (README "Dask"; docs/rules.md section 9):
-a server that answers other bytes, one that never answers, one with no workers. Each is
+"""`--scheduler` that is not a usable Dask scheduler (docs/tournaments.md, Dask; docs/rules.md
+section 9): a server that answers other bytes, one that never answers, one with no workers. Each is
 refused within a few seconds with one line and exit 2, and nothing is written."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from arena_cli.cli.app import app
+from tests.helpers import invoke, one_error_line
 
 pytest.importorskip("dask.distributed")
 runner = CliRunner()
@@ -158,3 +159,24 @@ def test_a_run_waits_for_the_first_worker_and_plays_on_it(tmp_path, monkeypatch)
             worker.wait(10)
     assert result.exit_code == 0, result.output
     assert (out / "matches.csv").is_file()
+
+
+@pytest.mark.parametrize("command", ["run", "tournament", "check"])
+def test_a_dask_scheduler_that_does_not_answer_is_refused_before_anything_is_written(
+    tmp_path, command, monkeypatch
+):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setattr("arena_cli.jobs.backends.SCHEDULER_TIMEOUT_S", 0.5)  # the test's patience
+    out = tmp_path / "o"
+    dask = ["--backend", "dask", "--scheduler", "tcp://127.0.0.1:9"]
+    if command == "run":
+        args = ["run", "--blue", "stop", "--red", "stop", "--out", str(out), *dask]
+    elif command == "tournament":
+        args = ["tournament", "stop", "random", "--out", str(out), *dask]
+    else:
+        path = tmp_path / "base.yaml"
+        path.write_text("matchups:\n- {name: a, blue: stop, red: stop, rounds: 1, matches: 5}\n")
+        args = ["check", str(path), "--update", *dask]
+    result = invoke(*args)
+    assert result.exit_code == 2 and "cannot reach the Dask scheduler" in one_error_line(result)
+    assert not out.exists() and not (tmp_path / "base.a.csv").exists()

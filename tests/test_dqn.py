@@ -294,6 +294,7 @@ SMALL = "name: small\nattack_range: 2.0\nmax_steps: 40\nlayout: |\n" + "".join(
 )
 
 
+@pytest.mark.slow
 def test_short_seeded_training_beats_an_untrained_network(tmp_path):
     """Deterministic: the same seed trains the same weights, so this cannot flake."""
     from arena_cli.learn.dqn.trainer import greedy_eval
@@ -371,12 +372,33 @@ def test_the_trainer_pays_the_terminal_payoff_only_when_the_episode_is_won(tmp_p
     assert (paid_early > 0) == (payoff == "every-step"), paid_early
 
 
+def test_the_win_reward_trains_on_plus_one_and_minus_one_at_a_2v1_only(tmp_path):
+    """The environments' `win` reward, offered to training by the one Reward enum: +1 or -1
+    on the step of a 2 vs 1, nothing else (no stag hunt payoff)."""
+    from arena_cli.learn.dqn.trainer import TrainingEnv
+
+    small = tmp_path / "small.yaml"
+    small.write_text(SMALL)
+    cfg = TrainConfig(map=str(small), envs=32, reward="win")
+    cfg.check()
+    arena = build_arena(load_map(str(small)))
+    rng = np.random.default_rng(5)
+    env = TrainingEnv(arena, cfg, rng, None)
+    paid = []
+    for _ in range(200):
+        _, rewards, terminal, _ = env.step(rng.integers(0, 5, size=(32, 2)))
+        assert not rewards[~terminal].any()
+        paid += rewards[terminal].ravel().tolist()
+    assert paid and set(paid) <= {-1.0, 0.0, 1.0} and 1.0 in paid
+
+
 def test_checkpoint_is_a_zip_of_plain_data(tmp_path):
     path = tmp_path / "m.pt"
     make_checkpoint(path)
     assert zipfile.is_zipfile(path)
 
 
+@pytest.mark.slow
 def test_train_resume_continues_to_the_total_steps(tmp_path):
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -489,6 +511,7 @@ def test_shipped_checkpoints_load_and_record_how_they_were_trained():
         assert meta["reward"] == kind and meta["steps_trained"] >= 1_000_000
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
     import os
     import signal
@@ -544,6 +567,7 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
     assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more
 
 
+@pytest.mark.slow
 def test_training_is_deterministic_under_a_seed(tmp_path):
     from arena_cli.learn.dqn.trainer import train
 

@@ -7,6 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from arena_cli.cli.app import app
+from tests.helpers import invoke, one_error_line
 
 runner = CliRunner()
 
@@ -48,3 +49,17 @@ def test_duel_options_that_belong_together_are_accepted(tmp_path):
         app, ["duel", "scripted:focus", "random", "--pairs", "5", "--out", str(tmp_path / "e")]
     )
     assert result.exit_code == 0, result.output
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--sprt", "-5000,5000"], "within +-1000"),
+        (["--alpha", "0.7", "--pairs", "10"], "--alpha must be a number between 0 and 0.5"),
+    ],
+)
+def test_duel_refuses_bounds_it_cannot_compute(tmp_path, args, needle):
+    out = tmp_path / "d"
+    result = invoke("duel", "stop", "random", *args, "--out", str(out))
+    assert result.exit_code == 2 and needle in one_error_line(result)
+    assert not out.exists()

@@ -151,6 +151,7 @@ def test_rules11_render_modes_draw_the_grid():
     assert "#" in "".join(grid)
 
 
+@pytest.mark.slow
 def test_rules11_a_short_sb3_ppo_run_trains_saves_and_plays_through_arena_run(tmp_path):
     import json
 
@@ -199,6 +200,7 @@ def test_rules11_a_short_sb3_ppo_run_trains_saves_and_plays_through_arena_run(tm
     assert check.exit_code == 0, check.output
 
 
+@pytest.mark.slow
 def test_rules11_sb3_dqn_on_the_joint_actions_plays(tmp_path):
     from stable_baselines3 import DQN
 
@@ -502,6 +504,7 @@ def test_rules11_a_parallel_env_step_after_the_episode_ended_raises():
 # examples/train_ppo.py
 
 
+@pytest.mark.slow
 def test_rules11_the_ppo_example_logs_episode_rewards_and_evaluates_its_model(tmp_path):
     import subprocess
     import sys

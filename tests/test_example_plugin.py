@@ -1,4 +1,4 @@
-"""The README's example plugin package works through the real entry-point path."""
+"""The example plugin package (docs/policies.md) works through the real entry-point path."""
 
 from __future__ import annotations
 
@@ -13,13 +13,6 @@ from tests.conftest import install_plugin
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "arena-plugin-example"
 runner = CliRunner()
-
-
-def test_readme_example_is_the_shipped_example():
-    readme = (EXAMPLE.parents[1] / "README.md").read_text()
-    assert f"# arena_greedy.py\n{(EXAMPLE / 'arena_greedy.py').read_text()}```" in readme
-    toml = (EXAMPLE / "pyproject.toml").read_text()
-    assert 'greedy = "arena_greedy:GreedyPolicy"' in toml and "arena.policies" in toml
 
 
 def test_example_plugin_plays(tmp_path, monkeypatch):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.test_reliability import invoke, one_error_line
+from tests.helpers import invoke, one_error_line
 
 
 def test_resuming_a_folder_that_does_not_exist_says_so(tmp_path):
@@ -17,7 +17,7 @@ def test_resuming_a_folder_that_does_not_exist_says_so(tmp_path):
 def test_a_run_folders_default_name_says_its_observability_and_drops_file_suffixes(
     tmp_path, monkeypatch
 ):
-    from arena_cli.jobs.run import slug
+    from arena_cli.jobs.settings import spec_label
 
     monkeypatch.chdir(tmp_path)
     args = ("--rounds", "1", "--matches", "2", "--quiet")
@@ -26,7 +26,7 @@ def test_a_run_folders_default_name_says_its_observability_and_drops_file_suffix
     assert invoke("run", "--blue", "stop", "--red", "random", *fused, *args).exit_code == 0
     names = sorted(p.name.split("-", 1)[1] for p in Path("results").iterdir())
     assert names == ["stop-vs-random", "stop-vs-random-fused"]
-    assert slug("dqn:model1.pt") == "dqn_model1" and slug("runs/ppo.zip") == "ppo"
+    assert spec_label("dqn:model1.pt") == "dqn_model1" and spec_label("runs/ppo.zip") == "ppo"
 
 
 def test_a_scan_figure_is_titled_with_the_seed_the_user_gave(tmp_path, monkeypatch):

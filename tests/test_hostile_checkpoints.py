@@ -12,6 +12,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -21,6 +22,7 @@ torch = pytest.importorskip("torch")
 from arena_cli.base.errors import CheckpointError  # noqa: E402
 from arena_cli.learn.dqn import checkpoint  # noqa: E402
 from arena_cli.learn.dqn.network import QNetwork  # noqa: E402
+from tests.helpers import invoke, one_error_line  # noqa: E402
 from tests.test_dqn import META  # noqa: E402
 
 runner = CliRunner()
@@ -233,3 +235,42 @@ def test_train_refuses_a_layer_its_checkpoint_could_not_load(tmp_path):
     result = runner.invoke(app, args)
     assert result.exit_code == 2 and not out.exists(), result.output
     assert "1 to 65,536 units" in result.output, result.output
+
+
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol")
+def test_junk_is_not_a_checkpoint_and_code_is_refused_for_safety(tmp_path):
+    import pickle
+
+    from arena_cli.base.errors import CheckpointError
+    from arena_cli.learn.dqn import checkpoint
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    cases = {
+        "junk.pt": np.random.default_rng(0).bytes(500),
+        "text.pt": b"hello",
+        "empty.pt": b"",
+        "evil.pt": pickle.dumps(Evil()),
+        "plain.pt": pickle.dumps({"a": 1}),
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(CheckpointError) as info:
+            checkpoint.load(tmp_path / name)
+        safety = "refused for safety" in str(info.value)
+        assert safety == (name == "evil.pt"), (name, str(info.value))
+        if not safety:
+            assert "not a checkpoint" in str(info.value)
+
+
+def test_an_sb3_zip_that_unpacks_to_gigabytes_is_refused_unread(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    path = tmp_path / "bomb.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("data", b"{" + b" " * (20 * 2**20) + b"}")  # 20 MiB of blanks, 20 KiB zipped
+        z.writestr("policy.pth", b"")
+    assert path.stat().st_size < 2**20
+    result = invoke("run", "--blue", f"sb3:{path}", "--red", "stop", "--out", str(tmp_path / "o"))
+    assert result.exit_code == 2 and "its data unpacks to over" in one_error_line(result)

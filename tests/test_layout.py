@@ -1,5 +1,6 @@
-"""The package's layout: imports flow one way (no loop, function-level imports included), the
-README's layout paragraph and docs/rules.md stay true to the code and the tests."""
+"""The package's layout: imports flow one way, down the layers of docs/architecture.md (no
+loop, no upward or sideways import, function-level imports included), and docs/rules.md stays
+true to the code and the tests."""
 
 from __future__ import annotations
 

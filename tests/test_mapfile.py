@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arena_cli.base.errors import MapError, UnknownMapError
-from arena_cli.world.mapfile import load_map, parse_map, resolve_map, shipped_maps
+from arena_cli.world.mapfile import (
+    _disconnected_cell,
+    load_map,
+    parse_map,
+    resolve_map,
+    shipped_maps,
+)
 
 GOOD = b"name: t\nlayout: |\n  ....\n  .#..\n  ....\n"
 
@@ -83,6 +91,32 @@ def test_rules1_free_cells_must_be_one_4_connected_region():
     # diagonal contact does not connect
     msg = error_of("name: t\nlayout: |\n  ...#.\n  ..#..\n  ...#.\n")
     assert "cut off" in msg and msg.startswith("m.yaml:")
+    assert "free cell (4, 0) is cut off" in msg and msg.startswith("m.yaml:3:7:")
+
+
+def disconnected_by_labels(free: np.ndarray) -> tuple[int, int] | None:
+    """The definition, by scipy's labelling of 4-connected regions (the loader needs no scipy)."""
+    from scipy.ndimage import label
+
+    labels, count = label(free)
+    if count <= 1:
+        return None
+    ys, xs = np.nonzero(free & (labels != labels[free][0]))
+    return int(xs[0]), int(ys[0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 16).flatmap(
+        lambda w: st.lists(
+            st.lists(st.integers(0, 5), min_size=w, max_size=w), min_size=1, max_size=16
+        )
+    ),
+    st.integers(0, 6),
+)
+def test_rules1_the_cut_off_cell_named_is_the_first_outside_the_first_region(rows, density):
+    free = np.array(rows) >= density
+    assert _disconnected_cell(free) == disconnected_by_labels(free)
 
 
 @pytest.mark.parametrize(

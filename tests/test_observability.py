@@ -81,6 +81,7 @@ def test_rules5_a_match_senses_the_same_in_any_batch(observability):
     assert (whole.outcome[6:] == part.outcome).all() and (whole.steps[6:] == part.steps).all()
 
 
+@pytest.mark.slow
 def test_lidar_runs_give_the_same_files_on_any_workers(tmp_path):
     outs = []
     for workers in ("1", "2"):
@@ -206,6 +207,7 @@ def test_rules5_lidar_settings_come_from_the_map_file_and_then_the_command_line(
     assert (both.beams, both.dropout, both.robot_radius) == (400, 0.0, 0.5)
 
 
+@pytest.mark.slow
 def test_lidar_settings_change_a_lidar_run_and_either_route_gives_the_same_files(tmp_path):
     path = _map_with(tmp_path, "lidar:\n  beams: 64\n  dropout: 0.3\n")
     args = ["run", "--blue", "astar", "--red", "scripted:focus", "--observability", "lidar"]

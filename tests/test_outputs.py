@@ -3,13 +3,14 @@ checked before any work starts (docs/rules.md section 9: bad input, exit 2)."""
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
 import pytest
 import yaml
 
-from tests.test_reliability import invoke, one_error_line
+from tests.helpers import invoke, one_error_line
 
 TINY_RUN = ("--blue", "stop", "--red", "stop", "--rounds", "1", "--matches", "2", "--quiet")
 
@@ -226,6 +227,7 @@ def _trained(tmp_path: Path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_resumed_training_keeps_its_log_and_never_takes_another_file(tmp_path):
     a = _trained(tmp_path)
     log = a.with_suffix(".csv")
@@ -244,3 +246,30 @@ def test_a_resumed_training_keeps_its_log_and_never_takes_another_file(tmp_path)
     assert result.exit_code == 0, result.output
     after = log.read_text().splitlines()
     assert after[: len(rows)] == rows and len(after) > len(rows)
+
+
+def test_a_full_disk_names_the_file_it_could_not_write(tmp_path, monkeypatch):
+    import errno
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    out = tmp_path / "o"
+    result = invoke(
+        "run",
+        "--blue",
+        "stop",
+        "--red",
+        "stop",
+        "--rounds",
+        "1",
+        "--matches",
+        "2",
+        "--out",
+        str(out),
+    )
+    assert result.exit_code == 1
+    line = one_error_line(result)
+    assert str(out / "run.json") in line and "No space left on device" in line
+    assert not [p for p in tmp_path.rglob("*.tmp")]

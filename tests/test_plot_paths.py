@@ -12,7 +12,7 @@ from arena_cli.base.codes import Team
 from arena_cli.cli.app import app
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.registry import make_policy
-from arena_cli.jobs.trajectories import PathRun, split_colour
+from arena_cli.jobs.trajectories import Trajectory, split_colour
 from arena_cli.world.exposure import hare_exposure
 from tests.conftest import cells, make_arena
 
@@ -62,10 +62,10 @@ def test_a_bad_colour_is_one_line(tmp_path):
     assert not (tmp_path / "p.png").exists()
 
 
-def _run(colour: str | None) -> PathRun:
+def _run(colour: str | None) -> Trajectory:
     from arena_cli.world.exposure import Exposure
 
-    return PathRun("x", np.zeros((1, 4, 2), dtype=np.int64), "draw", 0, Exposure(0, 0), colour)
+    return Trajectory("x", np.zeros((1, 4, 2), dtype=np.int64), "draw", 0, Exposure(0, 0), colour)
 
 
 def test_the_enemy_team_changes_colour_when_a_path_is_red():

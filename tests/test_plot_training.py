@@ -13,6 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from arena_cli.cli.app import app
+from tests.helpers import invoke, one_error_line
 
 runner = CliRunner()
 HEADER = "steps,mean_episode_reward,mean_loss,mean_td_error,eval_2v1_rate\n"
@@ -100,3 +101,17 @@ def test_steps_that_are_not_a_step_count_are_refused(tmp_path, steps):
     assert result.exit_code == 2 and not out.exists(), result.output
     (line,) = lines_starting(result, "error")
     assert "row 3, column steps" in line and "0 to 1,000,000,000,000" in line, line
+
+
+@pytest.mark.parametrize(
+    "content,needle",
+    [
+        (b"\x89PNG\r\n\x1a\n\x00\xff\xfe", "not a text CSV"),
+        (b"steps,mean_episode_reward,mean_loss,mean_td_error\n1,2\n", "row 2 has 2 cells"),
+    ],
+)
+def test_plot_training_refuses_a_file_that_is_not_a_log(tmp_path, content, needle):
+    bad = tmp_path / "x.csv"
+    bad.write_bytes(content)
+    result = invoke("plot-training", str(bad), "--out", str(tmp_path / "c.png"))
+    assert result.exit_code == 2 and needle in one_error_line(result)

@@ -10,7 +10,8 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from arena_cli.cli.app import app
-from arena_cli.jobs.tournament import PairingTally, TournamentSettings, standings
+from arena_cli.jobs.settings import TournamentSettings
+from arena_cli.jobs.standings import PairingTally, standings
 from arena_cli.stats.ratings import MIN_BOOTSTRAP_PAIRS
 
 runner = CliRunner()
@@ -102,7 +103,7 @@ def test_a_policy_without_matches_has_an_empty_rating_in_the_files(tmp_path, plu
 
 
 def test_standings_columns_end_with_the_bound():
-    from arena_cli.jobs.tournament import STANDING_COLUMNS
+    from arena_cli.jobs.standings import STANDING_COLUMNS
 
     assert STANDING_COLUMNS[-1] == "bound" and STANDING_COLUMNS[:-1] == (
         "rank", "policy", "rating", "ci_low", "ci_high", "score", "matches", "2v1_rate",

@@ -27,7 +27,14 @@ def registered_specs() -> list[str]:
     return [s for name in sorted(registry.entries()) for s in SPECS.get(name, [name])]
 
 
-@pytest.mark.parametrize("spec", registered_specs())
+# the dqn: checks take 5-10 s each (slow); the others a few seconds
+@pytest.mark.parametrize(
+    "spec",
+    [
+        pytest.param(s, marks=pytest.mark.slow) if s.startswith("dqn:") else s
+        for s in registered_specs()
+    ],
+)
 def test_every_registered_policy_conforms(spec):
     report = check_policy(spec, matches=8)
     assert report.ok, report.problems

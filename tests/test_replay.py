@@ -23,19 +23,15 @@ from PIL import Image
 
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.registry import make_policy
-from arena_cli.output.replay import (
-    GEOMETRY,
-    STYLE,
-    ReplayMatch,
-    caption_lines,
-    match_facts,
+from arena_cli.output.replay_facts import ReplayMatch, caption_lines, match_facts
+from arena_cli.output.replay_gif import render_frame, write_gif
+from arena_cli.output.replay_player import (
     player_assets,
     player_fragment,
     player_html,
-    render_frame,
-    write_gif,
     write_player_html,
 )
+from arena_cli.output.style import GEOMETRY, STYLE
 from arena_cli.world.arena import build_arena
 from arena_cli.world.mapfile import load_map
 
@@ -143,6 +139,57 @@ def test_facts_attacks_follow_the_attack_table(arena, played):
                 assert facts.attacks[t, i, j] == (enemy and arena.attack[ids[t, i], ids[t, j]])
 
 
+@pytest.mark.parametrize("name", ["icra2019", "maze", "pillars", "open"])
+def test_who_has_2v1_on_whom_is_the_engines_rule(name):
+    """The facts' 2 vs 1s (and the path figure's) come from lockstep.two_vs_one: on random
+    cells (robots sharing a cell too), a robot is caught exactly when both its enemies attack
+    it, and a team has its 2 vs 1 exactly when it has caught someone."""
+    from arena_cli.engine.lockstep import caught, two_vs_one
+
+    arena = build_arena(load_map(name))
+    n = arena.attack.shape[0]  # free cells, numbered row by row
+    rng = np.random.default_rng(0)
+    # near one another (ids close together): most random cells on a big map attack nobody
+    near = rng.integers(0, n, size=(4000, 1)) + rng.integers(0, 40, size=(4000, 4))
+    cells = np.minimum(near, n - 1)
+    on = caught(arena.attack, cells)
+    a = arena.attack
+    for robot, (e1, e2) in enumerate([(2, 3), (2, 3), (0, 1), (0, 1)]):
+        both = a[cells[:, e1], cells[:, robot]] & a[cells[:, e2], cells[:, robot]]
+        assert (on[:, robot] == both).all()
+    blue, red = two_vs_one(arena.attack, cells)
+    assert (blue == on[:, 2:].any(axis=1)).all() and (red == on[:, :2].any(axis=1)).all()
+    assert on.any() and not on.all()
+
+
+def test_one_palette_colours_every_picture_of_a_team():
+    from arena_cli.base.codes import Team
+    from arena_cli.base.palette import TEAM_COLOURS, rgb
+    from arena_cli.learn.envs import render
+    from arena_cli.output import plots
+
+    for team, robot in ((Team.BLUE, 0), (Team.RED, 2)):
+        colour = TEAM_COLOURS[team]
+        assert STYLE[team] == colour and (plots.BLUE, plots.RED)[robot // 2] == colour
+        assert tuple(render.ROBOT[robot]) == rgb(colour) == tuple(render.LINE[robot + 1])
+    assert rgb("#1f4fd6") == (31, 79, 214)
+
+
+def test_seed_children_are_named_once():
+    """A match's spawn, blue, red and sensing draws: the children of its SeedSequence."""
+    from arena_cli.base.seeds import SeedChild, child_sequence, match_sequences
+    from arena_cli.world.sensing.lidar import match_noise_key
+
+    for seed in (0, 7, 2**63 - 1):
+        children = np.random.SeedSequence(seed).spawn(4)
+        named = [*match_sequences(seed), child_sequence(seed, SeedChild.SENSING)]
+        assert [c.generate_state(4).tolist() for c in children] == [
+            c.generate_state(4).tolist() for c in named
+        ]
+        sensing = child_sequence(seed, SeedChild.SENSING).generate_state(1, np.uint64)[0]
+        assert match_noise_key(seed) == int(sensing)
+
+
 def test_replay_match_checks_its_input(arena, played):
     with pytest.raises(ValueError, match="shape"):
         ReplayMatch(np.zeros((3, 2, 2)), "blue", "a", "b")
@@ -241,7 +288,8 @@ def test_gif_has_a_frame_per_step_and_ends_on_the_outcome(arena, played, tmp_pat
 
 
 def test_gif_of_a_200_step_match_has_201_frames(arena, tmp_path):
-    # no time limit asserted here: timings depend on the machine (the README quotes one)
+    # no time limit asserted here: timings depend on the machine (docs/benchmarks.md quotes
+    # one, from results/bench/bench.json)
     matches = _play(arena, "random", "random", range(8))
     m = next(m for m in matches if m.steps == 200)
     info = write_gif(arena, m, tmp_path / "long.gif")
@@ -397,6 +445,7 @@ def check_player_report(arena, report: dict, matches: list[ReplayMatch]) -> None
     assert report["played"] == list(range(1, first.steps + 1))  # playback on timers, to the end
 
 
+@pytest.mark.slow
 def test_player_in_browser_steps_through_every_frame(arena, played, tmp_path):
     spawn_only = ReplayMatch(played["blue"].positions[:1], "timeout", "astar", "stop", "no steps")
     matches = [played["blue"], _hostile(played["red"]), played["timeout"], spawn_only]
@@ -406,6 +455,7 @@ def test_player_in_browser_steps_through_every_frame(arena, played, tmp_path):
     check_player_report(arena, reports[0], matches)
 
 
+@pytest.mark.slow
 def test_player_screenshot_shows_walls_and_robots(arena, played, tmp_path):
     m = played["blue"]
     page = write_player_html(arena, [m], tmp_path / "replay.html")

@@ -20,7 +20,9 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from arena_cli.cli.app import app
-from arena_cli.output.replay import STYLE, ReplayMatch, write_gif
+from arena_cli.output.replay_facts import ReplayMatch
+from arena_cli.output.replay_gif import write_gif
+from arena_cli.output.style import STYLE
 from arena_cli.world.arena import build_arena
 from arena_cli.world.mapfile import load_map
 
@@ -210,6 +212,7 @@ def player_data(page: str) -> list[dict]:
     return [json.loads(text) for text in found]
 
 
+@pytest.mark.slow
 def test_html_replay_holds_the_trace_and_plays_every_frame_in_a_browser(arena, runs, tmp_path):
     from tests.test_replay import BROWSER_FLAGS, check_player_report, chromium, self_test
 

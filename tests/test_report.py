@@ -9,20 +9,20 @@ import re
 import numpy as np
 import pytest
 
-from arena_cli.output.replay import ReplayMatch
-from arena_cli.output.report import (
+from arena_cli.jobs.results import RoundSummary
+from arena_cli.jobs.runfolder import RunInfo
+from arena_cli.jobs.standings import Crosstable, Pairing, Standing
+from arena_cli.output.replay_facts import ReplayMatch
+from arena_cli.output.report_models import (
+    ReplayPick,
+    RunReport,
+    TournamentReport,
+    pick_replays,
+)
+from arena_cli.output.report_pages import (
     PAIRINGS_SHOWN,
     STANDINGS_SHOWN,
     SUMMARY_SHOWN,
-    Crosstable,
-    Pairing,
-    ReplayPick,
-    RoundSummary,
-    RunInfo,
-    RunReport,
-    Standing,
-    TournamentReport,
-    pick_replays,
     run_report_html,
     tournament_report_html,
     write_run_report,
@@ -346,7 +346,7 @@ def test_standings_and_pairings_parse_from_csv_text():
         "2v1_rate": "0.41",
     }
     s = Standing.from_row(row)
-    assert s.rank == 2 and s.two_v_one_rate == 0.41 and s.rating == -12.5
+    assert s.rank == 2 and s.rate_2v1 == 0.41 and s.rating == -12.5
     # no complete pair yet: standings.csv leaves the rating and its interval empty
     s = Standing.from_row({**row, "rating": "", "ci_low": "", "ci_high": ""})
     assert (s.rating, s.ci_low, s.ci_high) == (None, None, None)
@@ -375,6 +375,7 @@ def test_standings_and_pairings_parse_from_csv_text():
 # -- in a real browser ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_run_report_players_work_in_a_browser(tmp_path):
     from tests.test_replay import check_player_report, self_test
 

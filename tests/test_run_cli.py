@@ -173,6 +173,7 @@ def test_rules6_another_seed_gives_other_matches(tmp_path):
     assert (a / "matches.csv").read_bytes() != (b / "matches.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_resume_after_ctrl_c_ends_with_the_same_files(tmp_path, plugins):
     args = ["--red", "random", "--rounds", "2", "--matches", "150", "--seed", "5", "--trace"]
     full = tmp_path / "full"
@@ -334,6 +335,7 @@ def test_python_dash_m_runs(tmp_path):
     assert done.returncode == 0 and done.stdout.startswith("arena ")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
 def test_a_real_process_stopped_midway_resumes_to_the_same_files(tmp_path, plugins, signal_name):
     import os
@@ -381,6 +383,7 @@ def test_a_real_process_stopped_midway_resumes_to_the_same_files(tmp_path, plugi
         assert (cut / name).read_bytes() == (full / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_rules6_the_main_job_is_identical_on_one_and_two_workers(tmp_path):
     outs = []
     for workers in ("1", "2"):
@@ -443,6 +446,7 @@ def test_resume_refuses_a_map_that_changed(tmp_path, plugins):
     assert result.exit_code == 2 and "changed since the run started" in result.output
 
 
+@pytest.mark.slow
 def test_tables_piped_to_a_file_keep_each_row_on_one_line(tmp_path):
     # not a terminal: tables are sized to their content instead of wrapping at 80 columns
     long = tmp_path / ("a-rather-long-folder-name-" * 4)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_reliability import (
+from tests.helpers import (
     THREE_ROUNDS,
     _interrupted,
     invoke,
@@ -123,6 +123,7 @@ def _traced(out: Path, blue: str):
     )
 
 
+@pytest.mark.slow
 def test_traced_positions_on_a_wall_are_played_again(tmp_path, plugins):
     from arena_cli.world.mapfile import load_map, resolve_map
 

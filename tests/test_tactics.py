@@ -1,6 +1,6 @@
-"""The one-step tactics of `astar` (README "The variant A*"): exact outcomes, a holding robot
-that steps out of a coming 2 vs 1, and the deadlock and oscillation cases that used to time
-out."""
+"""The one-step tactics of `astar` (docs/policies.md, the variant A*): exact outcomes, a
+holding robot that steps out of a coming 2 vs 1, and the deadlock and oscillation cases that
+used to time out."""
 
 from __future__ import annotations
 
@@ -114,3 +114,27 @@ def test_astar_plays_as_well_in_red_as_in_blue():
     blue = play_batch(ICRA, make_policy("astar"), make_policy("scripted:focus"), seeds)
     red = play_batch(ICRA, make_policy("scripted:focus"), make_policy("astar"), seeds)
     assert abs(blue.blue_success.mean() - red.red_success.mean()) < 0.1
+
+
+@pytest.mark.parametrize("map_name", ["icra2019", "maze", "open", "pillars"])
+def test_the_fast_apart_outcomes_follow_the_engines_2v1_rule(map_name):
+    """tactics._apart spells out the 2 vs 1 rule on its (M, 25, 25) grid, for speed: it must
+    give what lockstep.two_vs_one gives on the same positions after the same moves."""
+    from arena_cli.engine.lockstep import match_spawn, resolve_moves, two_vs_one
+    from arena_cli.world.arena import build_arena
+    from arena_cli.world.mapfile import load_map
+
+    arena = build_arena(load_map(map_name))
+    cells = np.stack([match_spawn(arena, s) for s in range(12)])
+    m, joint = len(cells), tactics.JOINT
+    still = np.zeros((joint, 2), dtype=np.int64)
+    rep = np.repeat(cells, joint, axis=0)
+    pairs = tactics._PAIRS
+    blue = resolve_moves(arena.move, rep, np.tile(np.concatenate([pairs, still], 1), (m, 1)))
+    red = resolve_moves(arena.move, rep, np.tile(np.concatenate([still, pairs], 1), (m, 1)))
+    b = np.broadcast_to(blue[:, :2].reshape(m, joint, 1, 2), (m, joint, joint, 2))
+    r = np.broadcast_to(red[:, 2:].reshape(m, 1, joint, 2), (m, joint, joint, 2))
+    rule = two_vs_one(arena.attack, np.concatenate([b, r], axis=3).reshape(-1, 4))
+    fast = tactics._apart(arena, cells)
+    for got, want in zip(fast, rule, strict=True):
+        assert np.array_equal(got, want.reshape(m, joint, joint))

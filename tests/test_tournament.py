@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 
 from arena_cli.base.seeds import match_seed
 from arena_cli.cli.app import app
-from arena_cli.jobs.tournament import Format, TournamentSettings, score_of
+from arena_cli.jobs.settings import Format, TournamentSettings
+from arena_cli.jobs.standings import score_of
 
 runner = CliRunner()
 FILES = ("matches.csv", "pairings.csv", "standings.csv", "crosstable.csv")
@@ -232,6 +233,7 @@ def test_rules10_duel_without_a_decision_at_max_pairs_exits_3(tmp_path):
     assert json.loads((out / "duel.json").read_text())["verdict"] == "inconclusive"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "a,b,sprt,ranges",
     [("scripted:focus", "random", "0,20", 1), ("astar", "astar:stag=nearest", "-10,10", 2)],

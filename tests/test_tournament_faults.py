@@ -78,6 +78,7 @@ def _stopped_by(cmd: list[str], out: Path, ready, sig: int) -> tuple[subprocess.
 # 11. the final files are consistent, and a stop takes seconds
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_a_policy_that_ignores_its_timeout_ends_a_tournament_with_consistent_files(
     tmp_path, plugins, workers
@@ -100,6 +101,7 @@ def test_a_policy_that_ignores_its_timeout_ends_a_tournament_with_consistent_fil
     assert "ignor" in info["failure"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(signal, "SIGALRM"), reason="no SIGALRM here")
 def test_ctrl_c_ends_a_tournament_whose_policy_swallows_it_with_consistent_files(tmp_path, plugins):
     out = tmp_path / "o"
@@ -126,6 +128,7 @@ def _final_write_started(out: Path) -> bool:
     return (out / "matches.csv").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal timing")
 def test_a_sigterm_during_the_final_write_leaves_consistent_files_that_resume(tmp_path):
     # every match is played in a second; the bootstrap of the final write takes many more
@@ -147,6 +150,7 @@ def test_a_sigterm_during_the_final_write_leaves_consistent_files_that_resume(tm
     assert all(r["ci_low"] for r in rows(out / "standings.csv")) and "intervals" not in info
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal timing")
 def test_a_sigterm_during_a_resumed_final_write_never_leaves_the_last_status(tmp_path, plugins):
     # the first attempt stops at 40 matches; its resume is stopped again in its final write:
@@ -250,13 +254,14 @@ def test_a_spec_with_a_control_character_is_refused_before_anything_is_written(t
 
 
 def test_report_reads_a_table_whose_cells_hold_line_breaks(tmp_path):
-    from arena_cli.cli.commands.watch import read_table
+    from arena_cli.jobs.files import read_table
 
     path = tmp_path / "t.csv"
     path.write_bytes(b'a,b\n"x\ny",1\n"u\x1cv",2\n')
     assert read_table(path, ("a", "b")) == [{"a": "x\ny", "b": "1"}, {"a": "u\x1cv", "b": "2"}]
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_is_named_by_its_pairing(tmp_path, plugins):
     out = tmp_path / "o"
     cmd = [*ARENA, "tournament", "stop", "spin", "--pairs", "3", "--policy-timeout", "0.5"]

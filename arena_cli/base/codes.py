@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from enum import IntEnum, StrEnum
 
-import numpy as np
-
 
 class Action(IntEnum):
     """A robot's action each step (rules section 3)."""
@@ -17,17 +15,10 @@ class Action(IntEnum):
     RIGHT = 4  # x + 1
 
 
-# (dx, dy) of each action, indexed by its code
-ACTION_DELTAS = np.array([[0, 0], [0, -1], [0, 1], [-1, 0], [1, 0]], dtype=np.int64)
 N_ACTIONS = len(Action)
 N_JOINT = N_ACTIONS * N_ACTIONS  # a team's joint actions, `a1 * 5 + a2`
-
-
-def split_joint(joint: np.ndarray) -> np.ndarray:
-    """(..., 2) robot actions from joint actions `a1 * 5 + a2` (the one place that decodes
-    them: Model 2, the joint Gymnasium actions, SB3 models, the tactics)."""
-    a1, a2 = np.divmod(np.asarray(joint, dtype=np.int64), N_ACTIONS)
-    return np.stack([a1, a2], axis=-1)
+# the actions as arrays (their moves, the joint-action decoder) are in arena_cli.base.actions:
+# numpy stays out of this module, which `arena --help` imports
 
 
 class Outcome(IntEnum):
@@ -59,10 +50,19 @@ class Team(StrEnum):
         """This team's columns in a (B, 4) array of robots."""
         return slice(0, 2) if self is Team.BLUE else slice(2, 4)
 
+    @property
+    def members(self) -> tuple[int, int]:
+        """This team's robots as indices into ROBOTS: robot 1, then robot 2."""
+        first = self.robots.start
+        return first, first + 1
+
 
 TEAMS = (Team.BLUE, Team.RED)
 # Robots, in this order everywhere: arrays, traces, plots.
 ROBOTS = ("blue1", "blue2", "red1", "red2")
+ROBOT_TEAMS = tuple(Team(name.rstrip("12")) for name in ROBOTS)  # each robot's team
+# (blue robot, red robot), in the order b1r1 b1r2 b2r1 b2r2: every pair that can attack
+ATTACK_PAIRS = tuple((b, r) for b in Team.BLUE.members for r in Team.RED.members)
 
 
 class Observability(StrEnum):

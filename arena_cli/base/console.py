@@ -9,10 +9,11 @@ of being wrapped at 80 columns.
 from __future__ import annotations
 
 import sys
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-from rich.console import Console
-from rich.text import Text
+if TYPE_CHECKING:  # rich is imported on the first line printed: `arena --help` prints none
+    from rich.console import Console
+    from rich.text import Text
 
 PIPE_WIDTH = 10_000  # wide enough that no table is wrapped; tables are as wide as their content
 
@@ -28,6 +29,8 @@ class _Streams:
     """Consoles bound to the current sys.stdout / sys.stderr (tests swap those streams)."""
 
     def _console(self, stderr: bool) -> Console:
+        from rich.console import Console
+
         stream = sys.stderr if stderr else sys.stdout
         return Console(
             file=stream,
@@ -52,6 +55,8 @@ streams = _Streams()
 
 def plain(text: object, style: str | None = None) -> Text:
     """Text shown exactly as written (no markup), optionally styled."""
+    from rich.text import Text
+
     return Text(str(text), style=style or "")
 
 
@@ -66,6 +71,8 @@ def tell(text: object, style: str | None = None) -> None:
 
 
 def error_line(message: str) -> None:
+    from rich.text import Text
+
     line = Text()
     line.append("error:", style="bold red")
     line.append(" " + message)
@@ -73,6 +80,8 @@ def error_line(message: str) -> None:
 
 
 def warning_line(message: str) -> None:
+    from rich.text import Text
+
     line = Text()
     line.append("warning:", style="yellow")
     line.append(" " + message)

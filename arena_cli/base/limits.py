@@ -39,6 +39,8 @@ MAX_SEED = 2**63 - 1
 MAX_WORKERS = 1024
 DEFAULT_POLICY_TIMEOUT_S = 60.0  # per call into a policy: creating it, reset, one act
 MAX_POLICY_TIMEOUT_S = 86_400.0
+MIN_POLICY_TIMEOUT_S = 0.001
+MAX_BOOTSTRAP = 100_000  # a tournament's --bootstrap resamples
 
 # Training (arena train).
 MAX_TRAIN_BYTES = 8 * GIB  # the network with its optimizer state, and the replay buffer

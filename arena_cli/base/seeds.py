@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from enum import IntEnum
 
 import numpy as np
 
@@ -13,9 +14,25 @@ def match_seed(base_seed: int, round_index: int, match_index: int) -> int:
     return int(seq.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
+class SeedChild(IntEnum):
+    """The children of a match's SeedSequence, one for each thing the match draws: each draws
+    alone, so that one drawing more (a policy, the sensing noise) never shifts another's."""
+
+    SPAWN = 0
+    BLUE = 1  # the blue policy's generator
+    RED = 2
+    SENSING = 3  # the lidar noise
+
+
+def child_sequence(seed: int, child: SeedChild) -> np.random.SeedSequence:
+    """Child `child` of the match seed's SeedSequence (what `SeedSequence(seed).spawn` gives)."""
+    return np.random.SeedSequence(seed, spawn_key=(int(child),))
+
+
 def match_sequences(seed: int) -> list[np.random.SeedSequence]:
-    """Independent seed sequences for a match's spawn, its blue policy and its red policy."""
-    return np.random.SeedSequence(seed).spawn(3)
+    """Independent seed sequences for a match's spawn, its blue policy and its red policy
+    (indexed by SeedChild.SPAWN, BLUE and RED)."""
+    return [child_sequence(seed, c) for c in (SeedChild.SPAWN, SeedChild.BLUE, SeedChild.RED)]
 
 
 class LazyGenerators(Sequence[np.random.Generator]):

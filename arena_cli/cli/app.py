@@ -6,20 +6,44 @@ The library raises typed errors; `commands.common.handled` turns each into one l
 exit code.
 """
 
-from __future__ import annotations
-
 import sys
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
-from typer.core import TyperGroup
+from typer.core import TyperCommand, TyperGroup
 
-from arena_cli import __version__
 from arena_cli.base.console import error_line, say
 
 
 class OneLineErrors(TyperGroup):
-    """Usage errors (a bad option value, an unknown option) as one line on stderr, exit 2."""
+    """Usage errors (a bad option value, an unknown option) as one line on stderr, exit 2.
+
+    The commands are listed from `arena_cli.cli.commands.COMMANDS` and each is built when it
+    is first asked for: `arena --help` lists them from their short help alone."""
+
+    listing = False  # True while this group's own help is written
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        from arena_cli.cli.commands import COMMANDS
+
+        return [*COMMANDS, *(n for n in super().list_commands(ctx) if n not in COMMANDS)]
+
+    def get_command(self, ctx: Any, name: str) -> Any:
+        from arena_cli.cli.commands import COMMANDS, build, short_help
+
+        if name not in COMMANDS or name in self.commands:
+            return super().get_command(ctx, name)
+        if self.listing:  # its line in the list needs its short help, not its module
+            return TyperCommand(name, short_help=short_help(name))
+        self.commands[name] = build(name, new_app)
+        return self.commands[name]
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self.listing = True
+        try:
+            super().format_help(ctx, formatter)
+        finally:
+            self.listing = False
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         if not standalone_mode:
@@ -44,19 +68,28 @@ class OneLineErrors(TyperGroup):
         sys.exit(code if isinstance(code, int) else 0)
 
 
-app = typer.Typer(
+def new_app(**extra: Any) -> typer.Typer:
+    """A typer app as arena's commands are built in: the app, and each command's own."""
+    return typer.Typer(
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,  # help texts say [default: ...] literally
+        **extra,
+    )
+
+
+app = new_app(
     name="arena",
     cls=OneLineErrors,
     help="Tournaments and benchmarks for multi-robot strategy (RoboMaster AI Challenge).",
     no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # help texts say [default: ...] literally
 )
 
 
 def version_callback(value: bool) -> None:
     if value:
+        from arena_cli import __version__
+
         say(f"arena {__version__}")
         raise typer.Exit()
 
@@ -74,15 +107,6 @@ def root(
     ] = False,
 ) -> None:
     """Tournaments and benchmarks for multi-robot strategy (RoboMaster AI Challenge)."""
-
-
-def _register() -> None:
-    from arena_cli.cli.commands import register
-
-    register(app)
-
-
-_register()
 
 
 def main() -> None:

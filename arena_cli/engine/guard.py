@@ -1,20 +1,7 @@
 """Calling into a policy: each call has a deadline, and every way it can fail becomes one line.
 
-A policy is untrusted code. Whatever it raises (`SystemExit`, `KeyboardInterrupt` and
-`GeneratorExit` included) is the policy's failure, not arena's exit, and a call that outlives
-its deadline is one too. Only a signal that arena's own handler received (Ctrl-C, SIGTERM,
-SIGHUP) interrupts a run; `interrupt_handlers` installs that handler.
-
-Deadlines reach a policy's code as an exception, raised again every second while the call
-goes on. In the main thread (where arena plays, in its own process and in each worker
-process) a SIGALRM timer delivers it even inside `time.sleep`; in other threads (a Dask
-worker's), and where the program has a SIGALRM handler or timer of its own, a watchdog
-raises it into the thread. A policy that catches every exception cannot
-be unwound, so a call still running GRACE_S after its deadline ends the process: the
-`when_stuck` hooks first keep what is finished and say so in one line (a worker's hook ends
-the worker, and the main process reports its chunk). Ctrl-C is treated the same way: a
-policy that swallows it gets it again every 0.2 s, and GRACE_S later the process ends with
-status "interrupted" and exit code 130.
+`call` makes one guarded call; `interrupt_handlers` installs arena's own stop-signal handler.
+Rules: docs/rules.md#9-failures-and-exit-codes; design: docs/architecture.md#calling-into-a-policy
 """
 
 from __future__ import annotations

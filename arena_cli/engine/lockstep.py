@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arena_cli.base.codes import N_ACTIONS, Observability, Outcome, Team
+from arena_cli.base.codes import ATTACK_PAIRS, N_ACTIONS, ROBOT_TEAMS, Observability, Outcome, Team
 from arena_cli.base.errors import MapError
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.base.readonly import read_only
-from arena_cli.base.seeds import LazyGenerators, match_sequences
+from arena_cli.base.seeds import LazyGenerators, SeedChild, match_sequences
 from arena_cli.engine import guard
 from arena_cli.engine.observers import make_observers
 from arena_cli.engine.policy import Observation, Policy
@@ -26,7 +26,6 @@ from arena_cli.world.arena import Arena
 
 MAX_SPAWN_TRIES = 10_000
 _OFF_DIAGONAL = ~np.eye(4, dtype=bool)
-_BLUE_ROBOTS, _RED_ROBOTS = np.array([0, 0, 1, 1]), np.array([2, 3, 2, 3])
 # Up to this many matches a step checks first for no conflict at all (numpy's cost per call,
 # not per element, dominates such small batches; a larger one almost always has a conflict)
 _FEW_ROWS = 16
@@ -62,7 +61,7 @@ def _pair_index(n_cells: int) -> np.ndarray:
     """(4, 4): `cells @ it` gives the flat indices of the pairs b1r1 b1r2 b2r1 b2r2 in an
     n_cells x n_cells table."""
     index = np.zeros((4, 4), dtype=np.int64)
-    for k, (b, r) in enumerate(zip(_BLUE_ROBOTS, _RED_ROBOTS, strict=True)):
+    for k, (b, r) in enumerate(ATTACK_PAIRS):
         index[b, k] += n_cells
         index[r, k] += 1
     return index
@@ -85,6 +84,22 @@ def two_vs_one(attack: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.nd
     att = attack.reshape(-1)[cells @ _pair_index(attack.shape[1])]  # b1r1 b1r2 b2r1 b2r2
     pattern = att @ _PAIR_BITS
     return _BLUE_2V1[pattern], _RED_2V1[pattern]
+
+
+def caught(attack: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(B, 4) bool for cells (B, 4): [b, e] robot e is under a 2 vs 1, both its enemies
+    attacking it. The engine's rule answers (lockstep.two_vs_one): asked with e's ally moved
+    onto e's cell, the other team has its 2 vs 1 exactly when it has it on e."""
+    cells = np.asarray(cells, dtype=np.int64)
+    out = np.zeros(cells.shape, dtype=bool)
+    for robot, team in enumerate(ROBOT_TEAMS):
+        first, second = team.members
+        ally = second if robot == first else first
+        alone = cells.copy()
+        alone[:, ally] = cells[:, robot]
+        blue, red = two_vs_one(attack, alone)
+        out[:, robot] = red if team is Team.BLUE else blue
+    return out
 
 
 def resolve_moves(move: np.ndarray, cells: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -126,13 +141,12 @@ def spawn(arena: Arena, rng: np.random.Generator) -> np.ndarray:
     red = arena.ids(arena.spec.red_spawn)
     attack = arena.attack
     for _ in range(MAX_SPAWN_TRIES):
-        b1, b2, r1, r2 = (int(c) for c in (*_pair(blue, rng), *_pair(red, rng)))
-        if len({b1, b2, r1, r2}) < 4:
+        cells = np.array([*_pair(blue, rng), *_pair(red, rng)], dtype=np.int64)
+        if len(set(cells.tolist())) < 4:
             continue
-        blue_2v1 = (attack[b1, r1] and attack[b2, r1]) or (attack[b1, r2] and attack[b2, r2])
-        red_2v1 = (attack[r1, b1] and attack[r2, b1]) or (attack[r1, b2] and attack[r2, b2])
-        if not (blue_2v1 or red_2v1):
-            return np.array([b1, b2, r1, r2], dtype=np.int64)
+        blue_2v1, red_2v1 = two_vs_one(attack, cells[None])
+        if not (blue_2v1[0] or red_2v1[0]):
+            return cells
     raise MapError(
         f"map {arena.spec.name}: no spawn without a 2 vs 1 found in {MAX_SPAWN_TRIES} draws; "
         "enlarge the spawn zones or lower attack_range"
@@ -142,7 +156,7 @@ def spawn(arena: Arena, rng: np.random.Generator) -> np.ndarray:
 def match_spawn(arena: Arena, seed: int, sequences: list | None = None) -> np.ndarray:
     """The spawn of the match with this seed (its first SeedSequence child draws it)."""
     sequences = match_sequences(seed) if sequences is None else sequences
-    return spawn(arena, np.random.default_rng(sequences[0]))
+    return spawn(arena, np.random.default_rng(sequences[SeedChild.SPAWN]))
 
 
 def _pair(zone: np.ndarray, rng: np.random.Generator) -> tuple[int, int]:
@@ -379,7 +393,7 @@ def play_batch(
     )
     policies = ((Team.BLUE, blue), (Team.RED, red))
     with guard.interrupt_handlers(only_default=True):
-        for (team, policy), k in zip(policies, (1, 2), strict=True):
+        for (team, policy), k in zip(policies, (SeedChild.BLUE, SeedChild.RED), strict=True):
             try:
                 guard.call(
                     policy.reset,

@@ -1,19 +1,8 @@
-"""The policy protocol that built-in and third-party policies implement (docs/rules.md
-"Policies").
+"""The policy protocol that built-in and third-party policies implement: `Factory(arg)`,
+`reset(arena, team, rngs)` once per batch (one Generator per match), `act(observation)` every
+step ((matches, 2) integers 0-4), and optionally `reset_rows(rows, rngs)`.
 
-A policy controls one team (two robots) in a batch of matches that advance in lockstep:
-
-    policy = Factory(arg)                     # arg: the text after "NAME:" in the spec, or None
-    policy.reset(arena, team, rngs)           # once per batch; rngs: one Generator per match
-    actions = policy.act(observation)         # every step: (matches, 2) integers 0-4
-    policy.reset_rows(rows, rngs)             # optional: new matches start in these rows
-
-One generator per match (not one per batch) keeps every match's play independent of which
-matches share its batch, so results are identical for any number of workers. arena makes a
-fresh policy object for every batch it plays, so nothing a policy keeps can leak from one
-batch into another. `reset_rows` lets an environment that restarts single matches of a batch
-(the vector environments) keep one batched policy; a policy without it is played one object
-per match there.
+Contract and why: docs/rules.md#4-policies; writing one: docs/policies.md#writing-a-policy
 """
 
 from __future__ import annotations

@@ -1,26 +1,15 @@
-"""One-step tactics for a team near contact: our 25 joint moves against their 25 replies.
+"""One-step tactics for a team near contact: our 25 joint moves against their 25 replies, resolved
+with the engine's own move rule, only where a 2 vs 1 may follow one step.
 
-Every pair (our joint move, their joint move) is resolved with the engine's own move rule and
-checked for 2 vs 1, so the lookahead sees what the match would see. A success for us is our
-2 vs 1 (a draw too: it is a success for both teams); a loss is theirs without ours. Against
-every possible reply (the opponent is not modelled):
-
-1. a move after which we have 2 vs 1 whatever they do is taken;
-2. otherwise a move after which they cannot have theirs without ours ("safe"), the plan's if
-   it is safe, else the safe move that gives us 2 vs 1 on the most replies, then the one
-   closest to the plan;
-3. with no safe move, the move with the fewest losing replies, then the most winning ones.
-
-Only matches in which some 2 vs 1 (ours or theirs) is possible after one step are looked at
-(`Arena.attack_in_one`: the pairs of cells from which one move each can lead to an attack);
-elsewhere nothing can happen in one step and the plan stands.
+How moves rank: docs/policies.md#the-variant-a-astar (step 5, Tactics)
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from arena_cli.base.codes import N_ACTIONS, N_JOINT, Team, split_joint
+from arena_cli.base.actions import split_joint
+from arena_cli.base.codes import N_ACTIONS, N_JOINT, Team
 from arena_cli.engine.lockstep import resolve_moves, two_vs_one
 from arena_cli.world.arena import Arena
 
@@ -73,7 +62,9 @@ def _apart(arena: Arena, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     b = blue[:, :2].reshape(m, JOINT, 1, 2)
     r = red[:, 2:].reshape(m, 1, JOINT, 2)
     att = arena.attack
-    # att[b_k, r_j]: blue robot k attacks red robot j (and so is attacked by it)
+    # the 2 vs 1 rule of lockstep.two_vs_one, spelled out on the (M, 25, 25) grid of outcomes:
+    # building the (M * 625, 4) positions it takes costs this hot path a third more
+    # (tests/test_tactics.py holds the two equal). att[b_k, r_j]: blue robot k attacks red j
     a = [[att[b[..., k], r[..., j]] for j in (0, 1)] for k in (0, 1)]
     blue_2v1 = (a[0][0] & a[1][0]) | (a[0][1] & a[1][1])
     red_2v1 = (a[0][0] & a[0][1]) | (a[1][0] & a[1][1])

@@ -11,7 +11,6 @@ early, however busy they are.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import ctypes
 import logging
@@ -33,8 +32,7 @@ from typing import Protocol
 from arena_cli.base.errors import ArenaError, ArenaWarning, UsageError
 from arena_cli.engine import guard
 from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job, play_chunk
-from arena_cli.jobs.settings import Backend as Backend_
-from arena_cli.jobs.settings import Execution
+from arena_cli.jobs.settings import Backend, Execution
 
 OnStep = Callable[[Chunk, int], None]  # (chunk, matches of it finished so far)
 
@@ -49,7 +47,10 @@ WORKER_WAIT_ENV = "ARENA_DASK_WORKER_WAIT_S"
 MAX_HANDSHAKE_BYTES = 64 * 1024
 
 
-class Backend(Protocol):
+class ChunkPlayer(Protocol):
+    """What plays a job's chunks: this process, local workers or a Dask cluster (the three
+    below), each chosen by `backend_for` from the Execution's `Backend`."""
+
     def play(
         self, job: Job, chunks: Iterable[Chunk], on_step: OnStep | None = None
     ) -> Iterator[ChunkOutcome]: ...
@@ -273,7 +274,7 @@ def _die_with_parent(parent: int) -> None:
 def check_backend(execution: Execution) -> None:
     """Refuse, before anything is written, a backend that cannot be had: the dask extra
     missing, or a scheduler that does not answer, is not one, or has no workers."""
-    if Backend_(execution.backend) is not Backend_.DASK:
+    if Backend(execution.backend) is not Backend.DASK:
         return
     DaskCluster(execution.workers, None)._connect(local=False)  # the extra is installed
     if execution.scheduler is not None:
@@ -287,6 +288,8 @@ def probe_scheduler(address: str) -> int:
     where = f"--scheduler {address}"
     try:
         _sniff(address, SCHEDULER_TIMEOUT_S, where)
+        import asyncio  # here: the local backend, and `arena --help`, never need it
+
         workers = asyncio.run(_wait_for_workers(address, SCHEDULER_TIMEOUT_S, wait))
     except UsageError:
         raise
@@ -367,6 +370,8 @@ def _sniff(address: str, timeout: float, where: str) -> None:
 async def _wait_for_workers(address: str, timeout: float, wait: float) -> int:
     """Ask the scheduler for its workers (each ask within `timeout`) until one has joined or
     `wait` seconds have passed."""
+    import asyncio
+
     from distributed.core import rpc
 
     give_up = time.monotonic() + wait
@@ -379,9 +384,9 @@ async def _wait_for_workers(address: str, timeout: float, wait: float) -> int:
             await asyncio.sleep(min(0.2, max(give_up - time.monotonic(), 0)))
 
 
-def backend_for(execution: Execution, n_chunks: int) -> Backend:
+def backend_for(execution: Execution, n_chunks: int) -> ChunkPlayer:
     """The backend an execution asks for (one chunk, or one worker: this process)."""
-    if Backend_(execution.backend) is Backend_.DASK:
+    if Backend(execution.backend) is Backend.DASK:
         return DaskCluster(execution.workers, execution.scheduler)
     if execution.workers == 1 or n_chunks <= 1:
         return InProcess()

@@ -1,20 +1,7 @@
 """`arena check`: replay recorded matchups and flag a team whose success rate got worse.
 
-A baseline file (YAML) lists matchups and, for each, a reference run: both success rates and,
-in a CSV beside the file, every match's outcome (its sha256 recorded in the file). The check
-replays each matchup with the same seeds, so every match meets the same spawn as in the
-reference, and compares each team's successes match by match:
-
-- `same`: every match's success is identical;
-- `worse`: the current rate is lower, the drop is at least `min_effect`, and an exact one-sided
-  McNemar test on the discordant matches rejects "no change" at `level` after Holm's
-  correction over every (matchup, team) test in the file;
-- `better`: the same test in the other direction;
-- `changed`: some matches differ, but not significantly.
-
-Everything read back is checked first: the YAML's shape and types (the same rules as
-`arena run`'s options), that no two matchups share an outcomes file, and each reference CSV
-against its matchup (its sha256, every seed, the count), before any match is played.
+Each team's successes are compared match by match with its reference's (an exact one-sided
+McNemar test, Holm-corrected over the file). Design: docs/baselines.md#ci-baselines-arena-check
 """
 
 from __future__ import annotations
@@ -37,12 +24,12 @@ from arena_cli import __version__
 from arena_cli.base import atomic, safeyaml
 from arena_cli.base.errors import ArenaError, UsageError
 from arena_cli.base.limits import MAX_FILE_BYTES
-from arena_cli.engine.prepare import describe_specs, read_map
 from arena_cli.jobs import chunks
 from arena_cli.jobs.backends import backend_for
 from arena_cli.jobs.chunks import Job, Matchup
+from arena_cli.jobs.run import Run
 from arena_cli.jobs.runner import pinned
-from arena_cli.jobs.settings import Execution, RunSettings
+from arena_cli.jobs.settings import BaselineSettings, Execution, RunSettings
 from arena_cli.stats.intervals import holm, mcnemar_one_sided, paired_difference_ci
 from arena_cli.world.lidar_options import check_overrides, show
 
@@ -153,9 +140,12 @@ def load_baseline(path: Path) -> Baseline:
         )
     if not data["matchups"]:
         raise BaselineError(f"{where}: the baseline lists no matchups; add at least one")
-    level = _number(data.get("level", 0.01), f"{where}: level", 0, 1)
-    min_effect = _number(data.get("min_effect", 0.0), f"{where}: min_effect", 0, 1)
-    base = Baseline(Path(path), level, min_effect, [], data)
+    given = {k: data[k] for k in ("level", "min_effect") if k in data}
+    try:
+        own = BaselineSettings.from_json(given, where)
+    except UsageError as exc:
+        raise BaselineError(str(exc)) from None
+    base = Baseline(Path(path), float(own.level), float(own.min_effect), [], data)
     files: dict[str, str] = {}
     for i, item in enumerate(data["matchups"]):
         m = _matchup(item, f"{where}: matchup {i + 1}")
@@ -203,12 +193,6 @@ def _matchup(item: Any, at: str) -> BaselineMatchup:
     return BaselineMatchup(name, settings, reference)
 
 
-def _number(value: Any, what: str, low: float, high: float) -> float:
-    if not isinstance(value, int | float) or isinstance(value, bool) or not low <= value <= high:
-        raise BaselineError(f"{what} must be a number from {low} to {high}, got {value!r}")
-    return float(value)
-
-
 def play_matchups(
     base: Baseline,
     execution: Execution,
@@ -217,15 +201,14 @@ def play_matchups(
     """Every matchup played afresh: (round, match) -> (seed, blue, red success, outcome)."""
     results = {}
     for m in base.matchups:
-        s = m.settings
-        source = read_map(s.map, s.lidar)
         timeout = execution.policy_timeout
-        described = describe_specs([s.blue, s.red], [source], timeout)  # a bad spec: one line
+        # the run's own checks of its inputs: a bad map or spec is one line, as in arena run
+        s, (source,), described = Run.inputs(m.settings, timeout)
         matchup = Matchup(
             s.blue,
             s.red,
             source.sha256,
-            s.max_steps or source.spec().max_steps,
+            s.max_steps,
             s.observability,
             label=f"matchup {m.name}",
         )

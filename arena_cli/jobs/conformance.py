@@ -1,17 +1,7 @@
 """Checks a plugin author runs on a policy: `arena check-policy SPEC` or `check_policy(spec)`.
 
-1. it is created from its spec and plays whole matches (no crash, no hang past the policy
-   timeout, actions of shape (B, 2) and values 0-4, which the engine checks every step);
-2. the same seeds give the same matches (determinism under a seed);
-3. a match played alone equals the same match played inside a batch (one generator per
-   match, no state shared across rows), which is what makes results identical for any
-   number of workers;
-4. a batch played by an object that already played another batch equals the same batch
-   played by a fresh object (nothing kept from one `reset` to the next changes its play);
-5. a batch played in a fresh process equals the same batch played here after the others
-   (no state kept in the module or the class, which `--workers` would split between
-   processes and which a fresh object does not clear);
-6. its speed, in milliseconds per step for a batch of matches (reported, not judged).
+Whole matches, determinism, alone as in a batch, a reused object, a fresh process, and speed;
+what each catches: docs/policies.md#checking-a-policy (contract: docs/rules.md#4-policies)
 """
 
 from __future__ import annotations
@@ -27,7 +17,7 @@ from arena_cli.engine.lockstep import BatchResult, PolicyCrash, play_batch
 from arena_cli.engine.policy import Policy
 from arena_cli.engine.prepare import read_map
 from arena_cli.engine.registry import make_policy
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP
 
 
 @dataclass

@@ -13,168 +13,19 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from arena_cli.base import atomic
-from arena_cli.base.codes import Observability
-from arena_cli.base.errors import UsageError
-from arena_cli.base.limits import MAX_MATCHES, MAX_SEED, MAX_STEPS
-from arena_cli.engine.prepare import describe_specs, read_map
-from arena_cli.jobs.backends import check_backend
 from arena_cli.jobs.chunks import Chunk
 from arena_cli.jobs.results import MatchRecord
-from arena_cli.jobs.rundir import RunDir
-from arena_cli.jobs.runner import (
-    check_new_folder,
-    check_resumable,
-    chunk_fingerprint,
-    new_info,
-    recorded_maps,
-    recorded_policies,
-    reopened,
-    start_folder,
-    working_directory,
-)
-from arena_cli.jobs.settings import (
-    BATCH,
-    MAX_BATCH,
-    Execution,
-    canonical_lidar,
-    check_int,
-    check_lidar,
-    fingerprint_of,
-    without_unset_lidar,
-)
-from arena_cli.jobs.tournament import (
-    MATCH_COLUMNS,
-    Format,
-    PairingTally,
-    Tournament,
-    TournamentSettings,
-    check_distinct_maps,
-)
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.runner import chunk_fingerprint
+from arena_cli.jobs.settings import DuelSettings, Execution
+from arena_cli.jobs.standings import PairingTally
+from arena_cli.jobs.tournament import MATCH_COLUMNS, Tournament
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
-MAX_ELO = 1000.0  # SPRT bounds: beyond, expected scores round to 0 or 1
-
-
-@dataclass(frozen=True)
-class DuelSettings:
-    """Everything that decides a duel's results."""
-
-    a: str
-    b: str
-    maps: tuple[str, ...] = (DEFAULT_MAP,)
-    sprt: tuple[float, float] | None = None  # (elo0, elo1)
-    alpha: float = 0.05
-    beta: float = 0.05
-    max_pairs: int = 20_000
-    pairs: int = 100  # without --sprt
-    seed: int = 0
-    max_steps: int | None = None
-    observability: Observability = Observability.FULL
-    lidar: str = ""  # `--lidar`: settings over each map's (lidar observability)
-    batch: int = BATCH
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
-        if isinstance(self.maps, list):
-            object.__setattr__(self, "maps", tuple(self.maps))
-        if isinstance(self.sprt, list):
-            object.__setattr__(self, "sprt", tuple(self.sprt))
-        if not isinstance(self.observability, Observability):
-            try:
-                object.__setattr__(self, "observability", Observability(self.observability))
-            except ValueError:
-                raise UsageError(f"--observability: unknown {self.observability!r}") from None
-
-    def check(self) -> None:
-        for name in ("a", "b"):
-            if not isinstance(getattr(self, name), str) or not getattr(self, name):
-                raise UsageError(f"policy {name.upper()} must be a spec such as astar")
-        if self.a == self.b:
-            # its verdict is known without a match (H0 for any ELO0 >= 0): a typo, not a test
-            raise UsageError(f"a duel of {self.a} against itself: give two different specs")
-        if (
-            not isinstance(self.maps, tuple)
-            or not self.maps
-            or not all(isinstance(m, str) and m for m in self.maps)
-        ):
-            raise UsageError("a duel needs at least one --map")
-        if len(set(self.maps)) < len(self.maps):
-            raise UsageError("a --map is given twice; give each once")
-        check_int("--batch", self.batch, 1, MAX_BATCH)
-        for name in ("alpha", "beta"):
-            value = getattr(self, name)
-            if not _number(value) or not 0 < value < 0.5:
-                raise UsageError(f"--{name} must be a number between 0 and 0.5, got {value!r}")
-        if self.sprt is not None:
-            if any(_number(x) and abs(x) > MAX_ELO for x in self.sprt):
-                raise UsageError(f"--sprt bounds must lie within +-{MAX_ELO} Elo, got {self.sprt}")
-            if (
-                len(self.sprt) != 2
-                or not all(_number(x) for x in self.sprt)
-                or not self.sprt[0] < self.sprt[1]
-            ):
-                raise UsageError(f"--sprt needs ELO0,ELO1 with ELO0 < ELO1, got {self.sprt!r}")
-        check_int("--max-pairs", self.max_pairs, 1, MAX_MATCHES)
-        check_int("--pairs", self.pairs, 1, MAX_MATCHES)
-        check_int("--seed", self.seed, 0, MAX_SEED)
-        if self.max_steps is not None:
-            check_int("--max-steps", self.max_steps, 1, MAX_STEPS)
-        check_lidar(self.lidar, self.observability)
-
-    @property
-    def planned_pairs(self) -> int:
-        return self.max_pairs if self.sprt is not None else self.pairs
-
-    def as_tournament(self) -> TournamentSettings:
-        """The same matches as a one-pairing tournament (its matchups, tallies and files)."""
-        return TournamentSettings(
-            (self.a, self.b),
-            Format.ROUND_ROBIN,
-            self.maps,
-            pairs=self.planned_pairs,
-            seed=self.seed,
-            max_steps=self.max_steps,
-            observability=self.observability,
-            lidar=self.lidar,
-            batch=self.batch,
-            bootstrap=1,
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        data = asdict(self)
-        data.update(
-            maps=list(self.maps),
-            sprt=None if self.sprt is None else list(self.sprt),
-            observability=self.observability.value,
-        )
-        return without_unset_lidar(data)
-
-    def fingerprint(self) -> str:
-        return fingerprint_of(self.to_json())
-
-    @classmethod
-    def from_json(cls, data: Any, where: str) -> DuelSettings:
-        if not isinstance(data, dict) or "a" not in data or "b" not in data:
-            raise UsageError(f"{where}: settings must be a mapping with a and b")
-        unknown = sorted(str(k) for k in data if k not in [f.name for f in fields(cls)])
-        if unknown:
-            raise UsageError(f"{where}: unknown setting {unknown[0]!r}")
-        try:
-            settings = cls(**data)
-            settings.check()
-        except (UsageError, TypeError) as exc:
-            raise UsageError(f"{where}: {exc}") from None
-        return settings
-
-
-def _number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 @dataclass
@@ -196,6 +47,7 @@ class Look:
 class Duel(Tournament):
     info_name = "duel.json"
     command = "arena duel"
+    settings_type = DuelSettings
     decides = True
 
     def __init__(
@@ -212,50 +64,6 @@ class Duel(Tournament):
         self.on_look: Callable[[Look], None] | None = None
         self._tally = [PairingTally(label, 0, 1) for label in self.labels]
         self.last: Look | None = None
-
-    @classmethod
-    def start(
-        cls,
-        settings: DuelSettings,
-        execution: Execution,
-        out: Path | None,  # type: ignore[override]
-        argv: list[str],
-    ) -> Duel:
-        settings.check()
-        execution.check()
-        check_backend(execution)
-        sources = [read_map(name, settings.lidar) for name in settings.maps]
-        check_distinct_maps(sources, settings.maps)
-        policies = describe_specs([settings.a, settings.b], sources, execution.policy_timeout)
-        if out is None:
-            from arena_cli.jobs.run import default_out, slug
-
-            out = default_out(f"duel-{slug(settings.a)}-vs-{slug(settings.b)}")
-        out = Path(out)
-        check_new_folder(out, cls.command)
-        info = new_info(
-            argv,
-            settings,
-            execution,
-            maps=[s.describe() for s in sources],
-            policies={"a": policies[settings.a], "b": policies[settings.b]},
-        )
-        start_folder(out, info, cls.info_name)
-        return cls(settings, execution, out, sources, info)
-
-    @classmethod
-    def resume(cls, out: Path, execution: Execution) -> Duel:  # type: ignore[override]
-        execution.check()
-        info = RunDir(out).read_info(cls.info_name)
-        where = str(Path(out) / cls.info_name)
-        settings = DuelSettings.from_json(info.get("settings"), where)
-        check_resumable(info, where, settings.fingerprint(), out)
-        with working_directory(info.get("cwd")):
-            sources = recorded_maps(info, where, list(settings.maps), settings.lidar)
-            recorded_policies(
-                info, where, {"a": settings.a, "b": settings.b}, sources, execution.policy_timeout
-            )
-        return cls(settings, execution, Path(out), sources, reopened(info, execution))
 
     def plan(self) -> Iterator[Chunk]:
         """Pair range by pair range, each on every map, A blue then B blue."""

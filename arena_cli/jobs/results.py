@@ -1,21 +1,30 @@
-"""Match records, round summaries, and the files a run writes (docs/rules.md "Files").
+"""Match records, round summaries, and the files a run writes (docs/rules.md "Files"):
+matches.csv, summary.csv and trace.jsonl, with the readers of each beside its writer.
 
 Output files are written by streaming: records arrive chunk by chunk, in plan order, and are
-never all held in memory, however long the run.
+never all held in memory, however long the run. They are read back the same way (a row or a
+trace line at a time), and as untrusted: every field is checked against the rules.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Iterable, Sequence
+import math
+import re
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from arena_cli.base import atomic
-from arena_cli.base.codes import OUTCOME_LABELS
+from arena_cli.base.codes import OUTCOME_LABELS, ROBOTS
+from arena_cli.base.errors import RunDirError
+from arena_cli.jobs.files import read_table
 from arena_cli.stats.intervals import wilson
+
+if TYPE_CHECKING:
+    import numpy as np
 
 MATCH_COLUMNS = ("round", "match", "seed", "outcome", "steps", "blue_success", "red_success")
 SUMMARY_COLUMNS = (
@@ -36,6 +45,14 @@ SUMMARY_COLUMNS = (
     "mean_steps",
 )
 RECORD_KEYS = ("round", "match", "seed", "outcome", "steps", "blue_success", "red_success")
+TRACE_KEYS = ("round", "match", "seed", "outcome", "positions")  # a trace.jsonl line's
+TRACE_LINE_LIMIT = 256 << 20  # one trace line: a 100,000-step match is about 4 MB
+OUTCOME_WORDS = {"blue": "blue won", "red": "red won", "draw": "a draw", "timeout": "a timeout"}
+
+
+def outcome_words(outcome: str) -> str:
+    """An outcome as a sentence says it: "blue won", "a draw"."""
+    return OUTCOME_WORDS[outcome]
 
 
 class RecordError(ValueError):
@@ -63,6 +80,28 @@ class MatchRecord:
             int(self.blue_success),
             int(self.red_success),
         ]
+
+    @classmethod
+    def from_row(cls, row: Sequence[str], max_steps: int) -> MatchRecord:
+        """A matches.csv row read back, checked as from_json checks it; RecordError if not."""
+        if len(row) != len(MATCH_COLUMNS):
+            raise RecordError(f"{len(row)} cells, matches.csv has {len(MATCH_COLUMNS)}")
+        numbers = {}
+        for key, text in zip(("round", "match", "seed"), row[:3], strict=True):
+            numbers[key] = _natural(text, key)
+        flags = []
+        for key, text in zip(("blue_success", "red_success"), row[5:], strict=True):
+            if text not in ("0", "1"):
+                raise RecordError(f"{key} is not 0 or 1")
+            flags.append(text == "1")
+        data = {
+            **numbers,
+            "outcome": row[3],
+            "steps": _natural(row[4], "steps"),
+            "blue_success": flags[0],
+            "red_success": flags[1],
+        }
+        return cls.from_json(data, max_steps)
 
     def to_json(self) -> dict[str, Any]:
         data = {k: getattr(self, k) for k in RECORD_KEYS}
@@ -107,6 +146,13 @@ class MatchRecord:
         return cls(**data)
 
 
+def _natural(text: str, key: str) -> int:
+    if not re.fullmatch(r"\d{1,19}", text):
+        shown = text if len(text) <= 30 else text[:30] + "…"
+        raise RecordError(f"{key} {shown!r} is not a non-negative integer")
+    return int(text)
+
+
 def _check_positions(positions: Any, steps: int, walls: Any) -> None:
     import numpy as np
 
@@ -114,7 +160,7 @@ def _check_positions(positions: Any, steps: int, walls: Any) -> None:
         pos = np.asarray(positions)
     except (ValueError, TypeError):
         raise RecordError("positions are not a grid of cells") from None
-    if pos.shape != (steps + 1, 4, 2) or pos.dtype.kind not in "iu":
+    if pos.shape != (steps + 1, len(ROBOTS), 2) or pos.dtype.kind not in "iu":
         raise RecordError("positions do not have steps + 1 rows of 4 cells")
     h, w = walls.shape
     if pos.size and (pos.min() < 0 or (pos[..., 0] >= w).any() or (pos[..., 1] >= h).any()):
@@ -218,13 +264,7 @@ def write_outputs(
                 rounds.setdefault(r.round, SummaryRow(r.round)).add(r)
                 pooled.add(r)
                 if trace:
-                    entry = {
-                        "round": r.round,
-                        "match": r.match,
-                        "seed": r.seed,
-                        "outcome": r.outcome,
-                        "positions": r.positions,
-                    }
+                    entry = {k: getattr(r, k) for k in TRACE_KEYS}
                     traces.write(json.dumps(entry, separators=(",", ":")) + "\n")
     summary = [rounds[k] for k in sorted(rounds)] + [pooled]
     atomic.write_csv(out / "summary.csv", SUMMARY_COLUMNS, (s.row() for s in summary))
@@ -240,3 +280,200 @@ class _Nowhere:
 
     def write(self, text: str) -> None:
         pass
+
+
+# -- reading the files back ----------------------------------------------------------------------
+
+
+def read_matches(
+    path: Path, max_steps: int, rounds: int, matches: int
+) -> Iterator[tuple[int, MatchRecord]]:
+    """Every matches.csv row of a run of `rounds` x `matches`, with its place among the data
+    rows (0-based: its trace.jsonl line), in file order; each checked against the rules, and
+    all in (round, match) order, as write_outputs writes them. RunDirError names the line."""
+    if not path.is_file():
+        raise RunDirError(f"{path} is missing: the run has written no results yet")
+    try:
+        with open(path, encoding="utf-8", newline="") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            if header is None or tuple(header) != MATCH_COLUMNS:
+                raise RunDirError(f"{path}: its header is not matches.csv's")
+            last: tuple[int, int] | None = None
+            for k, row in enumerate(reader):
+                line = f"{path}, line {k + 2}"
+                try:
+                    rec = MatchRecord.from_row(row, max_steps)
+                except RecordError as exc:
+                    raise RunDirError(f"{line}: {exc}") from None
+                if rec.round >= rounds or rec.match >= matches:
+                    raise RunDirError(
+                        f"{line}: round {rec.round} match {rec.match} is not in this "
+                        f"run of {rounds} x {matches} matches"
+                    )
+                if last is not None and (rec.round, rec.match) <= last:
+                    raise RunDirError(f"{line}: rows are not in (round, match) order")
+                last = (rec.round, rec.match)
+                yield k, rec
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise RunDirError(f"{path}: not a CSV file arena wrote ({type(exc).__name__})") from None
+    except OSError as exc:
+        raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def read_trace(path: Path, index: int, record: MatchRecord, walls: np.ndarray) -> np.ndarray:
+    """(steps + 1, 4, 2) positions from trace.jsonl's line `index + 1` (the trace has a line
+    per matches.csv row, in the same order), which must be `record`'s match and stand on the
+    free cells of a map with these `walls`. Reads up to that line only; RunDirError if not."""
+    import numpy as np
+
+    line_no = index + 1
+    where = f"{path}, line {line_no}"
+    entry = _trace_line(path, line_no)
+    if not isinstance(entry, dict) or set(entry) != set(TRACE_KEYS):
+        raise RunDirError(f"{where}: not a trace line arena wrote")
+    if [entry["round"], entry["match"], entry["seed"], entry["outcome"]] != [
+        record.round,
+        record.match,
+        record.seed,
+        record.outcome,
+    ]:
+        raise RunDirError(
+            f"{where} is not round {record.round} match {record.match} as matches.csv has it: "
+            "the trace does not fit matches.csv"
+        )
+    data = {**record.to_json(), "positions": entry["positions"]}
+    try:
+        checked = MatchRecord.from_json(data, record.steps, walls)
+    except RecordError as exc:
+        raise RunDirError(f"{where}: {exc}") from None
+    return np.asarray(checked.positions, dtype=np.int64)
+
+
+def _trace_line(path: Path, line_no: int) -> Any:
+    """Line `line_no` (1-based) of trace.jsonl, parsed; every line before it is skipped."""
+    raw = b""
+    try:
+        with open(path, "rb") as handle:
+            for _ in range(line_no):
+                raw = handle.readline(TRACE_LINE_LIMIT)
+                if raw and not raw.endswith(b"\n") and len(raw) >= TRACE_LINE_LIMIT:
+                    raise RunDirError(f"{path}: a line over {TRACE_LINE_LIMIT:,} bytes")
+                if not raw:
+                    raise RunDirError(
+                        f"{path} ends before line {line_no}: it does not fit matches.csv"
+                    )
+    except OSError as exc:
+        raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise RunDirError(
+            f"{path}, line {line_no}: not valid JSON ({type(exc).__name__})"
+        ) from None
+
+
+# summary.csv's columns that a reader needs (the counts after the intervals came later)
+SUMMARY_READ_COLUMNS = (*SUMMARY_COLUMNS[:10], "mean_steps")
+SUMMARY_READ_COLUMNS = (
+    "round",
+    "matches",
+    "blue_success_rate",
+    "red_success_rate",
+    "draws",
+    "timeouts",
+    "blue_ci_low",
+    "blue_ci_high",
+    "red_ci_low",
+    "red_ci_high",
+    "mean_steps",
+)
+
+
+@dataclass(frozen=True)
+class RoundSummary:
+    """One row of summary.csv read back: a round, or the pooled row `all`. Rates are
+    fractions 0-1."""
+
+    round: int | str
+    matches: int
+    blue_success_rate: float
+    red_success_rate: float
+    draws: int
+    timeouts: int
+    blue_ci_low: float
+    blue_ci_high: float
+    red_ci_low: float
+    red_ci_high: float
+    mean_steps: float
+    blue_wins: int | None = None  # outcome "blue" (None: derived from the rates and draws)
+    red_wins: int | None = None
+
+    @classmethod
+    def from_row(cls, row: Mapping[str, Any]) -> RoundSummary:
+        """From a summary.csv row as csv.DictReader gives it (strings), or from numbers."""
+        r = row["round"]
+        label: int | str = int(r) if str(r).strip().lstrip("-").isdigit() else str(r)
+        opt = {
+            k: int(float(row[k])) for k in ("blue_wins", "red_wins") if row.get(k) not in (None, "")
+        }
+        floats = (
+            "blue_success_rate",
+            "red_success_rate",
+            "blue_ci_low",
+            "blue_ci_high",
+            "red_ci_low",
+            "red_ci_high",
+            "mean_steps",
+        )
+        return cls(
+            round=label,
+            matches=int(float(row["matches"])),
+            draws=int(float(row["draws"])),
+            timeouts=int(float(row["timeouts"])),
+            **{k: float(row[k]) for k in floats},
+            **opt,
+        )
+
+    @property
+    def pooled(self) -> bool:
+        return not isinstance(self.round, int)
+
+    def outcome_counts(self) -> dict[str, int]:
+        """Matches that ended blue, red, draw, timeout (a success is a win or a draw)."""
+        blue = self.blue_wins
+        if blue is None:
+            blue = round(self.blue_success_rate * self.matches) - self.draws
+        red = self.red_wins
+        if red is None:
+            red = round(self.red_success_rate * self.matches) - self.draws
+        return {"blue": blue, "red": red, "draw": self.draws, "timeout": self.timeouts}
+
+
+def read_summary(path: Path) -> list[RoundSummary]:
+    """summary.csv's rows, each checked (rates are fractions, counts not negative)."""
+    return [
+        _checked_summary(row, f"{path}, line {k}")
+        for k, row in enumerate(read_table(path, SUMMARY_READ_COLUMNS), start=2)
+    ]
+
+
+def _checked_summary(row: dict[str, str], where: str) -> RoundSummary:
+    try:
+        got = RoundSummary.from_row(row)
+    except (KeyError, ValueError, TypeError):
+        raise RunDirError(f"{where}: not a summary row arena wrote") from None
+    rates = [
+        got.blue_success_rate,
+        got.red_success_rate,
+        got.blue_ci_low,
+        got.blue_ci_high,
+        got.red_ci_low,
+        got.red_ci_high,
+    ]
+    counts = [got.matches, got.draws, got.timeouts]
+    if not all(math.isfinite(r) and 0 <= r <= 1 for r in rates) or min(counts) < 0:
+        raise RunDirError(f"{where}: rates must be fractions 0-1 and counts not negative")
+    if not math.isfinite(got.mean_steps) or got.mean_steps < 0:
+        raise RunDirError(f"{where}: mean_steps must be a number of steps")
+    return got

@@ -1,4 +1,5 @@
-"""A run's folder: run.json, the saved chunks under `.chunks/`, and the output files.
+"""A job's folder: run.json (or tournament.json), the saved chunks under `.chunks/`, and the
+checks of a folder that a command reads.
 
 Nothing read back is trusted. A chunk file counts only if it is exactly the chunk the plan
 expects (its fingerprint of the settings, maps and checkpoints; round, match range, every seed
@@ -22,10 +23,11 @@ except ImportError:  # not on POSIX: no lock, as before
     fcntl = None  # type: ignore[assignment]
 
 from arena_cli.base import atomic
-from arena_cli.base.errors import RunDirError
+from arena_cli.base.errors import RunDirError, UsageError
 from arena_cli.base.limits import MAX_CHUNK_FILE_BYTES, MAX_FILE_BYTES
 from arena_cli.base.seeds import match_seed
 from arena_cli.jobs.chunks import Chunk, ChunkOutcome
+from arena_cli.jobs.files import read_json
 from arena_cli.jobs.results import MatchRecord, RecordError
 
 CHUNKS_DIR = ".chunks"
@@ -63,10 +65,7 @@ class RunDir:
             raise RunDirError(f"{self.path} is a file, not a folder that arena wrote")
         if not path.is_file():
             raise RunDirError(f"{self.path} holds no {name}, so there is nothing to resume")
-        data = read_json(path, MAX_FILE_BYTES)
-        if not isinstance(data, dict):
-            raise RunDirError(f"{path}: not a {name} that arena wrote")
-        return data
+        return read_info_json(self.path, name)
 
     def write_info(self, info: dict[str, Any], name: str = "run.json") -> None:
         atomic.write_json(self.path / name, info)
@@ -200,16 +199,28 @@ def chunk_records(
     return records
 
 
-def read_json(path: Path, limit: int) -> Any:
-    """A JSON file read with a size limit; RunDirError with one line if it is not JSON."""
-    try:
-        with open(path, "rb") as handle:
-            raw = handle.read(limit + 1)
-    except OSError as exc:
-        raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
-    if len(raw) > limit:
-        raise RunDirError(f"{path}: over {limit:,} bytes, not a file arena wrote")
-    try:
-        return json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise RunDirError(f"{path}: not valid JSON ({type(exc).__name__})") from None
+def read_info_json(folder: Path, name: str = "run.json") -> dict[str, Any]:
+    """A folder's run.json (or tournament.json) as a mapping, or RunDirError."""
+    data = read_json(folder / name, MAX_FILE_BYTES)
+    if not isinstance(data, dict):
+        raise RunDirError(f"{folder / name}: not a {name} that arena wrote")
+    return data
+
+
+def checked_folder(path: Path) -> Path:
+    """`path`, if it is a folder; UsageError if it is missing or a file."""
+    if not path.exists():
+        raise UsageError(f"{path}: no such folder")
+    if not path.is_dir():
+        raise UsageError(f"{path} is not a folder")
+    return path
+
+
+def not_a_folder(path: Path, wanted: str) -> str:
+    """Why `path` is not the kind of folder a command reads, naming what it is if known."""
+    kinds = (("tournament.json", "tournament"), ("duel.json", "duel"), ("run.json", "run"))
+    for name, kind in kinds:
+        if (path / name).is_file():
+            return f"{path} is a {kind} folder; this command reads a {wanted} folder"
+    files = "run.json" if wanted == "run" else "run.json or tournament.json"
+    return f"{path} is not a {wanted} folder (it holds no {files})"

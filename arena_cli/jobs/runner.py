@@ -2,11 +2,13 @@
 
 `arena run`, `arena tournament` and `arena duel` are each a `FolderJob`: they say which chunks
 to play (`plan`), what to write from the finished ones (`write_outputs`) and, for a duel,
-when to stop (`decide`). The runner does the rest, the same way for all of them: it keeps the
-saved chunks that fit the plan, plays the others on the backend, saves each one as it comes,
-looks at them in plan order (so a decision falls at the same chunk for any workers or
-backend), and writes the outputs and the info file also when stopped by Ctrl-C, a failing
-policy or a policy that ignores its timeout.
+when to stop (`decide`). The runner does the rest, the same way for all of them: one start
+(`start`: every input checked before the folder is made) and one resume (`resume`: the info
+file checked in full before anything is written); then it keeps the saved chunks that fit the
+plan, plays the others on the backend, saves each one as it comes, looks at them in plan
+order (so a decision falls at the same chunk for any workers or backend), and writes the
+outputs and the info file also when stopped by Ctrl-C, a failing policy or a policy that
+ignores its timeout.
 """
 
 from __future__ import annotations
@@ -19,23 +21,23 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self
 
-from arena_cli.base.errors import RunDirError
+from arena_cli.base.errors import RunDirError, UsageError
 from arena_cli.engine import guard
-from arena_cli.engine.prepare import MapSource, describe_specs, read_map_at
+from arena_cli.engine.prepare import MapSource, describe_specs, read_map, read_map_at
 from arena_cli.jobs import stops
-from arena_cli.jobs.backends import backend_for
+from arena_cli.jobs.backends import backend_for, check_backend
 from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job
 from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.rundir import RunDir
-from arena_cli.jobs.settings import Execution
+from arena_cli.jobs.settings import Execution, JobSettings
 
 Progress = Callable[[int, int], None]  # (matches done, matches planned)
 
 
 @dataclass
-class Outcome:
+class JobEnd:
     """How a job ended, and what its outputs summarised."""
 
     out: Path
@@ -47,12 +49,16 @@ class Outcome:
 
 
 class FolderJob:
-    """A resumable job: subclasses give the plan, the outputs and (optionally) a stop rule."""
+    """A resumable job: subclasses give the plan, the outputs and (optionally) a stop rule.
 
-    info_name = "run.json"
-    command = "arena run"
+    A subclass is made as `cls(settings, execution, out, sources, info)` by `start` and by
+    `resume`, and calls `setup` with the `Job` it plays."""
 
-    def __init__(
+    info_name: ClassVar[str] = "run.json"
+    command: ClassVar[str] = "arena run"
+    settings_type: ClassVar[type[JobSettings]]
+
+    def setup(
         self, job: Job, out: Path, info: dict[str, Any], execution: Execution, fingerprint: str
     ) -> None:
         self.job, self.info, self.execution = job, info, execution
@@ -60,7 +66,68 @@ class FolderJob:
         self.dir = RunDir(Path(out).absolute())
         self.shown = Path(out)  # the folder as the user named it, for messages
 
+    # the one lifecycle: start or resume, then play
+
+    @classmethod
+    def start(
+        cls, settings: JobSettings, execution: Execution, out: Path | None, argv: list[str]
+    ) -> Self:
+        """A new job: every input checked, then its folder and info file made."""
+        settings.check()
+        execution.check()
+        check_backend(execution)
+        settings, sources, policies = cls.inputs(settings, execution.policy_timeout)
+        out = Path(out) if out is not None else default_out(settings.folder_name())
+        check_new_folder(out, cls.command)
+        info = new_info(
+            argv, settings, execution, **cls.map_records(settings, sources), policies=policies
+        )
+        start_folder(out, info, cls.info_name)
+        return cls(settings, execution, out, sources, info)
+
+    @classmethod
+    def resume(cls, out: Path, execution: Execution) -> Self:
+        """Continue a job; nothing is written until every check of its info file has passed."""
+        execution.check()
+        info = RunDir(out).read_info(cls.info_name)
+        where = str(Path(out) / cls.info_name)
+        settings = cls.settings_type.from_json(info.get("settings"), where)
+        check_resumable(info, where, settings.fingerprint(), out)
+        cls.check_recorded(settings, where)
+        with working_directory(info.get("cwd")):
+            names = list(settings.map_names)
+            sources = recorded_maps(info, where, names, settings.lidar)
+            recorded_policies(info, where, settings.roles(), sources, execution.policy_timeout)
+        return cls(settings, execution, Path(out), sources, reopened(info, execution))
+
+    @classmethod
+    def inputs(
+        cls, settings: Any, timeout: float | None
+    ) -> tuple[Any, list[MapSource], dict[str, dict[str, Any]]]:
+        """(the settings completed, the maps read, each role's policy described): every check
+        of a job's inputs that needs no folder."""
+        sources = [read_map(name, settings.lidar) for name in settings.map_names]
+        check_distinct_maps(sources, settings.map_names)
+        settings = cls.completed(settings, sources)
+        roles = settings.roles()
+        described = describe_specs(list(roles.values()), sources, timeout)
+        return settings, sources, {role: described[spec] for role, spec in roles.items()}
+
     # what a subclass says
+
+    @classmethod
+    def completed(cls, settings: Any, sources: list[MapSource]) -> Any:
+        """The settings with what the maps decide filled in (a run's max_steps)."""
+        return settings
+
+    @classmethod
+    def map_records(cls, settings: Any, sources: list[MapSource]) -> dict[str, Any]:
+        """What the info file records of the maps."""
+        return {"maps": [s.describe() for s in sources]}
+
+    @classmethod
+    def check_recorded(cls, settings: Any, where: str) -> None:
+        """Refuse settings read back that this job could not have written."""
 
     def plan(self) -> Iterator[Chunk]:
         raise NotImplementedError
@@ -91,12 +158,12 @@ class FolderJob:
     def load(self, chunk: Chunk) -> list[MatchRecord] | None:
         return self.dir.load(chunk, self.fingerprint, *self.expect(chunk))
 
-    def play(self, progress: Progress | None = None) -> Outcome:
+    def play(self, progress: Progress | None = None) -> JobEnd:
         """Play what is not saved yet, then write the outputs (also when stopped)."""
         with self.dir.lock():
             return self._play(progress)
 
-    def _play(self, progress: Progress | None) -> Outcome:
+    def _play(self, progress: Progress | None) -> JobEnd:
         # on disk too: a resumed job's outputs are rewritten from here on, and its info file
         # must not go on describing the last attempt's if arena is killed before it ends
         self.dir.write_info(self.info, self.info_name)
@@ -177,7 +244,7 @@ class FolderJob:
         failure: str | None,
         unsaved: dict[str, list[MatchRecord]],
         last: Chunk | None,
-    ) -> Outcome:
+    ) -> JobEnd:
         """Write the outputs from every finished chunk, then the info file that describes them.
 
         The info file says "running" until the outputs are written and gets its status last,
@@ -207,7 +274,7 @@ class FolderJob:
 
     def _unwritten(
         self, exc: OSError, unsaved: dict[str, list[MatchRecord]], last: Chunk | None
-    ) -> Outcome:
+    ) -> JobEnd:
         """The outputs could not be written: the info file says so (if it still can be
         written), and the saved chunks stay for a resume once there is room."""
         where = f"{exc.filename}: " if exc.filename else ""
@@ -229,7 +296,7 @@ class FolderJob:
 
     def _conclude(
         self, status: str, failure: str | None, summary: Any, counted: int, last: Chunk | None
-    ) -> Outcome:
+    ) -> JobEnd:
         """The info file with the status of the outputs just written; the chunks dropped."""
         if status == "complete" and last is None and counted != self.total():
             status = "failed"
@@ -244,14 +311,14 @@ class FolderJob:
         self.dir.write_info(self.info, self.info_name)
         if status == "complete":
             self.dir.drop_chunks(self.plan())
-        return Outcome(self.shown, status, counted, summary, failure, self.info)
+        return JobEnd(self.shown, status, counted, summary, failure, self.info)
 
     def where(self, chunk: Chunk) -> str:
         m = self.job.matchups[chunk.matchup]
         span = f"matches {chunk.start}-{chunk.stop - 1}"
         return f"{m.label}, {span}" if m.label else f"round {chunk.round}, {span}"
 
-    def failure_message(self, outcome: Outcome) -> str:
+    def failure_message(self, outcome: JobEnd) -> str:
         return (
             f"{outcome.failure}; {outcome.matches_done} finished matches kept in {outcome.out} "
             f"(continue with {self.command} --resume {outcome.out})"
@@ -267,6 +334,30 @@ def chunk_fingerprint(settings_sha256: str, job: Job) -> str:
         "checkpoints": sorted(job.pinned.items()),
     }
     return hashlib.sha256(json.dumps(decided_by, sort_keys=True).encode()).hexdigest()
+
+
+def default_out(name: str, now: datetime | None = None) -> Path:
+    """results/<UTC time>-<name>, made unique if two jobs start in one second."""
+    now = now or datetime.now(UTC)
+    base = Path("results") / f"{now.strftime('%Y%m%dT%H%M%SZ')}-{name}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def check_distinct_maps(sources: list[MapSource], given: tuple[str, ...]) -> None:
+    """Refuse one map given twice under two spellings (its name and its path, two paths): it
+    would be played twice and counted twice in the ratings."""
+    first: dict[str, str] = {}
+    for source, name in zip(sources, given, strict=True):
+        if source.sha256 in first:
+            raise UsageError(
+                f"--map {name} is the same map as --map {first[source.sha256]} (the same "
+                f"sha256, {source.sha256[:12]}...); give it once"
+            )
+        first[source.sha256] = name
 
 
 def check_new_folder(out: Path, command: str) -> None:

@@ -1,22 +1,32 @@
-"""The settings of a run: one dataclass, the one source of its defaults, help and limits.
+"""The settings of every job: each field declared once, the one source of its default, help,
+limits and error messages.
 
-The command line (`arena run`), baseline files (`arena check`) and a run folder's run.json
-(`arena run --resume`) all build RunSettings, and `check` holds every rule a value must
-meet, so a value read back from a file is held to the same limits as one typed by a user.
+The command line, the folders a job writes (run.json, tournament.json, duel.json) and baseline
+files all build these classes, and `check` holds every rule a value must meet, so a value read
+back from a file is held to the same limits, with the same message, as one typed by a user.
+Nothing here imports numpy or a job: the commands read their options from these classes while
+`arena --help` starts.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field, fields
-from enum import StrEnum
+import math
+import types
+import typing
+from dataclasses import MISSING, Field, dataclass, field, fields
+from enum import Enum, StrEnum
+from itertools import combinations
+from pathlib import Path
 from typing import Any
 
 from arena_cli.base.codes import Observability
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import (
     DEFAULT_POLICY_TIMEOUT_S,
+    MAX_BOOTSTRAP,
     MAX_MATCHES,
     MAX_POLICY_TIMEOUT_S,
     MAX_ROUNDS,
@@ -24,78 +34,165 @@ from arena_cli.base.limits import (
     MAX_STEPS,
     MAX_TOTAL_MATCHES,
     MAX_WORKERS,
+    MIN_POLICY_TIMEOUT_S,
 )
-from arena_cli.world.mapfile import DEFAULT_MAP
 
-BATCH = 100  # matches per chunk: the unit of work, of saving and of resuming
+DEFAULT_MAP = "icra2019"  # the map every command plays when given none
+BATCH = 100  # matches (a tournament's: spawn pairs) per chunk: the unit of work and of resuming
 MAX_BATCH = 10_000
+BOOTSTRAP = 1000  # resamples for a tournament's rating intervals
+MAX_ELO = 1000.0  # a duel's SPRT bounds: beyond, expected scores round to 0 or 1
 
 
-def _meta(help: str, low: float | None = None, high: float | None = None) -> dict[str, Any]:
-    return {"help": help, "min": low, "max": high}
+class Format(StrEnum):
+    """Which pairings a tournament plays."""
+
+    ROUND_ROBIN = "round-robin"
+    GAUNTLET = "gauntlet"
+
+
+class Backend(StrEnum):
+    """Where chunks are played: this machine, or a Dask cluster."""
+
+    LOCAL = "local"
+    DASK = "dask"
+
+
+def setting(
+    help: str,
+    default: Any = MISSING,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    flag: str | None = None,
+    open_bounds: bool = False,
+) -> Any:
+    """A settings field: its help, its limits ([low, high], or (low, high) with open_bounds;
+    for a list, the fewest values) and the name its messages give it (`--name` by default)."""
+    meta = {"help": help, "min": low, "max": high, "flag": flag, "open": open_bounds}
+    return field(metadata=meta) if default is MISSING else field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
-class RunSettings:
-    """Everything that decides a run's results."""
-
-    blue: str = field(metadata=_meta("Blue policy spec, e.g. astar."))
-    red: str = field(metadata=_meta("Red policy spec, e.g. dqn:model1.pt."))
-    map: str = field(default=DEFAULT_MAP, metadata=_meta("A shipped map's name or a map file."))
-    rounds: int = field(default=5, metadata=_meta("Rounds.", 1, MAX_ROUNDS))
-    matches: int = field(default=100, metadata=_meta("Matches per round.", 1, MAX_MATCHES))
-    seed: int = field(default=0, metadata=_meta("Base seed of every match.", 0, MAX_SEED))
-    max_steps: int | None = field(
-        default=None, metadata=_meta("Steps before a timeout [default: the map's].", 1, MAX_STEPS)
-    )
-    observability: Observability = field(
-        default=Observability.FULL,
-        metadata=_meta(
-            "full: every position; fused: enemies as last seen by either robot; lidar: as "
-            "the simulated lidar and its fusion estimate them; camera: as seen in each "
-            "robot's forward 90-degree cone."
-        ),
-    )
-    lidar: str = field(
-        default="",
-        metadata=_meta(
-            "Lidar settings over the map's, NAME=VALUE pairs: beams, range, robot_radius, "
-            "noise_scale, dropout (e.g. beams=400,dropout=0.05); used by lidar observability."
-        ),
-    )
-    trace: bool = field(default=False, metadata=_meta("Also write trace.jsonl."))
-    batch: int = field(default=BATCH, metadata=_meta("Matches per chunk.", 1, MAX_BATCH))
+class Settings:
+    """What every settings class shares: coercion of values read back from files, `check`
+    from the fields' declarations, JSON and a fingerprint. A subclass adds its fields and, in
+    `check_together`, the rules that tie two fields together."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
-        if not isinstance(self.observability, Observability):
-            try:
-                object.__setattr__(self, "observability", Observability(self.observability))
-            except ValueError:
-                choices = ", ".join(o.value for o in Observability)
-                raise UsageError(
-                    f"--observability must be one of {choices}, got {self.observability!r}"
-                ) from None
+        for f in fields(self):
+            value, kind = getattr(self, f.name), _kind(type(self), f.name)
+            if isinstance(value, list) and kind.sequence:  # JSON has lists, not tuples
+                object.__setattr__(self, f.name, tuple(value))
+            elif kind.enum is not None and not isinstance(value, kind.enum):
+                try:
+                    object.__setattr__(self, f.name, kind.enum(value))
+                except ValueError:
+                    choices = ", ".join(e.value for e in kind.enum)
+                    raise UsageError(
+                        f"{flag_of(f)} must be one of {choices}, got {value!r}"
+                    ) from None
+            elif f.name == "lidar":
+                object.__setattr__(self, f.name, canonical_lidar(value))
 
     def check(self) -> None:
         """Raise UsageError naming the option of the first value that breaks its limits."""
         for f in fields(self):
+            _check_field(self, f, _kind(type(self), f.name))
+        self.check_together()
+
+    def check_together(self) -> None:
+        """Rules on several fields at once (a subclass's)."""
+
+    def to_json(self) -> dict[str, Any]:
+        data = {}
+        for f in fields(self):
             value = getattr(self, f.name)
-            option = "--" + f.name.replace("_", "-")
-            if f.name == "lidar":
-                check_lidar(value, self.observability)
-                continue
-            if f.name in ("blue", "red", "map"):
-                if not isinstance(value, str) or not value.strip():
-                    raise UsageError(f"{option} must be a non-empty text, got {value!r}")
-                continue
-            if f.name == "trace":
-                if not isinstance(value, bool):
-                    raise UsageError(f"{option} must be true or false, got {value!r}")
-                continue
-            if f.name == "observability" or (f.name == "max_steps" and value is None):
-                continue
-            check_int(option, value, f.metadata["min"], f.metadata["max"])
+            if isinstance(value, Enum):
+                value = value.value
+            elif isinstance(value, tuple):
+                value = list(value)
+            data[f.name] = value
+        return without_unset_lidar(data)
+
+    def fingerprint(self) -> str:
+        """sha256 of the settings: chunks and the info file carry it, so an edit is noticed."""
+        return fingerprint_of(self.to_json())
+
+    @classmethod
+    def from_json(cls, data: Any, where: str) -> Any:
+        """Settings read back from a file: every key known, every type exact, every limit met."""
+        if not isinstance(data, dict):
+            raise UsageError(f"{where}: settings must be a mapping")
+        declared = fields(cls)
+        unknown = sorted(str(k) for k in data if k not in {f.name for f in declared})
+        if unknown:
+            raise UsageError(f"{where}: unknown setting {unknown[0]!r}")
+        missing = [f.name for f in declared if f.default is MISSING and f.name not in data]
+        if missing:
+            raise UsageError(f"{where}: missing setting {missing[0]!r}")
+        try:
+            settings = cls(**data)
+            settings.check()
+        except (UsageError, TypeError) as exc:
+            raise UsageError(f"{where}: {exc}") from None
+        return settings
+
+
+class JobSettings(Settings):
+    """Settings of a job that plays policies on maps (run, tournament, duel): what the one job
+    lifecycle (arena_cli.jobs.runner.FolderJob) asks of them. Each has `lidar` and
+    `observability` fields."""
+
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def roles(self) -> dict[str, str]:
+        """Each policy spec by the name its info file records it under."""
+        raise NotImplementedError
+
+    def folder_name(self) -> str:
+        """The default folder's name after its time (results/<UTC time>-<name>)."""
+        raise NotImplementedError
+
+
+def _seed(help: str) -> Any:
+    return setting(help, 0, low=0, high=MAX_SEED)
+
+
+def _max_steps(help: str) -> Any:
+    return setting(help, None, low=1, high=MAX_STEPS)
+
+
+OBSERVABILITY_HELP = (
+    "full: every position; fused: enemies as last seen by either robot; lidar: as the "
+    "simulated lidar and its fusion estimate them; camera: as seen in each robot's forward "
+    "90-degree cone."
+)
+LIDAR_HELP = (
+    "Lidar settings over the map's, NAME=VALUE pairs: beams, range, robot_radius, "
+    "noise_scale, dropout (e.g. beams=400,dropout=0.05); used by lidar observability."
+)
+
+
+@dataclass(frozen=True)
+class RunSettings(JobSettings):
+    """Everything that decides a run's results."""
+
+    blue: str = setting("Blue policy spec, e.g. astar.")
+    red: str = setting("Red policy spec, e.g. dqn:model1.pt.")
+    map: str = setting("A shipped map's name or a map file.", DEFAULT_MAP)
+    rounds: int = setting("Rounds.", 5, low=1, high=MAX_ROUNDS)
+    matches: int = setting("Matches per round.", 100, low=1, high=MAX_MATCHES)
+    seed: int = _seed("Base seed of every match.")
+    max_steps: int | None = _max_steps("Steps before a timeout [default: the map's].")
+    observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
+    lidar: str = setting(LIDAR_HELP, "")
+    trace: bool = setting("Also write trace.jsonl.", False)
+    batch: int = setting("Matches per chunk.", BATCH, low=1, high=MAX_BATCH)
+
+    def check_together(self) -> None:
         if self.rounds * self.matches > MAX_TOTAL_MATCHES:
             raise UsageError(
                 f"--rounds x --matches is {self.rounds * self.matches:,} matches; "
@@ -106,35 +203,290 @@ class RunSettings:
     def total(self) -> int:
         return self.rounds * self.matches
 
-    def to_json(self) -> dict[str, Any]:
-        data = asdict(self)
-        data["observability"] = self.observability.value
-        return without_unset_lidar(data)
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        return (self.map,)
 
-    def fingerprint(self) -> str:
-        """sha256 of the settings: chunks and run.json carry it, so an edit is noticed."""
-        return fingerprint_of(self.to_json())
+    def roles(self) -> dict[str, str]:
+        return {"blue": self.blue, "red": self.red}
 
-    @classmethod
-    def from_json(cls, data: Any, where: str) -> RunSettings:
-        """Settings read back from a file: every key known, every type exact, every limit met."""
-        if not isinstance(data, dict):
-            raise UsageError(f"{where}: settings must be a mapping")
-        names = [f.name for f in fields(cls)]
-        unknown = sorted(str(k) for k in data if k not in names)
-        if unknown:
-            raise UsageError(f"{where}: unknown setting {unknown[0]!r}")
-        for key in ("blue", "red"):
-            if key not in data:
-                raise UsageError(f"{where}: missing setting {key!r}")
-        try:
-            settings = cls(**data)
-            settings.check()
-        except UsageError as exc:
-            raise UsageError(f"{where}: {exc}") from None
-        except TypeError as exc:
-            raise UsageError(f"{where}: {exc}") from None
-        return settings
+    def folder_name(self) -> str:
+        """The specs, and the observability if not full (a full and a lidar run of one
+        matchup must not look alike)."""
+        name = f"{spec_label(self.blue)}-vs-{spec_label(self.red)}"
+        if self.observability != Observability.FULL:
+            name += f"-{self.observability}"
+        return name
+
+
+@dataclass(frozen=True)
+class TournamentSettings(JobSettings):
+    """Everything that decides a tournament's results."""
+
+    specs: tuple[str, ...] = setting("Two or more policy specs.", low=2, flag="SPEC")
+    format: Format = setting(
+        "round-robin: every pair of specs; gauntlet: the first spec against each of the others.",
+        Format.ROUND_ROBIN,
+    )
+    maps: tuple[str, ...] = setting(
+        f"A shipped map's name or a map file; repeat for several [default: {DEFAULT_MAP}].",
+        (DEFAULT_MAP,),
+        low=1,
+        flag="--map",
+    )
+    pairs: int = setting(
+        "Colour-swapped spawn pairs per pairing and map.", 100, low=1, high=MAX_MATCHES
+    )
+    seed: int = _seed("Base seed of the spawns.")
+    max_steps: int | None = _max_steps("Steps before a timeout [default: each map's].")
+    observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
+    lidar: str = setting(LIDAR_HELP, "")
+    batch: int = setting("Spawn pairs per chunk.", BATCH, low=1, high=MAX_BATCH)
+    bootstrap: int = setting(
+        "Bootstrap resamples for the rating intervals.", BOOTSTRAP, low=1, high=MAX_BOOTSTRAP
+    )
+
+    def check_together(self) -> None:
+        if self.total > MAX_TOTAL_MATCHES:
+            raise UsageError(f"this tournament would play over {MAX_TOTAL_MATCHES:,} matches")
+
+    def pairings(self) -> list[tuple[int, int]]:
+        n = len(self.specs)
+        if self.format is Format.GAUNTLET:
+            return [(0, j) for j in range(1, n)]
+        return list(combinations(range(n), 2))
+
+    @property
+    def total(self) -> int:
+        return 2 * self.pairs * len(self.pairings()) * len(self.maps)
+
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        return self.maps
+
+    def roles(self) -> dict[str, str]:
+        return {s: s for s in self.specs}
+
+    def folder_name(self) -> str:
+        return f"tournament-{len(self.specs)}-policies"
+
+
+@dataclass(frozen=True)
+class DuelSettings(JobSettings):
+    """Everything that decides a duel's results."""
+
+    a: str = setting("Policy spec A.", flag="A")
+    b: str = setting("Policy spec B.", flag="B")
+    maps: tuple[str, ...] = setting(
+        TournamentSettings.__dataclass_fields__["maps"].metadata["help"],
+        (DEFAULT_MAP,),
+        low=1,
+        flag="--map",
+    )
+    sprt: tuple[float, float] | None = setting(
+        "ELO0,ELO1: stop when A is at least ELO1 stronger (H1) or at most ELO0 (H0).", None
+    )
+    alpha: float = setting("SPRT false positive rate.", 0.05, low=0, high=0.5, open_bounds=True)
+    beta: float = setting("SPRT false negative rate.", 0.05, low=0, high=0.5, open_bounds=True)
+    max_pairs: int = setting(
+        "With --sprt: stop here without a decision (exit 3).", 20_000, low=1, high=MAX_MATCHES
+    )
+    pairs: int = setting("Without --sprt: pairs to play.", 100, low=1, high=MAX_MATCHES)
+    seed: int = _seed("Base seed of the spawns.")
+    max_steps: int | None = _max_steps("Steps before a timeout [default: each map's].")
+    observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
+    lidar: str = setting(LIDAR_HELP, "")
+    batch: int = setting("Spawn pairs per chunk.", BATCH, low=1, high=MAX_BATCH)
+
+    def check_together(self) -> None:
+        if self.a == self.b:
+            # its verdict is known without a match (H0 for any ELO0 >= 0): a typo, not a test
+            raise UsageError(f"a duel of {self.a} against itself: give two different specs")
+        if self.sprt is not None:
+            if any(_finite(x) and abs(x) > MAX_ELO for x in self.sprt):
+                raise UsageError(f"--sprt bounds must lie within +-{MAX_ELO} Elo, got {self.sprt}")
+            if (
+                len(self.sprt) != 2
+                or not all(_finite(x) for x in self.sprt)
+                or not self.sprt[0] < self.sprt[1]
+            ):
+                raise UsageError(f"--sprt needs ELO0,ELO1 with ELO0 < ELO1, got {self.sprt!r}")
+
+    @property
+    def planned_pairs(self) -> int:
+        return self.max_pairs if self.sprt is not None else self.pairs
+
+    def as_tournament(self) -> TournamentSettings:
+        """The same matches as a one-pairing tournament (its matchups, tallies and files)."""
+        return TournamentSettings(
+            (self.a, self.b),
+            Format.ROUND_ROBIN,
+            self.maps,
+            pairs=self.planned_pairs,
+            seed=self.seed,
+            max_steps=self.max_steps,
+            observability=self.observability,
+            lidar=self.lidar,
+            batch=self.batch,
+            bootstrap=1,
+        )
+
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        return self.maps
+
+    def roles(self) -> dict[str, str]:
+        return {"a": self.a, "b": self.b}
+
+    def folder_name(self) -> str:
+        return f"duel-{spec_label(self.a)}-vs-{spec_label(self.b)}"
+
+
+@dataclass(frozen=True)
+class Execution(Settings):
+    """How a job is played, which never changes its results: workers, backend, time limits."""
+
+    workers: int = setting("Worker processes.", 1, low=1, high=MAX_WORKERS)
+    policy_timeout: float = setting(
+        "Seconds one call into a policy may take before it counts as a crash.",
+        DEFAULT_POLICY_TIMEOUT_S,
+        low=MIN_POLICY_TIMEOUT_S,
+        high=MAX_POLICY_TIMEOUT_S,
+    )
+    backend: Backend = setting(
+        "local: this machine's processes; dask: a Dask cluster (the dask extra).", Backend.LOCAL
+    )
+    scheduler: str | None = setting(
+        "With --backend dask: the scheduler's address, e.g. tcp://host:8786 "
+        "[default: a local cluster of --workers processes].",
+        None,
+    )
+
+    def check_together(self) -> None:
+        if self.scheduler is not None and self.backend is not Backend.DASK:
+            raise UsageError("--scheduler goes with --backend dask")
+
+
+@dataclass(frozen=True)
+class BaselineSettings(Settings):
+    """A baseline file's own settings (`arena check`); each matchup is a RunSettings."""
+
+    level: float = setting(
+        "Significance level of the regression tests, Holm-corrected over every test.",
+        0.01,
+        low=0,
+        high=1,
+        flag="level",
+    )
+    min_effect: float = setting(
+        "Smallest drop in a success rate that counts as worse.",
+        0.0,
+        low=0,
+        high=1,
+        flag="min_effect",
+    )
+
+
+def spec_label(spec: str) -> str:
+    """A policy spec as part of a folder name: `dqn:model1.pt` -> `dqn_model1`."""
+    name = Path(spec).name
+    for suffix in FILE_SUFFIXES:
+        name = name.removesuffix(suffix)
+    return "".join(c if c.isalnum() or c in "-_.=" else "_" for c in name)[:40]
+
+
+FILE_SUFFIXES = (".pt", ".zip")  # a checkpoint's suffix says nothing about the policy
+
+
+def flag_of(f: Field[Any]) -> str:
+    """The name a field's messages give it: its option, as the user types it."""
+    return f.metadata.get("flag") or "--" + f.name.replace("_", "-")
+
+
+def option_help(cls: type, name: str) -> str:
+    """The help text of a settings field, for the command line."""
+    return cls.__dataclass_fields__[name].metadata["help"]
+
+
+def option_limits(cls: type, name: str) -> dict[str, Any]:
+    """typer's min= and max= for a settings field (none for an open interval, which typer
+    cannot say: `check` refuses its ends, with the field's one message)."""
+    meta = cls.__dataclass_fields__[name].metadata
+    if meta["open"] or typing.get_origin(_kind(cls, name).base) is tuple:
+        return {}
+    return {k: meta[k] for k in ("min", "max") if meta[k] is not None}
+
+
+@dataclass(frozen=True)
+class _Kind:
+    base: Any  # str, int, float, bool, an Enum, or tuple
+    optional: bool
+    sequence: bool
+
+    @property
+    def enum(self) -> type[Enum] | None:
+        return self.base if isinstance(self.base, type) and issubclass(self.base, Enum) else None
+
+
+@functools.cache
+def _kind(cls: type, name: str) -> _Kind:
+    """What a field holds, from its annotation (`int | None`, `tuple[str, ...]`, an enum)."""
+    hint = typing.get_type_hints(cls)[name]
+    args = typing.get_args(hint)
+    optional = isinstance(hint, types.UnionType) and type(None) in args
+    if optional:
+        hint = next(a for a in args if a is not type(None))
+    sequence = typing.get_origin(hint) is tuple
+    return _Kind(hint, optional, sequence)
+
+
+def _check_field(settings: Settings, f: Field[Any], kind: _Kind) -> None:
+    value, flag, meta = getattr(settings, f.name), flag_of(f), f.metadata
+    if f.name == "lidar":
+        check_lidar(value, getattr(settings, "observability", None))
+    elif kind.enum is not None or (kind.optional and value is None):
+        return  # an enum was checked as it was made
+    elif kind.sequence and typing.get_args(kind.base) == (str, Ellipsis):
+        check_texts(flag, value, meta["min"])
+    elif kind.sequence:
+        return  # a pair (the duel's --sprt): its class checks it
+    elif kind.base is str:
+        if not isinstance(value, str) or not value.strip():
+            raise UsageError(f"{flag} must be a non-empty text, got {value!r}")
+    elif kind.base is bool:
+        if not isinstance(value, bool):
+            raise UsageError(f"{flag} must be true or false, got {value!r}")
+    elif kind.base is int:
+        check_int(flag, value, meta["min"], meta["max"])
+    elif kind.base is float:
+        check_number(flag, value, meta["min"], meta["max"], meta["open"])
+
+
+def check_texts(flag: str, value: Any, fewest: int | None) -> None:
+    """A tuple of non-empty texts, each given once, at least `fewest` of them."""
+    if not isinstance(value, tuple) or not all(isinstance(v, str) and v.strip() for v in value):
+        raise UsageError(f"{flag} must be a list of non-empty texts")
+    if fewest is not None and len(value) < fewest:
+        count = {1: "one", 2: "two"}.get(fewest, f"{fewest:,}")
+        raise UsageError(f"{flag}: give at least {count}, got {len(value)}")
+    seen = [v for i, v in enumerate(value) if v in value[:i]]
+    if seen:
+        raise UsageError(f"{flag} {seen[0]!r} is given twice; give each once")
+
+
+def check_number(flag: str, value: Any, low: float, high: float, open_bounds: bool) -> float:
+    """A finite number (not a bool) within [low, high], or (low, high) if open_bounds."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if open_bounds:
+        if not ok or not low < value < high:
+            raise UsageError(f"{flag} must be a number between {low:g} and {high:g}, got {value!r}")
+    elif not ok or not low <= value <= high:
+        raise UsageError(f"{flag} must be a number from {low:g} to {high:,g}, got {value!r}")
+    return value
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def fingerprint_of(settings: dict[str, Any]) -> str:
@@ -197,70 +549,3 @@ def check_int(option: str, value: Any, low: float | None, high: float | None) ->
     if (low is not None and value < low) or (high is not None and value > high):
         raise UsageError(f"{option} must be {bounds}, got {value:,}")
     return value
-
-
-class Backend(StrEnum):
-    """Where chunks are played: this machine, or a Dask cluster."""
-
-    LOCAL = "local"
-    DASK = "dask"
-
-
-@dataclass(frozen=True)
-class Execution:
-    """How a job is played, which never changes its results: workers, backend, time limits."""
-
-    workers: int = field(default=1, metadata=_meta("Worker processes.", 1, MAX_WORKERS))
-    policy_timeout: float = field(
-        default=DEFAULT_POLICY_TIMEOUT_S,
-        metadata=_meta(
-            "Seconds one call into a policy may take before it counts as a crash.",
-            0.001,
-            MAX_POLICY_TIMEOUT_S,
-        ),
-    )
-    backend: Backend = field(
-        default=Backend.LOCAL,
-        metadata=_meta("local: this machine's processes; dask: a Dask cluster (the dask extra)."),
-    )
-    scheduler: str | None = field(
-        default=None,
-        metadata=_meta(
-            "With --backend dask: the scheduler's address, e.g. tcp://host:8786 "
-            "[default: a local cluster of --workers processes]."
-        ),
-    )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "workers": self.workers,
-            "policy_timeout": self.policy_timeout,
-            "backend": Backend(self.backend).value,
-            "scheduler": self.scheduler,
-        }
-
-    def check(self) -> None:
-        check_int("--workers", self.workers, 1, MAX_WORKERS)
-        if self.scheduler is not None and Backend(self.backend) is not Backend.DASK:
-            raise UsageError("--scheduler goes with --backend dask")
-        t = self.policy_timeout
-        if (
-            isinstance(t, bool)
-            or not isinstance(t, int | float)
-            or not 0 < t <= MAX_POLICY_TIMEOUT_S
-        ):
-            raise UsageError(
-                f"--policy-timeout must be a number of seconds from 0.001 to "
-                f"{MAX_POLICY_TIMEOUT_S:,g}, got {t!r}"
-            )
-
-
-def option_help(cls: type, name: str) -> str:
-    """The help text of a settings field, for the command line."""
-    return next(f.metadata["help"] for f in fields(cls) if f.name == name)
-
-
-def option_limits(cls: type, name: str) -> dict[str, Any]:
-    """typer's min= and max= for a settings field."""
-    meta = next(f.metadata for f in fields(cls) if f.name == name)
-    return {k: meta[k] for k in ("min", "max") if meta[k] is not None}

@@ -1,4 +1,5 @@
-"""Paths that policies take from one spawn: played here, drawn by `arena_cli.output.plots`."""
+"""Trajectories: the paths that policies take from one spawn, played here and drawn by
+`arena_cli.output.plots` (`arena plot-paths`)."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from arena_cli.world.exposure import Exposure, hare_exposure
 
 
 @dataclass(frozen=True)
-class PathRun:
+class Trajectory:
     spec: str  # the blue policy's spec, as given
     positions: np.ndarray  # (steps + 1, 4, 2) int (x, y)
     outcome: str
@@ -78,7 +79,7 @@ def seeded_spawn(arena: Arena, seed: int) -> tuple[int, np.ndarray]:
     return s, match_spawn(arena, s)
 
 
-def play_paths(
+def play_trajectories(
     arena: Arena,
     blue_specs: list[str],
     red_spec: str,
@@ -88,7 +89,7 @@ def play_paths(
     observability: Observability | str = Observability.FULL,
     timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
     colours: list[str | None] | None = None,
-) -> list[PathRun]:
+) -> list[Trajectory]:
     """One match per blue policy, all from the same spawn and the same match seed."""
     runs = []
     for spec in blue_specs:
@@ -115,14 +116,14 @@ def play_paths(
         exposure = hare_exposure(arena, result.trace, result.steps, Team.BLUE)
         colour = colours[len(runs)] if colours else None
         runs.append(
-            PathRun(
+            Trajectory(
                 spec, result.positions(arena, 0), outcome, int(result.steps[0]), exposure, colour
             )
         )
     return runs
 
 
-def path_rows(runs: list[PathRun]) -> list[list]:
+def trajectory_rows(runs: list[Trajectory]) -> list[list]:
     """CSV rows policy, robot, step, x, y (step 0 the spawn)."""
     rows = []
     for run in runs:

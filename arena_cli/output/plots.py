@@ -1,4 +1,5 @@
-"""Figures (matplotlib, imported only here): policies' paths on a map."""
+"""Figures (matplotlib, imported only here): the trajectories policies take on a map (`arena
+plot-paths`), and the training curves of `arena train`."""
 
 from __future__ import annotations
 
@@ -7,12 +8,15 @@ from pathlib import Path
 import numpy as np
 
 from arena_cli.base import atomic, limits
-from arena_cli.jobs.trajectories import PathRun
+from arena_cli.base.codes import ROBOT_TEAMS, Team
+from arena_cli.base.palette import TEAM_COLOURS
+from arena_cli.engine.lockstep import caught
+from arena_cli.jobs.trajectories import Trajectory
 from arena_cli.world.arena import Arena
 
 # Paper's figure: green (r1), yellow (r2), red (variant A*); `--blue SPEC@COLOUR` picks them.
 PALETTE = ("#2ca02c", "#e6a700", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f")
-BLUE, RED = "#1f4fd6", "#d62728"
+BLUE, RED = TEAM_COLOURS[Team.BLUE], TEAM_COLOURS[Team.RED]
 ENEMY_SPARES = ("#222222", "#8c564b", "#17becf")  # the enemy team's colour if red is taken
 
 
@@ -22,7 +26,7 @@ def _close(a: str, b: str) -> bool:
     return sum((x - y) ** 2 for x, y in zip(to_rgb(a), to_rgb(b), strict=True)) < 0.12
 
 
-def run_colours(runs: list[PathRun]) -> tuple[list[str], str]:
+def run_colours(runs: list[Trajectory]) -> tuple[list[str], str]:
     """Each run's colour (its own, else the palette's next unused) and the enemy team's: red,
     unless a path is drawn in a red, then a spare no path uses."""
     chosen = [r.colour for r in runs if r.colour]
@@ -53,15 +57,40 @@ def save_figure(fig, out: Path) -> None:
     atomic.write_bytes(out, buffer.getvalue())
 
 
-def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> None:
+def plot_trajectories(arena: Arena, runs: list[Trajectory], red_spec: str, out: Path) -> None:
+    """The PNG of each blue policy's trajectory from one spawn against `red_spec`."""
     plt = _figure()
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, Rectangle
-
     w, h = arena.width, arena.height
     fig, ax = plt.subplots(figsize=(max(6.0, w * 0.32), max(4.5, h * 0.32 + 1.6)))
+    _draw_map(ax, arena)
+    handles, titles = [], []
+    colours, enemy = run_colours(runs)
+    for i, run in enumerate(runs):
+        # a small offset per policy keeps trajectories that share cells side by side
+        shift = 0.14 * (i - (len(runs) - 1) / 2)
+        handles.append(_draw_run(ax, arena, run, shift, colours[i], enemy))
+        titles.append(f"{run.spec}: {run.outcome} after {run.steps} steps")
+    _draw_spawn(ax, runs[0].positions[0] + 0.5, enemy)
+    ax.legend(
+        handles=handles + _legend(enemy, red_spec),
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.06),
+        ncol=4,
+        fontsize=7,
+        frameon=False,
+    )
+    ax.set_title(f"{arena.spec.name}: paths against {red_spec}\n" + "\n".join(titles), fontsize=9)
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _draw_map(ax, arena: Arena) -> None:
+    """The grid and the walls, row 0 at the top as in the map file."""
+    from matplotlib.patches import Rectangle
+
+    w, h = arena.width, arena.height
     ax.set_xlim(0, w)
-    ax.set_ylim(h, 0)  # row 0 at the top, as in the map file
+    ax.set_ylim(h, 0)
     ax.set_aspect("equal")
     ax.set_xticks(range(0, w + 1, 2))
     ax.set_yticks(range(0, h + 1, 2))
@@ -74,123 +103,117 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
     for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
         ax.add_patch(Rectangle((x, y), 1, 1, facecolor="#8c8c8c", edgecolor="#6b6b6b", lw=0.5))
 
-    spawn = runs[0].positions[0] + 0.5
-    handles = []
-    titles = []
-    colours, enemy = run_colours(runs)
-    for i, run in enumerate(runs):
-        colour = colours[i]
-        pos = run.positions + 0.5
-        # a small offset per policy keeps paths that share cells side by side, not hidden
-        shift = 0.14 * (i - (len(runs) - 1) / 2)
-        for robot, style in ((0, "-"), (1, "--")):
+
+def _draw_run(ax, arena: Arena, run: Trajectory, shift: float, colour: str, enemy: str):
+    """One policy's trajectory and its end; returns its legend entry."""
+    from matplotlib.lines import Line2D
+
+    pos = run.positions + 0.5
+    for robot, style in zip(Team.BLUE.members, ("-", "--"), strict=True):
+        ax.plot(
+            pos[:, robot, 0] + shift,
+            pos[:, robot, 1] + shift,
+            style,
+            color=colour,
+            lw=2.2,
+            alpha=0.9,
+            solid_capstyle="round",
+            zorder=3,
+        )
+    for robot in Team.RED.members:  # enemies that move leave a thin trail
+        if (run.positions[:, robot] != run.positions[0, robot]).any():
             ax.plot(
-                pos[:, robot, 0] + shift,
-                pos[:, robot, 1] + shift,
-                style,
+                pos[:, robot, 0], pos[:, robot, 1], ":", color=enemy, lw=1.2, alpha=0.7, zorder=2
+            )
+    final = pos[-1]
+    ax.scatter(
+        final[Team.BLUE.robots, 0],
+        final[Team.BLUE.robots, 1],
+        s=70,
+        facecolors="white",
+        edgecolors=colour,
+        linewidths=2,
+        zorder=5,
+        marker="o",
+    )
+    reds = final[Team.RED.robots]
+    ax.scatter(reds[:, 0], reds[:, 1], s=40, color=enemy, alpha=0.5, zorder=4, marker="x")
+    _draw_end(ax, arena, run, final, colour, enemy)
+    share = f"{100 * run.exposure.share:.0f}% of robot-steps in the hare's range"
+    return Line2D([], [], color=colour, lw=2.2, label=f"{run.spec} ({share})")
+
+
+def _draw_end(
+    ax, arena: Arena, run: Trajectory, final: np.ndarray, colour: str, enemy: str
+) -> None:
+    """The stag's and the hare's attack ranges at the end, and a star on each 2 vs 1."""
+    from matplotlib.patches import Circle
+
+    stag = _stag(arena, run)
+    if stag is not None:
+        for robot, ec, ls, lw, alpha in (
+            (stag, colour, (0, (4, 3)), 1.2, 0.8),
+            (_ally(stag), enemy, (0, (1, 2)), 1.0, 0.6),  # the hare
+        ):
+            centre, radius = tuple(final[robot]), arena.spec.attack_range
+            ax.add_patch(
+                Circle(centre, radius, fill=False, ec=ec, ls=ls, lw=lw, alpha=alpha, zorder=2)
+            )
+    if run.outcome in ("blue", "draw"):
+        target = _two_vs_one_target(arena, run, Team.BLUE)
+        for robot in Team.BLUE.members:
+            ax.plot(
+                [final[robot, 0], final[target, 0]],
+                [final[robot, 1], final[target, 1]],
                 color=colour,
-                lw=2.2,
-                alpha=0.9,
-                solid_capstyle="round",
+                lw=1,
+                alpha=0.6,
                 zorder=3,
             )
-        for robot in (2, 3):  # enemies that move leave a thin trail
-            if (run.positions[:, robot] != run.positions[0, robot]).any():
-                ax.plot(
-                    pos[:, robot, 0],
-                    pos[:, robot, 1],
-                    ":",
-                    color=enemy,
-                    lw=1.2,
-                    alpha=0.7,
-                    zorder=2,
-                )
-        final = pos[-1]
         ax.scatter(
-            final[:2, 0],
-            final[:2, 1],
-            s=70,
-            facecolors="white",
-            edgecolors=colour,
-            linewidths=2,
-            zorder=5,
-            marker="o",
+            [final[target, 0]],
+            [final[target, 1]],
+            s=380,
+            marker="*",
+            color=colour,
+            edgecolors="black",
+            linewidths=0.8,
+            zorder=6,
         )
-        ax.scatter(final[2:, 0], final[2:, 1], s=40, color=enemy, alpha=0.5, zorder=4, marker="x")
-        stag = _stag(arena, run)
-        if stag is not None:
-            ring = Circle(
-                tuple(final[stag]),
-                arena.spec.attack_range,
-                fill=False,
-                ec=colour,
-                ls=(0, (4, 3)),
-                lw=1.2,
-                alpha=0.8,
-                zorder=2,
-            )
-            ax.add_patch(ring)
-            hare = Circle(
-                tuple(final[5 - stag]),
-                arena.spec.attack_range,
-                fill=False,
-                ec=enemy,
-                ls=(0, (1, 2)),
-                lw=1.0,
-                alpha=0.6,
-                zorder=2,
-            )
-            ax.add_patch(hare)
-        if run.outcome in ("blue", "draw"):
-            target = _two_vs_one_target(arena, run, team="blue")
-            for robot in (0, 1):
-                ax.plot(
-                    [final[robot, 0], final[target, 0]],
-                    [final[robot, 1], final[target, 1]],
-                    color=colour,
-                    lw=1,
-                    alpha=0.6,
-                    zorder=3,
-                )
-            ax.scatter(
-                [final[target, 0]],
-                [final[target, 1]],
-                s=380,
-                marker="*",
-                color=colour,
-                edgecolors="black",
-                linewidths=0.8,
-                zorder=6,
-            )
-        if run.outcome in ("red", "draw"):
-            caught = _two_vs_one_target(arena, run, team="red")
-            ax.scatter(
-                [final[caught, 0]],
-                [final[caught, 1]],
-                s=380,
-                marker="*",
-                color=enemy,
-                edgecolors=colour,
-                linewidths=1.5,
-                zorder=6,
-            )
-        share = f"{100 * run.exposure.share:.0f}% of robot-steps in the hare's range"
-        handles.append(Line2D([], [], color=colour, lw=2.2, label=f"{run.spec} ({share})"))
-        titles.append(f"{run.spec}: {run.outcome} after {run.steps} steps")
+    if run.outcome in ("red", "draw"):
+        target = _two_vs_one_target(arena, run, Team.RED)
+        ax.scatter(
+            [final[target, 0]],
+            [final[target, 1]],
+            s=380,
+            marker="*",
+            color=enemy,
+            edgecolors=colour,
+            linewidths=1.5,
+            zorder=6,
+        )
 
-    # spawn markers: robot 1 a square, robot 2 a triangle
-    for robot, marker in ((0, "s"), (1, "^"), (2, "s"), (3, "^")):
+
+def _draw_spawn(ax, spawn: np.ndarray, enemy: str) -> None:
+    """Spawn markers: robot 1 a square, robot 2 a triangle."""
+    for robot, team in enumerate(ROBOT_TEAMS):
         ax.scatter(
             [spawn[robot, 0]],
             [spawn[robot, 1]],
-            marker=marker,
+            marker="s" if robot == team.members[0] else "^",
             s=120,
-            color=BLUE if robot < 2 else enemy,
+            color=BLUE if team is Team.BLUE else enemy,
             edgecolors="black",
             linewidths=0.8,
             zorder=7,
         )
-    legend = handles + [
+
+
+def _legend(enemy: str, red_spec: str) -> list:
+    """The legend entries after the policies' own: what each mark means."""
+    from matplotlib.lines import Line2D
+
+    return [
         Line2D([], [], marker="s", ls="", color="grey", mec="black", label="robot 1 (spawn)"),
         Line2D([], [], marker="^", ls="", color="grey", mec="black", label="robot 2 (spawn)"),
         Line2D([], [], color="grey", ls="-", label="robot 1 path"),
@@ -204,38 +227,29 @@ def plot_paths(arena: Arena, runs: list[PathRun], red_spec: str, out: Path) -> N
         Line2D([], [], marker="s", ls="", color=BLUE, label="blue team"),
         Line2D([], [], marker="s", ls="", color=enemy, label=f"red team ({red_spec})"),
     ]
-    ax.legend(
-        handles=legend,
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.06),
-        ncol=4,
-        fontsize=7,
-        frameon=False,
-    )
-    ax.set_title(f"{arena.spec.name}: paths against {red_spec}\n" + "\n".join(titles), fontsize=9)
-    save_figure(fig, out)
-    plt.close(fig)
 
 
-def _two_vs_one_target(arena: Arena, run: PathRun, team: str) -> int:
-    """The robot (index 0-3) that `team` has 2 vs 1 on at the end."""
-    ids = arena.ids(run.positions[-1])
-    a = arena.attack
-    ours, theirs = ((0, 1), (2, 3)) if team == "blue" else ((2, 3), (0, 1))
-    for enemy in theirs:
-        if a[ids[ours[0]], ids[enemy]] and a[ids[ours[1]], ids[enemy]]:
-            return enemy
-    return theirs[0]
+def _two_vs_one_target(arena: Arena, run: Trajectory, team: Team) -> int:
+    """The robot (index 0-3) that `team` has 2 vs 1 on at the end (its first enemy if none)."""
+    on = caught(arena.attack, arena.ids(run.positions[-1:]))[0]
+    theirs = team.other.members
+    return next((enemy for enemy in theirs if on[enemy]), theirs[0])
 
 
-def _stag(arena: Arena, run: PathRun) -> int | None:
+def _ally(robot: int) -> int:
+    first, second = ROBOT_TEAMS[robot].members
+    return second if robot == first else first
+
+
+def _stag(arena: Arena, run: Trajectory) -> int | None:
     """The enemy blue hunted: the 2 vs 1 target, else the reach rule's stag at the end."""
     from arena_cli.world.goals import choose_stag
 
     if run.outcome in ("blue", "draw"):
-        return _two_vs_one_target(arena, run, "blue")
+        return _two_vs_one_target(arena, run, Team.BLUE)
     ids = arena.ids(run.positions[-1])
-    return 2 + int(choose_stag(arena, ids[None, :2], ids[None, 2:])[0])
+    own, enemies = ids[None, Team.BLUE.robots], ids[None, Team.RED.robots]
+    return Team.RED.members[int(choose_stag(arena, own, enemies)[0])]
 
 
 def read_log(path: Path) -> dict[str, np.ndarray]:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arena_cli.base.codes import ROBOT_TEAMS, ROBOTS, TEAMS
 from arena_cli.world.arena import Arena
 from arena_cli.world.sensing.detect import (
     KEPT,
@@ -24,7 +25,11 @@ from arena_cli.world.sensing.detect import (
 from arena_cli.world.sensing.fusion import FusionSettings, TrackState, fuse
 from arena_cli.world.sensing.lidar import LidarTables, match_noise_key, scan, scan_keys
 
-_OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
+_OTHERS = np.array([[j for j in range(len(ROBOTS)) if j != i] for i in range(len(ROBOTS))])
+_TEAM_IDS = np.array([TEAMS.index(t) for t in ROBOT_TEAMS])  # as fuse numbers the teams
+# The scanning robot's side and the enemy's, whichever team scans: not the team colours
+# (arena_cli.base.palette), whose red is this figure's "dropped: centre in a wall" colour
+OWN, ENEMY = "#1f77b4", "#e6550d"
 
 
 def scan_stages(
@@ -52,7 +57,7 @@ def draw_scan(
     title: str | None = None,
 ) -> None:
     """Draw one scan on a matplotlib Axes (see `save_scan_figure` for the legend)."""
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Rectangle
 
     arena: Arena = tables.arena
     walls = arena.spec.walls
@@ -62,10 +67,40 @@ def draw_scan(
     for y, x in zip(*np.nonzero(walls), strict=True):
         ax.add_patch(Rectangle((x, y), 1, 1, fc="0.55", ec="0.35", lw=0.5))
     centres = arena.cells[np.asarray(cells)] + 0.5
-    me = centres[robot]
-    # beams (thin): every `beam_every`-th returned beam, to keep the fan readable
+    _draw_returns(ax, tables, centres[robot], ranges, stages, beam_every)
+    _draw_circles(ax, stages, radius)
+    _draw_robots(ax, centres, robot, radius)
+    if estimate is not None:
+        est = np.asarray(estimate).reshape(-1, 2)
+        est = est[~np.isnan(est[:, 0])]
+        ax.scatter(
+            est[:, 0],
+            est[:, 1],
+            marker="x",
+            s=60,
+            c=ENEMY,
+            lw=2,
+            zorder=8,
+            label="team's enemy estimate",
+        )
+    ax.set_xlim(-0.5, w + 0.5)
+    ax.set_ylim(h + 0.5, -0.5)  # y grows downward, as in the layout
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def _draw_returns(
+    ax, tables: LidarTables, me: np.ndarray, ranges: np.ndarray, stages: DetectionStages, every: int
+) -> None:
+    """The beams (every `every`-th returned one, to keep the fan readable), the points they
+    return, and the segments the points form."""
+    from matplotlib.collections import LineCollection
+
     r = ranges[0]
-    ok = np.flatnonzero(np.isfinite(r))[::beam_every]
+    ok = np.flatnonzero(np.isfinite(r))[::every]
     segs = np.stack(
         [
             np.broadcast_to(me, (len(ok), 2)),
@@ -73,8 +108,6 @@ def draw_scan(
         ],
         1,
     )
-    from matplotlib.collections import LineCollection
-
     ax.add_collection(LineCollection(segs, colors="#f2b134", lw=0.3, alpha=0.6, zorder=1))
     # points: background (all returns) grey, foreground black
     if stages.all_points is not None and len(stages.all_points):
@@ -83,7 +116,6 @@ def draw_scan(
     pts = stages.points
     if stages.all_points is None or len(pts) != len(stages.all_points):
         ax.scatter(pts.x, pts.y, s=5, c="k", lw=0, zorder=3, label="foreground points")
-    # segments
     seg_xy = np.stack(
         [
             np.stack([pts.x[stages.segment_start], pts.y[stages.segment_start]], 1),
@@ -93,7 +125,13 @@ def draw_scan(
     )
     ax.add_collection(LineCollection(seg_xy, colors="#1f9e89", lw=1.6, zorder=4))
     ax.plot([], [], c="#1f9e89", lw=1.6, label="segments")
-    # circles: kept solid green, filtered dashed red (wall) or purple (map)
+
+
+def _draw_circles(ax, stages: DetectionStages, radius: float) -> None:
+    """The circles fitted to segments: kept solid green, dropped dashed red (in a wall) or
+    dotted purple (matches the map)."""
+    from matplotlib.patches import Circle
+
     det = stages.detections
     styles = {
         KEPT: ("#2ca02c", "-", "circle kept"),
@@ -117,11 +155,17 @@ def draw_scan(
             )
         if sel.any():
             ax.scatter(det.xy[sel, 0], det.xy[sel, 1], marker="+", s=30, c=colour, zorder=6)
-    # true robots: this robot and its ally blue, enemies red (filled discs, faint)
-    team = robot // 2
+
+
+def _draw_robots(ax, centres: np.ndarray, robot: int, radius: float) -> None:
+    """The true robots: the scanning one and its ally in OWN, enemies in ENEMY (faint discs)."""
+    from matplotlib.patches import Circle
+
+    team = ROBOT_TEAMS[robot]
+    first_enemy = team.other.members[0]
     for i, (x, y) in enumerate(centres):
-        mine = i // 2 == team
-        colour = "#1f77b4" if mine else "#e6550d"
+        mine = ROBOT_TEAMS[i] is team
+        colour = OWN if mine else ENEMY
         ax.add_patch(Circle((x, y), radius, fc=colour, ec="none", alpha=0.25, zorder=2))
         label = "me" if i == robot else ("ally" if mine else "enemy (true)")
         ax.scatter(
@@ -131,28 +175,8 @@ def draw_scan(
             s=22,
             c=colour,
             zorder=7,
-            label=label if i in (robot, (robot ^ 1), 2 - 2 * team) else None,
+            label=label if mine or i == first_enemy else None,  # me, ally, one enemy
         )
-    if estimate is not None:
-        est = np.asarray(estimate).reshape(-1, 2)
-        est = est[~np.isnan(est[:, 0])]
-        ax.scatter(
-            est[:, 0],
-            est[:, 1],
-            marker="x",
-            s=60,
-            c="#e6550d",
-            lw=2,
-            zorder=8,
-            label="team's enemy estimate",
-        )
-    ax.set_xlim(-0.5, w + 0.5)
-    ax.set_ylim(h + 0.5, -0.5)  # y grows downward, as in the layout
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (cells)")
-    ax.set_ylabel("y (cells)")
-    if title:
-        ax.set_title(title, fontsize=10)
 
 
 def save_scan_figure(
@@ -187,20 +211,19 @@ def save_scan_figure(
     for ax, (det, label) in zip(axes[:, 0], panels, strict=True):
         ranges, stages = scan_stages(det, cells, robot, int(keys[robot]))
         # the team's fused estimate this step (both robots' scans)
-        team = robot // 2
+        team = int(_TEAM_IDS[robot])
         all_det = det.sense(cells, cells[_OTHERS], keys)
         est, _ = fuse(
             arena,
             all_det,
-            np.arange(4) // 2,
-            cells.reshape(2, 2),
+            _TEAM_IDS,
+            cells.reshape(len(TEAMS), 2),
             TrackState.new(2),
             FusionSettings(),
         )
-        who = f"{'blue' if team == 0 else 'red'}{robot % 2 + 1}"
         title = (
-            f"{arena.spec.name}, {shown_seed or f'match seed {seed}'}, robot {robot} ({who}), "
-            f"{det.tables.beams} beams: {label}"
+            f"{arena.spec.name}, {shown_seed or f'match seed {seed}'}, robot {robot} "
+            f"({ROBOTS[robot]}), {det.tables.beams} beams: {label}"
         )
         draw_scan(ax, det.tables, cells, robot, ranges, stages, est.xy[team], title=title)
     handles, labels = axes[0, 0].get_legend_handles_labels()

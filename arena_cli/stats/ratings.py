@@ -1,69 +1,6 @@
 """Bradley-Terry ratings of policies from colour-swapped spawn pairs, with bootstrap intervals.
 
-Model
------
-Each policy i has a strength theta_i (natural log-odds units). A match between i and j is
-scored 1 / 0.5 / 0 for i (win / draw or timeout / loss) and
-P(i beats j) = 1 / (1 + exp(theta_j - theta_i)). A score of 0.5 counts as half a win each
-way, so the data enter only through ``wins[i, j]``, the (possibly fractional) score i took
-from its matches against j, and the log-likelihood is
-
-    L(theta) = sum_{i != j} wins[i, j] * log sigma(theta_i - theta_j).
-
-Ratings are reported on the Elo scale, ``elo = 400 / ln(10) * theta`` (so a rating
-difference d means odds 10**(d/400)), centred so that their mean is exactly 0.
-
-Regularization (why and how)
-----------------------------
-The maximum likelihood estimate does not exist when the "took some score from" graph is not
-strongly connected: a policy that wins (or loses) every match has a likelihood that keeps
-growing as its rating goes to +inf (-inf). We therefore maximize a posterior with a small
-prior: every policy is credited with ``prior`` virtual matches (default ``PRIOR_GAMES`` =
-0.01 matches in total), drawn against a virtual opponent of rating 0:
-
-    L_prior(theta) = L(theta) + prior * sum_i [0.5 log sigma(theta_i) + 0.5 log sigma(-theta_i)].
-
-This makes the objective strictly concave, so the fit always has one finite solution, and it
-fixes the gauge (ratings are only defined up to a shift) before the final centring. Its effect
-on real data is tiny: in the hand-solvable case of two policies where A scores 3 of 4 against
-B (exact answer +-95.42 Elo, difference 400*log10(3) = 190.85) it pulls each rating in by
-0.155 Elo (0.31 Elo on the difference); the pull shrinks in proportion to the number of
-matches, so with hundreds of matches per pairing it is below 0.01 Elo.
-
-A policy with a perfect (or zero) score gets a large but finite rating whose size is set by
-the prior, not by the data (about +1960 Elo for a policy that wins all its 1600 matches
-against 8 others), and its bootstrap interval is just as artificial: check ``mle_exists``
-(``Ratings.mle_exists``) before reading such a number, and print it as "above"/"below".
-
-Fit
----
-``scipy.optimize.minimize(method="trust-exact")`` with the analytic gradient and Hessian of
-the (normalized) negative log-posterior: Newton steps in a trust region, a handful of
-iterations from a cold start. The bootstrap's thousand refits run as one batch instead
-(``_fit_batch``: Newton steps with a backtracking line search on all resamples at once,
-started from the point estimate), since a thousand optimizer calls cost seconds; the
-objective is strictly convex, so both find the same optimum.
-
-Bootstrap
----------
-``bootstrap_ratings`` resamples spawn pairs with replacement within each group (one pairing
-on one map), keeping every group's size, and refits. Since the fit depends on a group only
-through the sum of its pair scores, and a pair score takes one of five values
-(0, 0.5, 1, 1.5, 2), resampling the n_g pairs of a group with replacement is exactly a
-multinomial draw of n_g over that group's five observed pair-score frequencies; we draw that
-(one vectorized call) instead of n_g indices, which is the same distribution and much faster.
-Samples are a pure function of the data and ``seed`` (numpy's PCG64 ``default_rng``).
-
-A group needs ``MIN_BOOTSTRAP_PAIRS`` pairs for its resamples to mean anything (one pair can
-only be drawn again and again, which gives a zero-width interval); with fewer a tournament
-reports ratings without intervals or LOS.
-
-Intervals are the percentile method: the (1-level)/2 and (1+level)/2 quantiles of the
-bootstrap samples of each rating (numpy's default linear interpolation).
-
-Likelihood of superiority (LOS) of i over j, as Ordo prints it for neighbours in a
-standings table: the fraction of bootstrap samples with r_i > r_j, ties counted half. Its
-resolution is 1/resamples.
+Design (the model, the prior, the fit, the intervals and LOS): docs/tournaments.md#ratings
 """
 
 from __future__ import annotations
@@ -203,7 +140,7 @@ def bradley_terry(
 
     ``wins[i, j]`` is the (possibly fractional) score i took from its matches against j; the
     diagonal must be 0. ``prior`` is the number of virtual drawn matches each player gets
-    against a rating-0 opponent (see the module docstring); ``initial`` is an optional
+    against a rating-0 opponent (docs/tournaments.md#the-prior); ``initial`` is an optional
     starting point in Elo.
     """
     wins = np.asarray(wins, dtype=np.float64)
@@ -233,7 +170,7 @@ def bootstrap_ratings(
     """Bootstrap samples of the ratings, shape (resamples, n_players), each row mean 0.
 
     Spawn pairs are resampled with replacement within each group (pairing x map), the group
-    sizes kept; see the module docstring for why this is a multinomial draw per group. The
+    sizes kept; docs/tournaments.md#intervals-and-los says why a multinomial draw per group. The
     same data and seed give bit-identical samples.
     """
     if resamples < 1:

@@ -1,62 +1,6 @@
 """Generalized sequential probability ratio test (GSPRT) on pentanomial pair-score counts.
 
-Data
-----
-Two policies play colour-swapped spawn pairs. A pair's score for the policy under test is the
-sum of its scores in the two matches (1 win, 0.5 draw or timeout, 0 loss): 0, 0.5, 1, 1.5 or 2.
-The pentanomial ``n = (n_0, ..., n_4)`` counts the pairs with each pair score; cell k holds the
-normalized pair score a_k = k / 4 (pair score / 2), whose mean is the expected per-match score.
-
-Hypotheses (logistic Elo)
--------------------------
-    s(elo) = 1 / (1 + 10**(-elo / 400))
-    H0: E[a] = s0 = s(elo0)        H1: E[a] = s1 = s(elo1)
-
-Regularization (as fishtest's ``LLRcalc.regularize``)
------------------------------------------------------
-Every empty cell, n_k = 0, is replaced by eps = 1e-3 pairs. Then
-    N = sum_k n_k,   p^_k = n_k / N  (all > 0).
-This keeps the LLR finite for degenerate data: self-play that always scores exactly 1 per pair
-(everything in the middle cell) yields a finite, strongly negative LLR for (elo0, elo1) = (0, 20),
-since moving the mean away from 0.5 requires mass where almost none was seen. With no pairs at
-all the LLR is defined as 0 (no evidence).
-
-Log-likelihood ratio (Van den Bergh's GSPRT)
---------------------------------------------
-For each hypothesis s, the multinomial distribution p(s) maximizing the likelihood
-sum_k p^_k log p_k subject to sum_k p_k = 1 and sum_k p_k a_k = s is
-
-    p_k(s) = p^_k / (1 + theta_s (a_k - s)),
-
-where theta_s is the unique root in (-1 / (1 - s), 1 / s) of the secular equation
-
-    sum_k p^_k (a_k - s) / (1 + theta (a_k - s)) = 0.
-
-The generalized log-likelihood ratio is
-
-    LLR = N * sum_k p^_k log(p_k(s1) / p_k(s0))
-        = N * [ sum_k p^_k log(1 + theta_s0 (a_k - s0)) - sum_k p^_k log(1 + theta_s1 (a_k - s1)) ].
-
-Decision after each look at the data (arena looks at chunk boundaries only):
-
-    lower = log(beta / (1 - alpha)),   upper = log((1 - beta) / alpha)
-    LLR >= upper: accept H1;   LLR <= lower: accept H0;   otherwise continue.
-
-References: Michel Van den Bergh's note on the MLE of a multinomial distribution with a given
-expectation, https://www.cantate.be/Fishtest/support_MLE_multinomial.pdf (Proposition 1.1);
-fishtest, ``server/fishtest/stats/LLRcalc.py`` (``MLE_expected``, ``LLR_logistic``,
-``regularize``), https://github.com/official-stockfish/fishtest. This is an independent
-implementation: the secular equation is solved for a whole batch of pentanomials at once by
-bisection (the left side is strictly decreasing in theta), so thousands of simulated tests can
-be evaluated together.
-
-Elo estimate
-------------
-From the regularized frequencies: mean mu = sum_k p^_k a_k, per-pair variance
-var = sum_k p^_k (a_k - mu)**2, standard error se = sqrt(var / N). The 95% interval
-mu +- 1.959964 se (normal approximation, clipped to [0, 1]) and mu itself are mapped to Elo with
-elo(s) = -400 log10(1 / s - 1), which is monotone, so the interval maps endpoint to endpoint;
-an endpoint at score 0 or 1 maps to -inf or +inf.
+Design: docs/tournaments.md#the-test; the Elo estimate: docs/tournaments.md#the-elo-estimate
 """
 
 from __future__ import annotations
@@ -133,8 +77,8 @@ def pentanomial(score1: ArrayLike, score2: ArrayLike) -> np.ndarray:
 def llr_batch(pentanomials: ArrayLike, elo0: float, elo1: float) -> np.ndarray:
     """The GSPRT log-likelihood ratio of H1 (elo1) against H0 (elo0) for each pentanomial.
 
-    ``pentanomials`` has shape (..., 5); the result has shape (...). Formula in the module
-    docstring. A row without any pair gives 0.
+    ``pentanomials`` has shape (..., 5); the result has shape (...). The formula:
+    docs/tournaments.md#the-test. A row without any pair gives 0.
     """
     counts = _counts(pentanomials)
     n_real = counts.sum(axis=-1)
@@ -177,7 +121,8 @@ def sprt(
 
 
 def elo_estimate(pentanomial: ArrayLike, level: float = 0.95) -> EloEstimate:
-    """Logistic Elo difference and its ``level`` normal-approximation interval (see above)."""
+    """Logistic Elo difference and its ``level`` normal-approximation interval
+    (docs/tournaments.md#the-elo-estimate)."""
     from scipy.stats import norm
 
     counts = _counts(pentanomial)

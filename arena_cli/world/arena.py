@@ -10,12 +10,13 @@ never the engine's tables or its opponent's.
 
 from __future__ import annotations
 
+from collections import deque
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from arena_cli.base.codes import ACTION_DELTAS
+from arena_cli.base.actions import ACTION_DELTAS
 from arena_cli.base.readonly import read_only
 from arena_cli.world.lidar_options import Overrides
 from arena_cli.world.mapfile import MapSpec
@@ -115,11 +116,20 @@ class Arena:
 
     @_shared
     def path(self) -> np.ndarray:
-        """(N, N) shortest 4-connected path lengths in steps (walls count)."""
+        """(N, N) shortest 4-connected path lengths in steps (walls count); UNREACHABLE between
+        cells that no path joins (a map that loads has none)."""
+        if self._search_in_numpy:
+            return read_only(_steps_to_sets(self.move, np.eye(self.n_cells, dtype=bool)))
         from scipy.sparse.csgraph import shortest_path
 
-        graph = _grid_graph(self.move)
-        return read_only(shortest_path(graph, unweighted=True, directed=False).astype(np.int32))
+        steps = shortest_path(_grid_graph(self.move), unweighted=True, directed=False)
+        steps[~np.isfinite(steps)] = UNREACHABLE
+        return read_only(steps.astype(np.int32))
+
+    @_shared
+    def _search_in_numpy(self) -> bool:
+        """Whether `path` and `goal_path` are searched in numpy (see _NUMPY_CELLS)."""
+        return self.n_cells <= _NUMPY_CELLS or _diameter_estimate(self.move) <= _NUMPY_STEPS
 
     @_shared
     def attack_in_one(self) -> np.ndarray:
@@ -140,21 +150,24 @@ class Arena:
     @_shared
     def goal_path(self) -> np.ndarray:
         """(N, N): [s, c] = steps from c to the nearest cell other than s that attacks s."""
-        from scipy.sparse.csgraph import dijkstra
-
         goals = self.attack.copy()
         np.fill_diagonal(goals, False)
+        if self._search_in_numpy:
+            # attack is symmetric, so column s of goals is the goal set of s: the search gives
+            # [c, s], and the table is its transpose
+            return read_only(np.ascontiguousarray(_steps_to_sets(self.move, goals).T))
+        from scipy.sparse.csgraph import dijkstra
+
         path = self.path  # symmetric: row g, read in order, is the steps from g to every cell
         graph = _grid_graph(self.move)
-        big = np.iinfo(np.int32).max
         out = np.empty((self.n_cells, self.n_cells), dtype=np.int32)
         for s in range(self.n_cells):
             g = np.flatnonzero(goals[s])
             if len(g) > _GOAL_ROWS:  # a wide goal set: one search from all of it is cheaper
                 steps = dijkstra(graph, directed=False, indices=g, min_only=True)
-                out[s] = np.where(np.isfinite(steps), steps, big)
+                out[s] = np.where(np.isfinite(steps), steps, UNREACHABLE)
             else:
-                out[s] = path[g].min(axis=0) if len(g) else big
+                out[s] = path[g].min(axis=0) if len(g) else UNREACHABLE
         return read_only(out)
 
     @_shared
@@ -192,9 +205,84 @@ class Arena:
         return int(np.argmin(((self.cells + 0.5 - centre) ** 2).sum(axis=1)))
 
 
-# Goal sets up to this size take the nearest of their rows of `path` (|g| x N reads, fast in
-# numpy); larger ones one multi-source search (N + E, whatever |g|). Both meet near 300 cells.
+UNREACHABLE = np.iinfo(np.int32).max  # path and goal_path where no path leads
+
+# path and goal_path come from a breadth-first search over all sources at once in numpy
+# (_steps_to_sets) on maps of up to _NUMPY_CELLS free cells, or of a diameter of up to
+# _NUMPY_STEPS steps; from scipy's C search, one source at a time, on the others. The numpy
+# search costs about diameter x N^2 / 8 byte operations, scipy's about N^2 each whatever the
+# diameter: on maps of 1,000 to 8,192 cells they meet near 350 steps (an open 128 x 64 map,
+# 190 steps: 3.4 s against 6.0 s; a 512 x 16 strip, 526 steps: 8.0 s against 4.6 s). A small
+# map needs no scipy at all, whose import alone takes a quarter of a second: on one of 1,000
+# cells even a single winding corridor (diameter N - 1) takes 85 ms in numpy.
+_NUMPY_CELLS = 1000
+_NUMPY_STEPS = 300
+
+# In scipy's goal_path, goal sets up to this size take the nearest of their rows of `path`
+# (|g| x N reads, fast in numpy); larger ones one multi-source search (N + E, whatever |g|).
+# Both meet near 300 cells.
 _GOAL_ROWS = 256
+
+
+def _steps_to_sets(move: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """(N, S) int32: [c, s] = the fewest moves from cell c to a cell where column s of the
+    (N, S) bool `start` is True; UNREACHABLE where none can be reached."""
+    # Breadth-first, all columns at once, packed 8 to a byte: the cells one step from the
+    # frontier are those with a move onto it, so each level is 4 whole-row gathers and ORs of
+    # N x S / 8 bytes. Each cell's distance is kept in bit planes (plane b holds bit b of the
+    # levels at which cells were reached), unpacked once at the end.
+    n, s = start.shape
+    frontier = np.ascontiguousarray(np.packbits(start, axis=1))
+    unseen = ~frontier
+    moves = [np.ascontiguousarray(move[:, a]) for a in range(1, move.shape[1])]  # not staying
+    nxt, tmp = np.empty_like(frontier), np.empty_like(frontier)
+    planes: list[np.ndarray] = []
+    level = 0
+    while True:
+        level += 1
+        # mode="clip" (the ids are all valid): take writes straight into nxt and tmp, unbuffered
+        np.take(frontier, moves[0], axis=0, out=nxt, mode="clip")
+        for m in moves[1:]:
+            np.take(frontier, m, axis=0, out=tmp, mode="clip")
+            nxt |= tmp
+        nxt &= unseen
+        if not nxt.any():
+            break
+        unseen ^= nxt
+        for b in range(level.bit_length()):
+            if b == len(planes):
+                planes.append(np.zeros_like(frontier))
+            if level >> b & 1:
+                planes[b] |= nxt
+        frontier, nxt = nxt, frontier
+    out = np.zeros((n, s), dtype=np.int32)
+    bits = np.empty((n, s), dtype=np.int32)
+    for b, plane in enumerate(planes):
+        np.left_shift(np.unpackbits(plane, axis=1, count=s), np.int32(b), out=bits)
+        out |= bits
+    np.copyto(out, UNREACHABLE, where=np.unpackbits(unseen, axis=1, count=s).view(bool))
+    return out
+
+
+def _diameter_estimate(move: np.ndarray) -> int:
+    """The longest of the shortest paths, in moves, from below, at least half of it (exact on
+    most grids): the eccentricity of the cell farthest from cell 0 (a double sweep)."""
+    neighbours = move[:, 1:].tolist()
+
+    def farthest(source: int) -> tuple[int, int]:
+        steps = [-1] * len(neighbours)
+        steps[source] = 0
+        queue = deque([source])
+        cell = source
+        while queue:
+            cell = queue.popleft()
+            for m in neighbours[cell]:
+                if steps[m] < 0:
+                    steps[m] = steps[cell] + 1
+                    queue.append(m)
+        return cell, steps[cell]  # the last cell reached is a farthest one
+
+    return farthest(farthest(0)[0])[1]
 
 
 def _grid_graph(move: np.ndarray) -> Any:

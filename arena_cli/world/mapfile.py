@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import re
 import warnings
+from collections import deque
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -364,11 +365,27 @@ def _layout_first_line(lines: list[str]) -> int:
 
 def _disconnected_cell(free: np.ndarray) -> tuple[int, int] | None:
     """The first free cell (row-major) outside the region of the first free cell, if any."""
-    from scipy.ndimage import label
-
-    labels, count = label(free)  # the default structure is 4-connectivity
-    if count <= 1:
+    # A breadth-first flood fill over the flattened grid, in plain Python: linear in the free
+    # cells (check_size has bounded them by then), and it keeps scipy out of every map load.
+    h, w = free.shape
+    flat = free.ravel().tolist()
+    try:
+        start = flat.index(True)
+    except ValueError:  # no free cell at all
         return None
-    first = labels[free][0]
-    ys, xs = np.nonzero(free & (labels != first))
-    return int(xs[0]), int(ys[0])
+    reached = bytearray(h * w)
+    reached[start] = 1
+    queue = deque([start])
+    while queue:
+        i = queue.popleft()
+        x = i % w
+        # 4-neighbours: up and down (off the grid fall outside 0..h*w-1), left, right
+        for j in (i - w, i + w, i - 1 if x > 0 else -1, i + 1 if x < w - 1 else -1):
+            if 0 <= j < h * w and flat[j] and not reached[j]:
+                reached[j] = 1
+                queue.append(j)
+    stray = np.flatnonzero(free.ravel() & ~np.frombuffer(reached, dtype=bool))
+    if not len(stray):
+        return None
+    y, x = divmod(int(stray[0]), w)
+    return x, y

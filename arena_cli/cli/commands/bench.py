@@ -1,7 +1,5 @@
 """`arena bench`: speed, as medians over repeats measured in one run."""
 
-from __future__ import annotations
-
 import os
 import platform
 from pathlib import Path
@@ -16,9 +14,7 @@ from arena_cli.cli.tables import Column
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("bench", short_help="Measure arena's speed: medians over repeats.")(
-        handled(bench_command)
-    )
+    app.command("bench")(handled(bench_command))
 
 
 def bench_command(

@@ -1,7 +1,5 @@
 """`arena check`: replay recorded matchups; exit 1 when a success rate got significantly worse."""
 
-from __future__ import annotations
-
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -23,9 +21,7 @@ from arena_cli.jobs.settings import Execution
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("check", short_help="Replay recorded matchups; fail on a regression.")(
-        handled(check_command)
-    )
+    app.command("check")(handled(check_command))
 
 
 def check_command(

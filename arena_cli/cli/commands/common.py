@@ -1,7 +1,5 @@
 """What every command shares: the one path from the library's typed errors to one line."""
 
-from __future__ import annotations
-
 import functools
 import sys
 import warnings

@@ -1,20 +1,19 @@
 """`arena maps` and `arena map show`: the shipped maps, and one map drawn and validated."""
 
-from __future__ import annotations
-
 from typing import Annotated
 
 import typer
 
+from arena_cli.cli.commands import short_help
 from arena_cli.cli.commands.options import CsvOption, JsonOption, table_format
 
-map_app = typer.Typer(help="Inspect one map.", no_args_is_help=True, rich_markup_mode=None)
+map_app = typer.Typer(help=short_help("map"), no_args_is_help=True, rich_markup_mode=None)
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("maps", short_help="List the shipped maps.")(handled(maps_command))
+    app.command("maps")(handled(maps_command))
     map_app.command("show", short_help="Draw a map and validate it.")(handled(map_show))
     app.add_typer(map_app, name="map")
 

@@ -1,15 +1,20 @@
 """Options several commands share, with their help, defaults and limits from one place."""
 
-from __future__ import annotations
-
 from dataclasses import MISSING, fields
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from arena_cli.base.codes import Observability
 from arena_cli.cli.tables import Format
-from arena_cli.jobs.settings import Backend, Execution, RunSettings, option_help, option_limits
+from arena_cli.jobs.settings import (
+    Backend,
+    Execution,
+    RunSettings,
+    option_help,
+    option_limits,
+)
 
 
 def default(cls: type, name: str) -> Any:
@@ -19,17 +24,22 @@ def default(cls: type, name: str) -> Any:
     return value
 
 
+def setting_option(cls: type, name: str, *flags: str, **extra: Any) -> Any:
+    """An option for a settings field: its help and limits from the field's declaration."""
+    return typer.Option(*flags, help=option_help(cls, name), **option_limits(cls, name), **extra)
+
+
+def setting_argument(cls: type, name: str, **extra: Any) -> Any:
+    """An argument for a settings field (a policy spec): its help from the declaration."""
+    return typer.Argument(help=option_help(cls, name), **extra)
+
+
 def run_option(name: str, flag: str | None = None, **extra: Any) -> Any:
-    return typer.Option(
-        *([flag] if flag else []),
-        help=option_help(RunSettings, name),
-        **option_limits(RunSettings, name),
-        **extra,
-    )
+    return setting_option(RunSettings, name, *([flag] if flag else []), **extra)
 
 
 def execution_option(name: str) -> Any:
-    return typer.Option(help=option_help(Execution, name), **option_limits(Execution, name))
+    return setting_option(Execution, name)
 
 
 MapOption = Annotated[str, typer.Option("--map", help="A shipped map's name or a map file.")]
@@ -63,6 +73,33 @@ def execution(
     )
     done.check()
     return done
+
+
+# What a resumed job may be told: how to play (Execution) and how to show it, never what to
+# play, which its info file holds.
+KEPT_ON_RESUME = frozenset(
+    {*(f.name for f in fields(Execution)), "resume", "quiet", "as_json", "as_csv"}
+)
+OutOption = Annotated[
+    Path | None, typer.Option("--out", help="Output folder [default: results/<UTC time>-...].")
+]
+ResumeOption = Annotated[Path | None, typer.Option(help="Continue the one in this folder.")]
+
+
+def refuse_settings_on_resume(ctx: typer.Context, resume: Path, info_name: str) -> None:
+    """--resume takes every setting from the job's info file: refuse any given beside it."""
+    from arena_cli.base.errors import UsageError
+
+    given = []
+    for p in ctx.command.params:
+        source = ctx.get_parameter_source(p.name) if p.name else None
+        if p.name in KEPT_ON_RESUME or source is None or source.name != "COMMANDLINE":
+            continue
+        given.append(p.opts[0] if p.param_type_name == "option" else p.metavar or p.name.upper())
+    if given:
+        raise UsageError(
+            f"--resume takes every setting from {resume}/{info_name}; drop {', '.join(given)}"
+        )
 
 
 def given_on_command_line(ctx: typer.Context, names: list[str]) -> list[str]:

@@ -1,7 +1,5 @@
 """`arena plot-paths`: the paths that policies take from one spawn, drawn (PNG) and listed (CSV)."""
 
-from __future__ import annotations
-
 from pathlib import Path
 from typing import Annotated
 
@@ -17,16 +15,13 @@ from arena_cli.cli.commands.options import (
     PolicyTimeoutOption,
     default,
 )
-from arena_cli.jobs.settings import Execution
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP, Execution
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("plot-paths", short_help="Draw the paths policies take from one spawn.")(
-        handled(plot_paths_command)
-    )
+    app.command("plot-paths")(handled(plot_paths_command))
 
 
 def plot_paths_command(
@@ -69,10 +64,10 @@ def plot_paths_command(
     from arena_cli.jobs.settings import check_lidar
     from arena_cli.jobs.trajectories import (
         parse_spawn,
-        path_rows,
-        play_paths,
+        play_trajectories,
         seeded_spawn,
         split_colour,
+        trajectory_rows,
     )
 
     specs, colours = zip(*(split_colour(text, is_color_like) for text in blue), strict=True)
@@ -93,13 +88,13 @@ def plot_paths_command(
         match, cells = 0, parse_spawn(arena, spawn)
     else:
         match, cells = seeded_spawn(arena, seed or 0)
-    runs = play_paths(
+    runs = play_trajectories(
         arena, list(specs), red, cells, match, steps, observability, policy_timeout, list(colours)
     )
-    from arena_cli.output.plots import plot_paths
+    from arena_cli.output.plots import plot_trajectories
 
-    plot_paths(arena, runs, red, out_png)
-    atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), path_rows(runs))
+    plot_trajectories(arena, runs, red, out_png)
+    atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), trajectory_rows(runs))
     for r in runs:
         say(
             f"{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "

@@ -1,22 +1,18 @@
 """`arena policies` and `arena check-policy`: the registry, and a plugin author's checks."""
 
-from __future__ import annotations
-
 from typing import Annotated
 
 import typer
 
 from arena_cli.cli.commands.options import CsvOption, JsonOption, MapOption, table_format
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("policies", short_help="List the registered policies.")(handled(policies_command))
-    app.command("check-policy", short_help="Check a policy, as a plugin author would.")(
-        handled(check_policy_command)
-    )
+    app.command("policies")(handled(policies_command))
+    app.command("check-policy")(handled(check_policy_command))
 
 
 def policies_command(

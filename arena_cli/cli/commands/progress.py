@@ -4,8 +4,6 @@ A CI log or `nohup` file gets a line at every tenth of the work and at least eve
 (done/total, rate, ETA), so a long job is never silent there; a terminal gets rich's bar.
 """
 
-from __future__ import annotations
-
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager

@@ -1,7 +1,5 @@
 """`arena run`: rounds of matches between two policies, with success-rate tables."""
 
-from __future__ import annotations
-
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -19,31 +17,17 @@ from arena_cli.cli.commands.options import (
     SchedulerOption,
     WorkersOption,
     default,
-    given_on_command_line,
+    refuse_settings_on_resume,
     run_option,
 )
 from arena_cli.cli.tables import Format
 from arena_cli.jobs.settings import Execution, RunSettings
 
-SETTING_OPTIONS = [
-    "blue",
-    "red",
-    "map_name",
-    "rounds",
-    "matches",
-    "seed",
-    "max_steps",
-    "observability",
-    "lidar",
-    "out_dir",
-    "trace",
-]
-
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("run", short_help="Play rounds of matches and write success rates.")(handled(run))
+    app.command("run")(handled(run))
 
 
 def run(
@@ -79,11 +63,11 @@ def run(
     output_format = table_format(as_json, as_csv)
     from arena_cli.cli.commands.common import fail
     from arena_cli.cli.commands.options import execution as checked
-    from arena_cli.jobs.run import Run, check_resume_options, failure_error
+    from arena_cli.jobs.run import Run, failure_error
 
     execution = checked(workers, policy_timeout, backend, scheduler)
     if resume is not None:
-        check_resume_options(given_on_command_line(ctx, SETTING_OPTIONS), resume)
+        refuse_settings_on_resume(ctx, resume, Run.info_name)
         job = Run.resume(resume, execution)
     else:
         missing = [k for k, v in (("--blue", blue), ("--red", red)) if v is None]

@@ -1,7 +1,5 @@
 """`arena sense`: one lidar scan drawn like the paper's figure, or the detector measured."""
 
-from __future__ import annotations
-
 from pathlib import Path
 from typing import Annotated
 
@@ -9,15 +7,13 @@ import typer
 
 from arena_cli.base.limits import MAX_MATCHES, MAX_SEED
 from arena_cli.cli.commands.options import LidarOption, MapOption, OverwriteOption
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("sense", short_help="Draw a lidar scan, or measure the detector.")(
-        handled(sense_command)
-    )
+    app.command("sense")(handled(sense_command))
 
 
 def sense_command(

@@ -1,89 +1,54 @@
 """`arena tournament` and `arena duel`: many policies with ratings; two with SPRT."""
 
-from __future__ import annotations
-
 import math
 import sys
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from arena_cli.base.codes import Observability
-from arena_cli.base.limits import MAX_MATCHES, MAX_SEED, MAX_STEPS
 from arena_cli.cli.commands.options import (
     BackendOption,
     CsvOption,
     JsonOption,
     LidarOption,
     ObservabilityOption,
+    OutOption,
     PolicyTimeoutOption,
+    ResumeOption,
     SchedulerOption,
     WorkersOption,
     default,
     given_on_command_line,
+    refuse_settings_on_resume,
+    setting_argument,
+    setting_option,
 )
-from arena_cli.jobs.duel import DuelSettings
-from arena_cli.jobs.settings import Execution
-from arena_cli.jobs.tournament import Format, TournamentSettings
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP, DuelSettings, Execution, Format, TournamentSettings
 
-MapsOption = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--map",
-        help=f"A shipped map's name or a map file; repeat for several [default: {DEFAULT_MAP}].",
-    ),
-]
-SeedOption = Annotated[int, typer.Option(help="Base seed of the spawns.", min=0, max=MAX_SEED)]
-MaxStepsOption = Annotated[
-    int | None,
-    typer.Option(help="Steps before a timeout [default: each map's].", min=1, max=MAX_STEPS),
-]
-OutOption = Annotated[
-    Path | None, typer.Option("--out", help="Output folder [default: results/<UTC time>-...].")
-]
-ResumeOption = Annotated[Path | None, typer.Option(help="Continue the one in this folder.")]
+T, D = TournamentSettings, DuelSettings
+MapsOption = Annotated[list[str] | None, setting_option(T, "maps", "--map")]
 QuietOption = Annotated[bool, typer.Option("--quiet", help="No progress and no table.")]
 
 
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("tournament", short_help="Rate several policies against each other.")(
-        handled(tournament_command)
-    )
-    app.command("duel", short_help="Play two policies until an SPRT decides.")(
-        handled(duel_command)
-    )
+    app.command("tournament")(handled(tournament_command))
+    app.command("duel")(handled(duel_command))
 
 
 def tournament_command(
     ctx: typer.Context,
-    specs: Annotated[
-        list[str] | None, typer.Argument(help="Two or more policy specs.", metavar="SPEC...")
-    ] = None,
-    format: Annotated[  # the option's name
-        Format,
-        typer.Option(
-            help="round-robin: every pair of specs; gauntlet: the first spec "
-            "against each of the others."
-        ),
-    ] = default(TournamentSettings, "format"),
+    specs: Annotated[list[str] | None, setting_argument(T, "specs", metavar="SPEC...")] = None,
+    format: Annotated[Format, setting_option(T, "format")] = default(T, "format"),
     maps: MapsOption = None,
-    pairs: Annotated[
-        int,
-        typer.Option(
-            help="Colour-swapped spawn pairs per pairing and map.", min=1, max=MAX_MATCHES
-        ),
-    ] = default(TournamentSettings, "pairs"),
-    seed: SeedOption = default(TournamentSettings, "seed"),
-    max_steps: MaxStepsOption = None,
-    observability: ObservabilityOption = Observability.FULL,
-    lidar: LidarOption = "",
-    bootstrap: Annotated[
-        int, typer.Option(help="Bootstrap resamples for the rating intervals.", min=1, max=100_000)
-    ] = default(TournamentSettings, "bootstrap"),
+    pairs: Annotated[int, setting_option(T, "pairs")] = default(T, "pairs"),
+    seed: Annotated[int, setting_option(T, "seed")] = default(T, "seed"),
+    max_steps: Annotated[int | None, setting_option(T, "max_steps")] = None,
+    observability: ObservabilityOption = default(T, "observability"),
+    lidar: LidarOption = default(T, "lidar"),
+    bootstrap: Annotated[int, setting_option(T, "bootstrap")] = default(T, "bootstrap"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -98,32 +63,13 @@ def tournament_command(
     from arena_cli.cli.commands.options import table_format
 
     output_format = table_format(as_json, as_csv)
-    from arena_cli.base.errors import UsageError
     from arena_cli.cli.commands.options import execution
     from arena_cli.cli.commands.progress import progress_bar
-    from arena_cli.jobs.tournament import Tournament, TournamentSettings
+    from arena_cli.jobs.tournament import Tournament
 
     done = execution(workers, policy_timeout, backend, scheduler)
     if resume is not None:
-        given = given_on_command_line(
-            ctx,
-            [
-                "format",
-                "maps",
-                "pairs",
-                "seed",
-                "max_steps",
-                "observability",
-                "lidar",
-                "bootstrap",
-                "out_dir",
-            ],
-        )
-        if given or specs:
-            raise UsageError(
-                f"--resume takes every setting from {resume}/tournament.json; drop "
-                f"{', '.join(given + (['SPEC...'] if specs else []))}"
-            )
+        refuse_settings_on_resume(ctx, resume, Tournament.info_name)
         job = Tournament.resume(resume, done)
     else:
         settings = TournamentSettings(
@@ -138,7 +84,7 @@ def tournament_command(
             bootstrap=bootstrap,
         )
         job = Tournament.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
-    from arena_cli.output.report import heat_map
+    from arena_cli.output.report_figures import heat_map
 
     job.heat_map = heat_map
     s = job.settings
@@ -211,7 +157,7 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
 
 def standing_record(row: Any) -> dict[str, Any]:
     """A standing under standings.csv's column names (for --json and --csv)."""
-    from arena_cli.jobs.tournament import STANDING_COLUMNS
+    from arena_cli.jobs.standings import STANDING_COLUMNS
 
     values = (
         row.rank,
@@ -230,35 +176,18 @@ def standing_record(row: Any) -> dict[str, Any]:
 
 def duel_command(
     ctx: typer.Context,
-    a: Annotated[str | None, typer.Argument(help="Policy spec A.", metavar="A")] = None,
-    b: Annotated[str | None, typer.Argument(help="Policy spec B.", metavar="B")] = None,
+    a: Annotated[str | None, setting_argument(D, "a", metavar="A")] = None,
+    b: Annotated[str | None, setting_argument(D, "b", metavar="B")] = None,
     maps: MapsOption = None,
-    sprt: Annotated[
-        str | None,
-        typer.Option(
-            help="ELO0,ELO1: stop when A is at least ELO1 stronger (H1) or at most ELO0 (H0).",
-            metavar="ELO0,ELO1",
-        ),
-    ] = None,
-    alpha: Annotated[float, typer.Option(help="SPRT false positive rate.")] = default(
-        DuelSettings, "alpha"
-    ),
-    beta: Annotated[float, typer.Option(help="SPRT false negative rate.")] = default(
-        DuelSettings, "beta"
-    ),
-    max_pairs: Annotated[
-        int,
-        typer.Option(
-            help="With --sprt: stop here without a decision (exit 3).", min=1, max=MAX_MATCHES
-        ),
-    ] = default(DuelSettings, "max_pairs"),
-    pairs: Annotated[
-        int, typer.Option(help="Without --sprt: pairs to play.", min=1, max=MAX_MATCHES)
-    ] = default(DuelSettings, "pairs"),
-    seed: SeedOption = default(DuelSettings, "seed"),
-    max_steps: MaxStepsOption = None,
-    observability: ObservabilityOption = Observability.FULL,
-    lidar: LidarOption = "",
+    sprt: Annotated[str | None, setting_option(D, "sprt", metavar="ELO0,ELO1")] = None,
+    alpha: Annotated[float, setting_option(D, "alpha")] = default(D, "alpha"),
+    beta: Annotated[float, setting_option(D, "beta")] = default(D, "beta"),
+    max_pairs: Annotated[int, setting_option(D, "max_pairs")] = default(D, "max_pairs"),
+    pairs: Annotated[int, setting_option(D, "pairs")] = default(D, "pairs"),
+    seed: Annotated[int, setting_option(D, "seed")] = default(D, "seed"),
+    max_steps: Annotated[int | None, setting_option(D, "max_steps")] = None,
+    observability: ObservabilityOption = default(D, "observability"),
+    lidar: LidarOption = default(D, "lidar"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -275,31 +204,11 @@ def duel_command(
     from arena_cli.base.console import say
     from arena_cli.base.errors import UsageError
     from arena_cli.cli.commands.options import execution
-    from arena_cli.jobs.duel import EXIT_CODES, Duel, DuelSettings
+    from arena_cli.jobs.duel import EXIT_CODES, Duel
 
     done = execution(workers, policy_timeout, backend, scheduler)
     if resume is not None:
-        given = given_on_command_line(
-            ctx,
-            [
-                "maps",
-                "sprt",
-                "alpha",
-                "beta",
-                "max_pairs",
-                "pairs",
-                "seed",
-                "max_steps",
-                "observability",
-                "lidar",
-                "out_dir",
-            ],
-        )
-        if given or a or b:
-            raise UsageError(
-                f"--resume takes every setting from {resume}/duel.json; drop "
-                f"{', '.join(given + (['A B'] if a or b else []))}"
-            )
+        refuse_settings_on_resume(ctx, resume, Duel.info_name)
         job = Duel.resume(resume, done)
     else:
         if not (a and b):

@@ -4,8 +4,6 @@ Every hyperparameter is an option whose default, help and limits come from its T
 field; only the options a user typed override the preset (typer's parameter source says).
 """
 
-from __future__ import annotations
-
 from dataclasses import fields
 from datetime import UTC, datetime
 from pathlib import Path
@@ -28,10 +26,8 @@ from arena_cli.learn.dqn.config import Preset, TrainConfig
 def register(app: typer.Typer) -> None:
     from arena_cli.cli.commands.common import handled
 
-    app.command("train", short_help="Train a DQN: the paper's Models 1-3.")(handled(train_command))
-    app.command("plot-training", short_help="Plot training curves from CSV logs.")(
-        handled(plot_training_command)
-    )
+    app.command("train")(handled(train_command))
+    app.command("plot-training")(handled(plot_training_command))
 
 
 def _opt(name: str, *decls: str) -> Any:
@@ -111,7 +107,7 @@ def train_command(
     given = {n: values[n] for n in names if given_on_command_line(ctx, [n])}
     cfg = with_preset(preset, given)
     cfg.check()
-    out = out or default_out(cfg)
+    out = out or default_checkpoint(cfg)
     if out.suffix != ".pt":
         raise UsageError(f"--out {out}: a checkpoint file is named something.pt")
     if resume is not None and not resume.is_file():
@@ -149,7 +145,7 @@ def train_command(
     say(f"wrote {out} and {log}")
 
 
-def default_out(cfg: TrainConfig) -> Path:
+def default_checkpoint(cfg: TrainConfig) -> Path:
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     name = Path(cfg.map).stem
     return Path("results") / "train" / f"{name}__{cfg.model}__{cfg.seed}__{stamp}" / "model.pt"

@@ -15,10 +15,14 @@ class Model(StrEnum):
 
 
 class Reward(StrEnum):
+    """Per robot and step: the shaped rewards of `arena_cli.learn.dqn.rewards` (with the stag
+    hunt payoff), or `win`: +1 on the team's 2 vs 1, -1 on the enemy's, nothing else."""
+
     R1 = "r1"
     R2 = "r2"
     R2_PRINTED = "r2-printed"
     SPARSE = "sparse"
+    WIN = "win"
 
 
 class Payoff(StrEnum):
@@ -32,7 +36,8 @@ class Payoff(StrEnum):
 MODELS = tuple(m.value for m in Model)
 REWARDS = tuple(r.value for r in Reward)
 DEFAULT_REWARD = {Model.MODEL1: Reward.R2, Model.MODEL2: Reward.R2, Model.MODEL3: Reward.SPARSE}
-N_ACTIONS = {Model.MODEL1: 5, Model.MODEL2: 25, Model.MODEL3: 5}
+# the network's outputs: a robot's 5 actions, or (model 2) the team's 25 joint actions
+ACTIONS_PER_MODEL = {Model.MODEL1: 5, Model.MODEL2: 25, Model.MODEL3: 5}
 OBS_LAYOUT = (
     "x, y of: this robot (model 2: robot 1), its ally (model 2: robot 2), enemy 1, enemy 2; "
     "x / (W - 1), y / (H - 1)"

@@ -21,7 +21,7 @@ import torch
 from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
 from arena_cli.base.limits import GIB, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS, gib
-from arena_cli.learn.dqn import MODELS, N_ACTIONS
+from arena_cli.learn.dqn import ACTIONS_PER_MODEL, MODELS
 from arena_cli.learn.dqn.network import QNetwork, parameter_shapes
 
 FORMAT = "arena-dqn"
@@ -119,7 +119,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, 
     if not isinstance(meta, dict) or any(k not in meta for k in REQUIRED):
         missing = [k for k in REQUIRED if not isinstance(meta, dict) or k not in meta]
         raise CheckpointError(f"checkpoint {path} lacks metadata: {', '.join(missing)}")
-    if meta["model"] not in MODELS or meta["n_actions"] != N_ACTIONS.get(meta["model"]):
+    if meta["model"] not in MODELS or meta["n_actions"] != ACTIONS_PER_MODEL.get(meta["model"]):
         raise CheckpointError(f"checkpoint {path}: unknown model {str(meta['model'])[:40]!r}")
     hidden = _hidden(meta, where)
     state = data.get("state_dict")

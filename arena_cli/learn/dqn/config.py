@@ -20,9 +20,8 @@ from arena_cli.base.limits import (
     MAX_TRAIN_STEPS,
     gib,
 )
-from arena_cli.jobs.settings import canonical_lidar, check_lidar
-from arena_cli.learn.dqn import DEFAULT_REWARD, N_ACTIONS, Model, Payoff, Reward
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.jobs.settings import DEFAULT_MAP, canonical_lidar, check_lidar
+from arena_cli.learn.dqn import ACTIONS_PER_MODEL, DEFAULT_REWARD, Model, Payoff, Reward
 
 
 def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:
@@ -42,7 +41,9 @@ class TrainConfig:
         "model3 (model1 with the sparse reward)",
     )
     reward: Reward | None = param(
-        None, "r1, r2, r2-printed or sparse [default: r2; sparse for model3]"
+        None,
+        "r1, r2, r2-printed, sparse or win (+1 on the team's 2 vs 1, -1 on the enemy's; no "
+        "payoff) [default: r2; sparse for model3]",
     )
     payoff: Payoff = param(
         Payoff.EVERY_STEP,
@@ -154,7 +155,7 @@ class TrainConfig:
     def memory_bytes(self) -> int:
         """float32 weights with their gradients, Adam's two moments and the target network;
         the replay buffer's arrays and its sum-tree; the batch of environments."""
-        widths = (8, *self.hidden_sizes(), N_ACTIONS[self.model])
+        widths = (8, *self.hidden_sizes(), ACTIONS_PER_MODEL[self.model])
         params = sum(a * b + b for a, b in zip(widths, widths[1:], strict=False))
         network = 4 * params * 5
         replay = self.buffer_size * (2 * 8 * 4 + 8 + 4 + 4) + 2 * 8 * 2 * self.buffer_size

@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from arena_cli.base.codes import Observability, split_joint
+from arena_cli.base.actions import split_joint
+from arena_cli.base.codes import Observability
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation

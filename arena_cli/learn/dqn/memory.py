@@ -67,7 +67,15 @@ class PrioritizedReplay:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, obs, action, reward, next_obs, done) -> None:
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        next_obs: np.ndarray,
+        done: np.ndarray,
+    ) -> None:
+        """Store n transitions, each at the highest priority yet (so each is replayed soon)."""
         n = len(action)
         index = (self.cursor + np.arange(n)) % self.capacity
         self.obs[index], self.next_obs[index] = obs, next_obs
@@ -76,7 +84,11 @@ class PrioritizedReplay:
         self.cursor = int((self.cursor + n) % self.capacity)
         self.size = min(self.capacity, self.size + n)
 
-    def sample(self, batch: int, beta: float, rng: np.random.Generator):
+    def sample(
+        self, batch: int, beta: float, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """(indices, importance weights, (obs, action, reward, next_obs, done)): one draw
+        from each of `batch` equal slices of the total priority."""
         total = self.tree.total
         edges = np.arange(batch) * (total / batch)
         mass = np.minimum(edges + rng.random(batch) * (total / batch), np.nextafter(total, 0))

@@ -23,7 +23,9 @@ def parameter_shapes(
 
 
 class QNetwork(nn.Module):
-    def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...], dueling: bool):
+    def __init__(
+        self, obs_dim: int, n_actions: int, hidden: tuple[int, ...], dueling: bool
+    ) -> None:
         super().__init__()
         layers: list[nn.Module] = []
         width = obs_dim

@@ -1,24 +1,6 @@
-"""Rewards for the paper's models, per robot and step, on the positions after a move.
-
-Distances are shortest-path steps on the grid (walls count), `Arena.path`. The stag and the
-hare come from `arena_cli.world.goals.choose_stag` (the A* planner's own rule), chosen before the
-move, so that an action is judged against the goal it was taken for.
-
-- r1 = -d(robot, stag) / (W + H)
-- r2 = r1 + punishment, punishment = -max(0, A - d(robot, hare)) / A, with A the attack
-  range: zero outside the hare's attack range, growing to -1 on top of it. This is the intent
-  the paper's text gives the term (keep clear of the hare).
-- r2-printed = r1 - d(robot, hare) / A, the formula as the paper prints it; it rewards
-  *approaching* the hare, the opposite of its stated purpose. Kept to reproduce the paper.
-- sparse: nothing but the stag hunt payoff (Model 3).
-
-The stag hunt payoff (the paper's Table I) is added to every reward whenever robots attack
-(payoff "every-step", the paper's) or only on the step whose 2 vs 1 wins the episode (payoff
-"terminal": paid every step, holding a paying position is worth more than finishing the hunt):
-both attack the stag: 3 each; one attacks the stag and its ally the hare: 0 and 2; both
-attack the hare: 1 each. Not in the table, so chosen here: a robot that attacks while its ally
-attacks nothing gets 0 on the stag and 1 on the hare. A robot attacking both enemies counts as
-attacking the stag.
+"""The paper's shaped rewards, per robot and step, on the positions after a move: r1, r2,
+r2-printed and sparse, each with the stag hunt payoff (its Table I). `win` needs no shaping
+and is paid in `arena_cli.learn.episodes.rewards`. Their definitions: Design notes, below.
 """
 
 from __future__ import annotations
@@ -79,3 +61,26 @@ def reward(
     if kind == "r2-printed":
         return r1 - d_hare / a + payoff
     raise ValueError(f"unknown reward {kind!r}")
+
+
+# Design notes
+#
+# Distances are shortest-path steps on the grid (walls count), `Arena.path`. The stag and the
+# hare come from `arena_cli.world.goals.choose_stag` (the A* planner's own rule), chosen before
+# the move, so that an action is judged against the goal it was taken for.
+#
+# - r1 = -d(robot, stag) / (W + H)
+# - r2 = r1 + punishment, punishment = -max(0, A - d(robot, hare)) / A, with A the attack
+#   range: zero outside the hare's attack range, growing to -1 on top of it. This is the
+#   intent the paper's text gives the term (keep clear of the hare).
+# - r2-printed = r1 - d(robot, hare) / A, the formula as the paper prints it; it rewards
+#   *approaching* the hare, the opposite of its stated purpose. Kept to reproduce the paper.
+# - sparse: nothing but the stag hunt payoff (Model 3).
+#
+# The stag hunt payoff (the paper's Table I) is added to every reward whenever robots attack
+# (payoff "every-step", the paper's) or only on the step whose 2 vs 1 wins the episode (payoff
+# "terminal": paid every step, holding a paying position is worth more than finishing the
+# hunt): both attack the stag: 3 each; one attacks the stag and its ally the hare: 0 and 2;
+# both attack the hare: 1 each. Not in the table, so chosen here: a robot that attacks while
+# its ally attacks nothing gets 0 on the stag and 1 on the hare. A robot attacking both enemies
+# counts as attacking the stag.

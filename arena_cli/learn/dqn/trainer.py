@@ -1,7 +1,7 @@
-"""DQN training: many episodes in lockstep on the engine, prioritized replay.
+"""DQN training: many episodes in lockstep (`arena_cli.learn.episodes`), prioritized replay.
 
-Top to bottom: the training environment (the engine's Lockstep, each episode restarted as
-soon as it ends), the update, the loop with its log. An episode ends as a match does, on
+Top to bottom: the training environment (each episode restarted as soon as it ends), the
+trainer's loop (act, remember, learn, log), the update. An episode ends as a match does, on
 either team's 2 vs 1 (terminal) or at max_steps (cut, bootstrapped).
 """
 
@@ -11,7 +11,7 @@ import copy
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -28,20 +28,21 @@ from arena_cli.engine import guard
 from arena_cli.engine.lockstep import Lockstep, PolicyCrash, spawn
 from arena_cli.engine.opponent import BatchedOpponent, OpponentFailure
 from arena_cli.engine.prepare import read_map
-from arena_cli.learn.dqn import N_ACTIONS, OBS_LAYOUT, Model, Payoff, checkpoint
+from arena_cli.learn.dqn import ACTIONS_PER_MODEL, OBS_LAYOUT, Model, Payoff, checkpoint
 from arena_cli.learn.dqn.config import TrainConfig
-from arena_cli.learn.dqn.features import observe
 from arena_cli.learn.dqn.greedy import decode, evaluate, greedy_choice
 from arena_cli.learn.dqn.log import LOG_COLUMNS, rows_up_to
 from arena_cli.learn.dqn.memory import PrioritizedReplay
 from arena_cli.learn.dqn.network import QNetwork
-from arena_cli.learn.dqn.rewards import reward
+from arena_cli.learn.episodes import Episodes, Starts
 from arena_cli.world.arena import Arena
-from arena_cli.world.goals import choose_stag, stag_and_hare
+from arena_cli.world.mapfile import MapSpec
 
 
 @dataclass
 class Progress:
+    """What a training tells its progress bar, every 50 lockstep steps and at the end."""
+
     steps: int
     total: int
     episodes: int
@@ -51,23 +52,45 @@ class Progress:
 
 
 class TrainingEnv:
-    """`cfg.envs` episodes of the blue team (the learner) against the opponent, in lockstep."""
+    """`cfg.envs` episodes of the blue team (the learner) against the opponent, in lockstep,
+    on the one episode loop (`Episodes`); every new match is drawn from the training's
+    generator, and an episode restarts in the step that ends it."""
 
     def __init__(
         self, arena: Arena, cfg: TrainConfig, rng: np.random.Generator, timeout: float | None
     ) -> None:
         self.arena, self.cfg, self.rng = arena, cfg, rng
         self.n = cfg.envs
-        cells = np.stack([spawn(arena, rng) for _ in range(self.n)])
-        self.opponent = BatchedOpponent(cfg.opponent, arena, Team.RED, self._rngs(self.n), timeout)
-        self.batch = Lockstep(
-            arena,
-            cells,
-            max_steps=cfg.max_steps or arena.spec.max_steps,
-            observability=cfg.observability,
-            seeds=self._sensing_seeds(self.n),
-        )
         self.kind = cfg.resolved_reward()
+        self.episodes = Episodes(
+            self.n,
+            arena,
+            Team.BLUE,
+            cfg.opponent,
+            cfg.max_steps or arena.spec.max_steps,
+            cfg.observability,
+            self.kind,
+            cfg.payoff,
+            timeout,
+        )
+        # the first draw is in this order (spawns, the opponent's generators, the lidar's
+        # seeds) and a restart's in another: as trainings always drew, so a seed trains as before
+        spawns = self._spawns(self.n)
+        rngs = self._rngs(self.n)
+        self.episodes.restart(np.arange(self.n), Starts(spawns, self._sensing_seeds(self.n), rngs))
+
+    @property
+    def batch(self) -> Lockstep:
+        assert self.episodes.batch is not None
+        return self.episodes.batch
+
+    @property
+    def opponent(self) -> BatchedOpponent:
+        assert self.episodes.opponent is not None
+        return self.episodes.opponent
+
+    def _spawns(self, n: int) -> np.ndarray:
+        return np.stack([spawn(self.arena, self.rng) for _ in range(n)])
 
     def _sensing_seeds(self, n: int) -> np.ndarray | None:
         """Seeds for the lidar's noise; drawn only under lidar, so that the other
@@ -80,31 +103,25 @@ class TrainingEnv:
         return [np.random.default_rng(int(s)) for s in self.rng.integers(0, 2**63, size=n)]
 
     def observe(self) -> np.ndarray:
-        """The learner's features: its robots and the enemies as it knows them."""
-        obs = self.batch.observe(Team.BLUE)
-        return observe(self.arena, obs.own_cells, obs.enemy_cells, self.cfg.model)
+        """The learner's (N, agents, 8) features: its robots and the enemies as it knows
+        them (model 2: one agent, robot 1's view, which holds the whole team's)."""
+        views = self.episodes.features()
+        if self.cfg.model is Model.MODEL2:
+            return np.ascontiguousarray(views[:, :1])
+        return views
 
     def step(self, blue: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance every episode; (next features, rewards, terminal, done); restart the done."""
-        arena, batch = self.arena, self.batch
-        red = self.opponent.act(batch.observe(Team.RED))
-        before = batch.cells
-        # the goal a move is judged against is the one chosen before it (the planner's rule)
-        stag, hare = stag_and_hare(before[:, 2:], choose_stag(arena, before[:, :2], before[:, 2:]))
-        result = batch.step(np.concatenate([blue, red], axis=1))
-        won = result.blue_2v1 if self.cfg.payoff is Payoff.TERMINAL else None
-        rewards = reward(arena, self.kind, batch.cells[:, :2], stag, hare, won)
+        step = self.episodes.step(blue)
+        result = step.result
         terminal, done = result.ended, result.ended | result.timed_out
         next_obs = self.observe()
         rows = np.flatnonzero(done)
         if len(rows):
-            batch.restart(
-                rows,
-                np.stack([spawn(arena, self.rng) for _ in rows]),
-                self._sensing_seeds(len(rows)),
-            )
-            self.opponent.restart(rows, self._rngs(len(rows)))
-        return next_obs, rewards, terminal, done
+            spawns = self._spawns(len(rows))
+            seeds = self._sensing_seeds(len(rows))
+            self.episodes.restart(rows, Starts(spawns, seeds, self._rngs(len(rows))))
+        return next_obs, step.rewards, terminal, done
 
 
 def greedy_eval(
@@ -125,6 +142,16 @@ def greedy_eval(
         cfg.observability,
         timeout,
     )
+
+
+@dataclass
+class _Window:
+    """What the log's next row averages: the episodes finished, losses and TD errors since
+    the last row."""
+
+    finished: list[float] = field(default_factory=list)
+    losses: list[float] = field(default_factory=list)
+    tds: list[float] = field(default_factory=list)
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -153,7 +180,7 @@ class Trainer:
         self.arena = read_map(cfg.map, cfg.lidar).arena()
         self.spec = self.arena.spec
         self.arena.goal_path  # noqa: B018 - the stag rule's table, built before the clock starts
-        self.n_actions, self.obs_dim = N_ACTIONS[cfg.model], 8
+        self.n_actions, self.obs_dim = ACTIONS_PER_MODEL[cfg.model], 8
         self.agents = 1 if cfg.model is Model.MODEL2 else 2
         self.network = QNetwork(self.obs_dim, self.n_actions, cfg.hidden_sizes(), cfg.dueling)
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=cfg.lr, fused=True)
@@ -213,42 +240,24 @@ class Trainer:
         self.updates = int(meta.get("updates", 0))
 
     def run(self, progress: Callable[[Progress], None] | None = None) -> None:
-        cfg, env, rng, agents, obs_dim = self.cfg, self.env, self.rng, self.agents, self.obs_dim
+        """Train up to `cfg.steps`: act, remember, learn, copy the target, log, report."""
+        cfg, env = self.cfg, self.env
         obs = env.observe()
-        returns = np.zeros(env.n, dtype=np.float64)
-        finished: list[float] = []
-        losses: list[float] = []
-        tds: list[float] = []
+        returns = np.zeros(env.n, dtype=np.float64)  # each episode's so far, per robot
+        window = _Window()
         last_target = self.steps
         next_log = (self.steps // cfg.log_every + 1) * cfg.log_every
         loop = 0
         while self.steps < cfg.steps:
             guard.raise_if_stopped()
             eps = _epsilon(cfg, self.steps)
-            greedy = greedy_choice(self.network, obs)
-            explore = rng.random((env.n, agents)) < eps
-            chosen = np.where(
-                explore, rng.integers(0, self.n_actions, size=(env.n, agents)), greedy
-            )
+            chosen = self._choose(obs, eps)
             next_obs, rewards, terminal, done = env.step(decode(chosen, cfg.model))
-            if agents == 1:
-                self.replay.add(
-                    obs[:, 0], chosen[:, 0], rewards.sum(axis=1), next_obs[:, 0], terminal
-                )
-                returns += rewards.sum(axis=1) / 2  # per robot, comparable across models
-            else:
-                self.replay.add(
-                    obs.reshape(-1, obs_dim),
-                    chosen.reshape(-1),
-                    rewards.reshape(-1),
-                    next_obs.reshape(-1, obs_dim),
-                    np.repeat(terminal, 2),
-                )
-                returns += rewards.mean(axis=1)
-            finished.extend(returns[done].tolist())
+            returns += self._remember(obs, chosen, rewards, next_obs, terminal)
+            window.finished.extend(returns[done].tolist())
             returns[done] = 0.0
             self.episodes += int(done.sum())
-            obs = env.observe()
+            obs = env.observe()  # the restarted episodes' first features
             self.steps += env.n
             loop += 1
             if (
@@ -256,48 +265,87 @@ class Trainer:
                 and loop % cfg.train_every == 0
                 and len(self.replay) > 0
             ):
-                beta = cfg.beta_start + (1.0 - cfg.beta_start) * min(1.0, self.steps / cfg.steps)
-                loss, td = _update(
-                    self.network,
-                    self.target,
-                    self.optimizer,
-                    self.replay,
-                    cfg,
-                    beta,
-                    rng,
-                    self.huber,
-                )
-                losses.append(loss)
-                tds.append(td)
-                self.updates += 1
+                self._learn(window)
             if self.steps - last_target >= cfg.target_update:
                 self.target.load_state_dict(self.network.state_dict())
                 last_target = self.steps
             if self.steps >= next_log or self.steps >= cfg.steps:
                 next_log += cfg.log_every
-                self.meta.update(steps_trained=self.steps)
-                self.eval_rate = greedy_eval(self.arena, self.network, self.meta, cfg, self.timeout)
-                mean_reward = float(np.mean(finished)) if finished else float("nan")
-                self.rows.append(
-                    [
-                        self.steps,
-                        self.episodes,
-                        _f(mean_reward),
-                        _f(_mean(losses)),
-                        _f(_mean(tds)),
-                        _f(eps),
-                        _f(self.eval_rate),
-                        self.updates,
-                        _f(time.perf_counter() - self.started),
-                    ]
-                )
-                atomic.write_csv(self.log, LOG_COLUMNS, self.rows)
-                finished, losses, tds = [], [], []
+                self._log_row(window, eps)
+                window = _Window()
             if progress and (loop % 50 == 0 or self.steps >= cfg.steps):
-                recent = float(np.mean(finished)) if finished else float("nan")
+                recent = _mean(window.finished)
                 progress(
                     Progress(self.steps, cfg.steps, self.episodes, recent, eps, self.eval_rate)
                 )
+
+    def _choose(self, obs: np.ndarray, eps: float) -> np.ndarray:
+        """(N, agents) actions, epsilon-greedy (both draws made every step, as ever)."""
+        n, agents = self.env.n, self.agents
+        greedy = greedy_choice(self.network, obs)
+        explore = self.rng.random((n, agents)) < eps
+        return np.where(explore, self.rng.integers(0, self.n_actions, size=(n, agents)), greedy)
+
+    def _remember(
+        self,
+        obs: np.ndarray,
+        chosen: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: np.ndarray,
+        terminal: np.ndarray,
+    ) -> np.ndarray:
+        """Store the step's transitions; return each episode's reward per robot (comparable
+        across models): model 2 learns from the team's, the others from each robot's."""
+        if self.agents == 1:
+            team = rewards.sum(axis=1)
+            self.replay.add(obs[:, 0], chosen[:, 0], team, next_obs[:, 0], terminal)
+            return team / 2
+        d = self.obs_dim
+        self.replay.add(
+            obs.reshape(-1, d),
+            chosen.reshape(-1),
+            rewards.reshape(-1),
+            next_obs.reshape(-1, d),
+            np.repeat(terminal, 2),
+        )
+        return rewards.mean(axis=1)
+
+    def _learn(self, window: _Window) -> None:
+        """One gradient update on a prioritized batch, its importance weights annealed."""
+        cfg = self.cfg
+        beta = cfg.beta_start + (1.0 - cfg.beta_start) * min(1.0, self.steps / cfg.steps)
+        loss, td = _update(
+            self.network,
+            self.target,
+            self.optimizer,
+            self.replay,
+            cfg,
+            beta,
+            self.rng,
+            self.huber,
+        )
+        window.losses.append(loss)
+        window.tds.append(td)
+        self.updates += 1
+
+    def _log_row(self, window: _Window, eps: float) -> None:
+        """Evaluate the greedy network and write the log with one row more."""
+        self.meta.update(steps_trained=self.steps)
+        self.eval_rate = greedy_eval(self.arena, self.network, self.meta, self.cfg, self.timeout)
+        self.rows.append(
+            [
+                self.steps,
+                self.episodes,
+                _f(_mean(window.finished)),
+                _f(_mean(window.losses)),
+                _f(_mean(window.tds)),
+                _f(eps),
+                _f(self.eval_rate),
+                self.updates,
+                _f(time.perf_counter() - self.started),
+            ]
+        )
+        atomic.write_csv(self.log, LOG_COLUMNS, self.rows)
 
     def save(self, out: Path, interrupted: bool = False) -> dict:
         wall = time.perf_counter() - self.started
@@ -374,7 +422,17 @@ def train_to_end(
     return trainer.save(out)
 
 
-def _update(network, target, optimizer, replay, cfg, beta, rng, huber) -> tuple[float, float]:
+def _update(
+    network: QNetwork,
+    target: QNetwork,
+    optimizer: torch.optim.Optimizer,
+    replay: PrioritizedReplay,
+    cfg: TrainConfig,
+    beta: float,
+    rng: np.random.Generator,
+    huber: nn.Module,
+) -> tuple[float, float]:
+    """One step of (double) DQN on a prioritized batch; (loss, mean |TD error|)."""
     index, weights, (o, a, r, o2, d) = replay.sample(cfg.batch_size, beta, rng)
     o, o2 = torch.from_numpy(o), torch.from_numpy(o2)
     a, r, d = torch.from_numpy(a), torch.from_numpy(r), torch.from_numpy(d)
@@ -410,7 +468,15 @@ def _f(x: float | None) -> str:
     return "" if x is None or x != x else f"{x:.6g}"
 
 
-def _meta(cfg, spec, obs_dim, n_actions, steps, episodes, updates) -> dict:
+def _meta(
+    cfg: TrainConfig,
+    spec: MapSpec,
+    obs_dim: int,
+    n_actions: int,
+    steps: int,
+    episodes: int,
+    updates: int,
+) -> dict:
     # plain JSON types only: a checkpoint is loaded with weights_only=True, which refuses enums
     return json.loads(
         json.dumps(

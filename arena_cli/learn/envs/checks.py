@@ -8,10 +8,14 @@ import math
 from collections.abc import Iterable
 
 from arena_cli.base.codes import Observability, Team
-from arena_cli.base.limits import MAX_ENVS, MAX_POLICY_TIMEOUT_S, MAX_STEPS
-from arena_cli.learn.envs.core import RewardKind
+from arena_cli.base.limits import (
+    MAX_ENVS,
+    MAX_POLICY_TIMEOUT_S,
+    MAX_STEPS,
+    MIN_POLICY_TIMEOUT_S,
+)
+from arena_cli.learn.dqn import Reward
 
-MIN_POLICY_TIMEOUT_S = 0.001  # as `--policy-timeout` (arena_cli.jobs.settings.Execution)
 RENDER_MODES = ("human", "rgb_array", "ansi")
 
 
@@ -71,10 +75,10 @@ def render_mode(value: object) -> str | None:
     return value  # type: ignore[return-value]
 
 
-def game(observability: object, reward: object) -> tuple[Observability, RewardKind]:
+def game(observability: object, reward: object) -> tuple[Observability, Reward]:
     """What every environment takes: the observability and the reward."""
     seen = choice("observability", observability, (o.value for o in Observability))
-    return Observability(seen), RewardKind(choice("reward", reward, (r.value for r in RewardKind)))
+    return Observability(seen), Reward(choice("reward", reward, (r.value for r in Reward)))
 
 
 def team_side(team: object, actions: object) -> tuple[Team, str]:

@@ -1,24 +1,6 @@
-"""arena as a PettingZoo ParallelEnv: all four robots, each an agent.
-
-Agents `blue_0, blue_1, red_0, red_1` (blue1, blue2, red1, red2). Each acts with `Discrete(5)`,
-the rules' actions (0 stop, 1 up, 2 down, 3 left, 4 right), and observes
-`Box(0, 1, (8,), float32)`: the (x, y) of itself, its ally, enemy 1 and enemy 2, scaled by
-x / (W - 1) and y / (H - 1), the enemies as its team knows them under the observability (an
-enemy never located is given at the map's centre cell). Rewards per robot come from arena's
-reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's 2 vs 1, -1
-for the enemy's). Every agent terminates on a 2 vs 1 of either team and is truncated at
-`max_steps`. `infos[agent]["positions"]` holds the four robots' cells [[x, y] x 4] after
-every step and at reset; `infos[agent]["outcome"]` (`blue`, `red`, `draw`, `timeout`) the end.
-
-`reset(seed=S)` starts the match of arena's match seed S: the spawn of `arena run`'s match with
-that seed, so an episode played with the same policies is the arena match.
-
-As a PettingZoo env module: `parallel_env(...)`, and `env(...)` the same game as an AEC env
-(PettingZoo's `parallel_to_aec`); `max_cycles` is PettingZoo's name for `max_steps`.
-`render_mode`: "rgb_array" (12 pixels a cell), "ansi" (the grid as text: `#` wall, `B b R r`
-the robots) or "human", which opens no window (arena needs no display): it prints the ansi
-frame to stdout at every reset and step, and `render()` prints it again and returns None.
-A step after the episode ended (or before any reset) raises RuntimeError.
+"""arena as a PettingZoo ParallelEnv: all four robots, each an agent (`ArenaParallelEnv`);
+`env(...)` is the same game as an AEC env. Played by arena's policies, an episode is
+`arena run`'s match of its seed.
 """
 
 from __future__ import annotations
@@ -34,22 +16,36 @@ from arena_cli.base.codes import Team
 from arena_cli.engine.lockstep import Lockstep, match_spawn
 from arena_cli.engine.policy import Observation
 from arena_cli.engine.prepare import read_map
+from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
-from arena_cli.learn.envs.core import (
-    OBS_SIZE,
-    checked_actions,
-    features,
-    goals,
-    positions,
-    rewards,
-)
+from arena_cli.learn.envs.core import checked_actions, positions
 from arena_cli.learn.envs.render import ansi_frame, print_frame, rgb_frame
-from arena_cli.world.mapfile import DEFAULT_MAP
+from arena_cli.learn.episodes import OBS_SIZE, features, goals, rewards
 
 AGENTS = ("blue_0", "blue_1", "red_0", "red_1")
 
 
 class ArenaParallelEnv(ParallelEnv):
+    """Agents `blue_0, blue_1, red_0, red_1` (blue1, blue2, red1, red2). Each acts with
+    `Discrete(5)`, the rules' actions (0 stop, 1 up, 2 down, 3 left, 4 right), and observes
+    `Box(0, 1, (8,), float32)`: the (x, y) of itself, its ally, enemy 1 and enemy 2, scaled by
+    x / (W - 1) and y / (H - 1), the enemies as its team knows them under the observability
+    (an enemy never located is given at the map's centre cell). Rewards per robot come from
+    arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's
+    2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1 of either team and is
+    truncated at `max_steps`. `infos[agent]["positions"]` holds the four robots' cells
+    [[x, y] x 4] after every step and at reset; `infos[agent]["outcome"]` (`blue`, `red`,
+    `draw`, `timeout`) the end.
+
+    `reset(seed=S)` starts the match of arena's match seed S: the spawn of `arena run`'s match
+    with that seed, so an episode played with the same policies is the arena match.
+    `max_cycles` is PettingZoo's name for `max_steps`. `render_mode`: "rgb_array" (12 pixels
+    a cell), "ansi" (the grid as text: `#` wall, `B b R r` the robots) or "human", which opens
+    no window (arena needs no display): it prints the ansi frame to stdout at every reset and
+    step, and `render()` prints it again and returns None. A step after the episode ended (or
+    before any reset) raises RuntimeError.
+    """
+
     metadata = {
         "render_modes": list(checks.RENDER_MODES),
         "name": "arena_v0",
@@ -199,7 +195,7 @@ def parallel_env(
     render_mode: str | None = None,
     max_cycles: int | None = None,
 ) -> ArenaParallelEnv:
-    """The PettingZoo ParallelEnv of arena (see the module docstring)."""
+    """The PettingZoo ParallelEnv of arena (see `ArenaParallelEnv`)."""
     return ArenaParallelEnv(map, max_steps, observability, reward, render_mode, max_cycles)
 
 

@@ -6,13 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from arena_cli.base.codes import ATTACK_PAIRS, Team
+from arena_cli.base.palette import TEAM_COLOURS, rgb
 from arena_cli.world.arena import Arena
 
 CELL = 12  # pixels a cell
 FLOOR, WALL, GRID = (238, 238, 232), (96, 96, 96), (214, 214, 206)
+BLUE, RED = rgb(TEAM_COLOURS[Team.BLUE]), rgb(TEAM_COLOURS[Team.RED])
 # blue1, blue2, red1, red2: robot 2 a lighter shade of its team's colour
-ROBOT = np.array([(31, 79, 214), (120, 156, 240), (214, 39, 40), (240, 130, 130)], np.uint8)
-LINE = np.array([(31, 79, 214), (31, 79, 214), (214, 39, 40), (214, 39, 40)], np.uint8)
+ROBOT = np.array([BLUE, (120, 156, 240), RED, (240, 130, 130)], np.uint8)
+LINE = np.array([BLUE, BLUE, RED, RED], np.uint8)
 
 
 def rgb_frame(arena: Arena, cells: np.ndarray) -> np.ndarray:
@@ -24,7 +27,7 @@ def rgb_frame(arena: Arena, cells: np.ndarray) -> np.ndarray:
     image[:, ::CELL] = np.where(walls[:, ::CELL, None], image[:, ::CELL], np.array(GRID, np.uint8))
     xy = arena.cells[np.asarray(cells)]
     centres = (xy + 0.5) * CELL
-    for i, j in ((0, 2), (0, 3), (1, 2), (1, 3)):  # attack lines, drawn under the robots
+    for i, j in ATTACK_PAIRS:  # attack lines, drawn under the robots
         if arena.attack[cells[i], cells[j]]:
             _line(image, centres[i], centres[j], LINE[i])
     yy, xx = np.mgrid[0:CELL, 0:CELL] + 0.5

@@ -1,10 +1,5 @@
 """A Stable-Baselines3 VecEnv over the batched team episodes (SB3 does not take a Gymnasium
 VectorEnv, and SuperSuit, the usual bridge, is unmaintained).
-
-SB3's conventions: a finished episode restarts in the same step, its last observation in
-`infos[i]["terminal_observation"]` and `infos[i]["TimeLimit.truncated"]` set on a timeout.
-Row i's first episode is the match of seed `seed + i` (`seed()` or the constructor), and its
-later ones are drawn as `arena/Team-v0` draws them.
 """
 
 from __future__ import annotations
@@ -17,14 +12,19 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.engine.prepare import read_map
+from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
 from arena_cli.learn.envs.core import TeamEpisodes
 from arena_cli.learn.envs.team import decode, next_match_seed, spaces_of
 from arena_cli.learn.envs.vector import seeded
-from arena_cli.world.mapfile import DEFAULT_MAP
 
 
 class SB3VecEnv(VecEnv):
+    """SB3's conventions: a finished episode restarts in the same step, its last observation
+    in `infos[i]["terminal_observation"]` and `infos[i]["TimeLimit.truncated"]` set on a
+    timeout. Row i's first episode is the match of seed `seed + i` (`seed()` or the
+    constructor), and its later ones are drawn as `arena/Team-v0` draws them."""
+
     def __init__(
         self,
         num_envs: int,
@@ -82,7 +82,8 @@ class SB3VecEnv(VecEnv):
         self._actions = decode(actions, self.joint, self.num_envs)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        rewards, result = self.episodes.step(self._actions)
+        step = self.episodes.step(self._actions)
+        rewards, result = step.score, step.result
         done = result.ended | result.timed_out
         obs = self.episodes.observe()
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]

@@ -1,14 +1,5 @@
-"""arena as a Gymnasium env, `arena/Team-v0`: one team against an opponent policy.
-
-The agent plays `team` ("blue" or "red"): both robots at once, `MultiDiscrete([5, 5])` (the
-rules' actions of robot 1 and robot 2). It observes `Box(0, 1, (16,), float32)`: robot 1's
-8-number view then robot 2's (see `arena_cli.learn.envs.parallel`). The enemies play `opponent`, any
-arena policy spec (`stop`, `astar`, `dqn:model1.pt`, a plugin). With `actions="joint"` it
-acts with one `Discrete(25)`, `a1 * 5 + a2` (for SB3's DQN, say). The reward is the team's
-summed per-robot reward. An episode terminates on a 2 vs 1 of either team and is truncated
-at `max_steps`. `reset(seed=S)` starts arena's match of seed S (its spawn, and the opponent's
-generator), so an episode equals `arena run`'s match with that seed; a reset without a seed
-draws the next match seed from the env's seeded generator.
+"""arena as a Gymnasium env, `arena/Team-v0`: one team (both robots at once) against an
+opponent policy; an episode equals `arena run`'s match of its seed (`TeamEnv`).
 """
 
 from __future__ import annotations
@@ -19,13 +10,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from arena_cli.base.codes import N_JOINT, split_joint
+from arena_cli.base.actions import split_joint
+from arena_cli.base.codes import N_JOINT
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
+from arena_cli.engine.policy import Observation
 from arena_cli.engine.prepare import read_map
+from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
 from arena_cli.learn.envs.core import OBS_SIZE, TeamEpisodes, checked_actions, positions
 from arena_cli.learn.envs.render import ansi_frame, print_frame, rgb_frame
-from arena_cli.world.mapfile import DEFAULT_MAP
 
 
 def spaces_of(actions: str = "pair") -> tuple[spaces.Box, spaces.Space]:
@@ -48,8 +41,17 @@ def next_match_seed(rng: np.random.Generator) -> int:
 
 
 class TeamEnv(gym.Env):
-    """See the module docstring. `render_mode` "human" prints the text frame (`ansi`) to
-    stdout at every reset and step, for a terminal without a display."""
+    """The agent plays `team` ("blue" or "red"): both robots at once, `MultiDiscrete([5, 5])`
+    (the rules' actions of robot 1 and robot 2). It observes `Box(0, 1, (16,), float32)`:
+    robot 1's 8-number view then robot 2's (see `arena_cli.learn.envs.parallel`). The enemies
+    play `opponent`, any arena policy spec (`stop`, `astar`, `dqn:model1.pt`, a plugin). With
+    `actions="joint"` it acts with one `Discrete(25)`, `a1 * 5 + a2` (for SB3's DQN, say). The
+    reward is the team's summed per-robot reward. An episode terminates on a 2 vs 1 of either
+    team and is truncated at `max_steps`. `reset(seed=S)` starts arena's match of seed S (its
+    spawn, and the opponent's generator), so an episode equals `arena run`'s match with that
+    seed; a reset without a seed draws the next match seed from the env's seeded generator.
+    `render_mode` "human" prints the text frame (`ansi`) to stdout at every reset and step,
+    for a terminal without a display."""
 
     metadata = {"render_modes": list(checks.RENDER_MODES), "render_fps": 8}
 
@@ -107,7 +109,8 @@ class TeamEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         if not batch.active[0]:  # as PettingZoo does: a finished match has no next move
             raise RuntimeError("the episode is over: call reset()")
-        reward, result = self.episodes.step(decode(action, self.joint, 1))
+        step = self.episodes.step(decode(action, self.joint, 1))
+        reward, result = step.score, step.result
         terminated, truncated = bool(result.ended[0]), bool(result.timed_out[0])
         info = self._info()
         if terminated or truncated:
@@ -116,7 +119,7 @@ class TeamEnv(gym.Env):
             self.render()
         return self.episodes.observe()[0], float(reward[0]), terminated, truncated, info
 
-    def arena_observation(self, team: str | None = None):  # an Observation
+    def arena_observation(self, team: str | None = None) -> Observation:
         """What an arena policy playing `team` (default: the env's) would be told now."""
         assert self.episodes.batch is not None
         return self.episodes.batch.observe(team or self.team)

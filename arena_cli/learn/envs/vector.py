@@ -1,9 +1,6 @@
 """`gymnasium.make_vec("arena/Team-v0", num_envs=N, vectorization_mode="vector_entry_point")`:
-N episodes of `arena/Team-v0` stepped in lockstep on the batched engine, the opponent batched
-too (`arena_cli.engine.opponent`), with Gymnasium 1.x's next-step autoreset: the step after an
-episode ends returns the first observation of the next one (reward 0, not terminated), the
-action for that row being ignored. Row i equals a single `arena/Team-v0` env reset with seed
-`seed + i`, step for step.
+N episodes of `arena/Team-v0` in lockstep on the batched engine, with Gymnasium 1.x's
+next-step autoreset (`TeamVectorEnv`).
 """
 
 from __future__ import annotations
@@ -16,10 +13,10 @@ from gymnasium.vector.utils import batch_space
 
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.engine.prepare import read_map
+from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
 from arena_cli.learn.envs.core import TeamEpisodes
 from arena_cli.learn.envs.team import decode, next_match_seed, spaces_of
-from arena_cli.world.mapfile import DEFAULT_MAP
 
 
 def seeded(seed: int) -> np.random.Generator:
@@ -28,6 +25,12 @@ def seeded(seed: int) -> np.random.Generator:
 
 
 class TeamVectorEnv(VectorEnv):
+    """N episodes of `arena/Team-v0` stepped in lockstep on the batched engine, the opponent
+    batched too (`arena_cli.engine.opponent`), with Gymnasium 1.x's next-step autoreset: the
+    step after an episode ends returns the first observation of the next one (reward 0, not
+    terminated), the action for that row being ignored. Row i equals a single
+    `arena/Team-v0` env reset with seed `seed + i`, step for step."""
+
     metadata = {
         "render_modes": list(checks.RENDER_MODES),
         "autoreset_mode": AutoresetMode.NEXT_STEP,
@@ -107,7 +110,8 @@ class TeamVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         actions = decode(actions, self.joint, self.num_envs)
         restart = np.flatnonzero(self.autoreset)
-        rewards, result = self.episodes.step(actions)  # rows awaiting a reset do not move
+        step = self.episodes.step(actions)  # rows awaiting a reset do not move
+        rewards, result = step.score, step.result
         terminated, truncated = result.ended.copy(), result.timed_out.copy()
         finished = terminated | truncated
         infos = self._infos()

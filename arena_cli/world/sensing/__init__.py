@@ -1,21 +1,7 @@
-"""Lidar sensing: simulated RPLIDAR A3 scans, enemy detection, two-robot fusion and tracking.
+"""Lidar sensing: simulated RPLIDAR A3 scans (`lidar`), enemy detection (`detect`), two-robot
+fusion and tracking (`fusion`), and the detector's evaluation (`evaluate`).
 
-The pipeline of Zhang & Rosendo, "Tactical Reward Shaping", after tysik/obstacle_detector:
-
-* `lidar`: beams from each robot's cell centre to walls and other robots' discs, with
-  range noise and dropouts; wall ranges precomputed per map (`lidar_tables`).
-* `detect`: points, clusters, split-and-merge segments, circles of the robot's radius,
-  wall filter; batched over scans (`Detector.sense`).
-* `fusion`: each team merges its two robots' detections, drops its own robots and tracks
-  two enemy slots (`fuse`, or `MatchSensing` for the engine's B matches at once).
-* `evaluate`: precision, recall and error over random spawns; `figure`: one scan drawn.
-
-Typical engine use, once per batch and then every step::
-
-    detector = Detector(lidar_tables(arena))
-    sensing = MatchSensing(detector, [match_noise_key(seed) for seed in seeds])
-    blue, red, _ = sensing.step(cells, step)      # cells: (B, 4) cell ids
-    blue.cells, blue.known                        # (B, 2) enemy cells (-1 unknown), mask
+Design and engine use: docs/perception.md#the-simulated-chain
 """
 
 from arena_cli.world.sensing.detect import Detections, DetectionStages, Detector, DetectSettings

@@ -1,65 +1,7 @@
-"""Enemy detection from lidar scans: points, clusters, segments, circles, filters.
+"""Enemy detection from lidar scans: points, clusters, segments, circles, filters, batched over
+scans (after tysik/obstacle_detector).
 
-The method follows tysik/obstacle_detector (Przybyla 2017), which the paper cites, adapted to
-robots of a known radius and to range-dependent noise. Every stage works on a whole batch of
-scans at once: points are flat arrays sorted by (scan, beam); clusters and segments are
-inclusive index ranges into them. Python loops run only over a handful of iterations (the
-split rounds), never over scans or points, and no float sum runs across two scans, so a
-scan's detections are bit for bit the same in any batch.
-
-Stages (thresholds in cells; sigma(r) is the lidar's noise sigma at range r, Δθ its beam
-step, R the robot radius, defaults in `DetectSettings`):
-
-1. **Points.** Returned beams become points at the robot's centre + r (cos θ, sin θ), in
-   world coordinates. With `background` (the default) a point that agrees with the known
-   map is background and dropped: a foreground point is shorter than the precomputed wall
-   range ``static`` by more than ``background_sigmas * sigma(static)`` (2.5). The team knows
-   the map (the paper's wall filter uses it too) and its robots' positions, so this is the
-   usual known-map foreground test; it lets a robot standing against a wall come out as a
-   cluster of its own, and leaves the later stages a few dozen points a scan instead of
-   hundreds. With `background` off (`DetectSettings.paper()`) every point goes on, as in
-   obstacle_detector.
-2. **Clusters.** Consecutive points (in beam order, around the turn: a scan's last and first
-   points are neighbours) join while their distance is at most
-   ``group_distance + r * group_beams * Δθ + group_sigmas * sqrt(2) * sigma(r)``
-   (0.4 + 2 r Δθ + 3 sqrt(2) sigma), r the larger of the two ranges: obstacle_detector's
-   threshold, which grows with range, plus room for two points' independent noise. With
-   `background`, more than `max_beam_gap` (2) beams between two points also separate them:
-   the beams between saw the wall (one missing beam is a dropout). Clusters of fewer than
-   `min_points` (3) points are dropped.
-3. **Segments.** Iterative end-point fit: a cluster, then each part, splits at the point
-   farthest from the line through its end points when that distance exceeds
-   ``split_distance + split_sigmas * sigma(r)`` (0.4 + 3 sigma) and both parts keep
-   `min_points` (the split point belongs to both, as in obstacle_detector); a part whose
-   chord already fits a robot (<= 2 R + `chord_slack`) is not split further, since its
-   pieces' circles would merge back. Neighbouring segments of a scan then merge when the gap
-   between them is under `merge_separation` (0.8) and the inner end points lie within
-   ``merge_spread + merge_sigmas * sigma(r)`` (0.2 + 2 sigma) of the line through the outer
-   ones. With `background` and `split_robots`, a segment still too long for one robot but at
-   most three robots long is robots touching: it splits at the point whose two secant
-   circles (below) fit all its points best (least algebraic residual), up to two rounds.
-4. **Circles.** A segment of `min_points` or more whose chord L (first to last point) is at
-   most ``2 R + chord_slack`` (R = 0.9, slack 0.4) is a secant of a robot's circle, as the
-   paper puts it: the centre lies on the chord's perpendicular bisector, sqrt(R^2 - L^2/4)
-   beyond the chord (0 if L > 2R) on the side away from the sensor. With `refine`,
-   `refine_steps` (2) damped Gauss-Newton steps then fit the known-radius circle to up to
-   `refine_points` (16) of the segment's points, evenly spread; a fit that crosses to the
-   sensor's side of the chord or moves by more than R keeps the secant's centre.
-   Consecutive circles of one scan closer than `circle_merge` (0.9 = R) are one robot seen
-   in pieces and merge (mean weighted by points).
-5. **Filters.** `wall_filter` (the paper's) marks WALL a circle whose centre lies inside a
-   wall square or outside the layout (`wall_margin` > 0 asks for that depth inside, < 0
-   also takes centres that close to a wall). `map_filter` (off; meaningful without
-   `background`) marks MAP a circle when at least `map_fraction` (0.5) of its first
-   segment's points agree with the static range within ``map_sigmas * sigma`` (2.5).
-   Everything else is KEPT. Circles are in world coordinates throughout (the lidar frame is
-   the world frame moved to the robot's centre: robots have no heading on the grid).
-
-`Detector.sense` is the batched entry point the engine calls every step;
-`Detector.detect_ranges` runs the same stages on dense (S, K) ranges and keeps every
-intermediate for figures and evaluation. With `background` both give identical results for
-identical noise: `sense` never materialises the noisy wall background, only the beams that
-hit a robot and the rare wall beams whose noise deviate lies below -background_sigmas.
+Design (each stage and its thresholds): docs/perception.md#detecting-robots
 """
 
 from __future__ import annotations
@@ -79,7 +21,7 @@ STATUS_NAMES = ("kept", "wall", "map")
 class DetectSettings:
     """Detector thresholds, in cells (defaults for 0.25 m cells: `for_map` converts).
 
-    The stages in the module docstring say what each does. Origins: obstacle_detector's
+    docs/perception.md#detecting-robots says what each stage does. Origins: obstacle_detector's
     defaults, in metres, give the distances: max_group_distance 0.1 m (group_distance 0.4),
     max_split_distance 0.2 m (here 0.1 m = 0.4 plus the noise term: a robot's arc is only
     0.9 cells deep), max_merge_separation 0.2 m (0.8), max_merge_spread 0.2 m (here 0.05 m

@@ -1,25 +1,6 @@
 """Detector evaluation over random spawns: precision, recall and position error.
 
-For every spawn (the caller gives the cells: `arena sense --eval` uses the engine's spawns
-of consecutive match seeds), all four robots scan once. A
-detection counts for one robot after its ally is removed (a kept circle within `ally_gate`
-of the ally's cell: the team knows where its robots are); for the fused pair, after
-`fusion.team_candidates` (own robots removed, both robots' detections merged). Predictions
-are matched one-to-one to the two true enemies, nearest pairs first, within `match_radius`
-cells.
-
-* precision: matched predictions / all predictions (an enemy seen without grid line of
-  sight, round a corner, is still a correct detection);
-* recall: matched enemies / enemies in `arena.vision` of the robot (fused: of either robot),
-  i.e. in grid line of sight within vision range;
-* recall_exposed: the same among enemies the noise-free scan shows on at least
-  `min_points` beams (grid line of sight ignores robots, which hide one another, and the
-  lidar's 0.2 m minimum range hides an enemy in a neighbouring cell);
-* error: distance from a matched enemy in vision to its prediction (cells), mean and 95th
-  percentile; all three also by distance band (fused: the nearer robot's distance).
-
-`arena sense --eval --matches 1000` writes a JSON report of the default detector and its
-variants (`VARIANTS`).
+Design (what each measure counts): docs/perception.md#the-detector
 """
 
 from __future__ import annotations
@@ -29,6 +10,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from arena_cli.base.codes import ROBOT_TEAMS, ROBOTS
 from arena_cli.world.arena import Arena
 from arena_cli.world.sensing.detect import Detector
 from arena_cli.world.sensing.fusion import FusionSettings, team_candidates
@@ -39,9 +21,10 @@ from arena_cli.world.sensing.lidar import (
 )
 
 BANDS = (0.0, 4.0, 8.0, 16.0, 24.0, 32.0)
-_OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
-_ALLY = np.array([1, 0, 3, 2])
-_ENEMIES = np.array([[2, 3], [2, 3], [0, 1], [0, 1]])
+# for each robot (ROBOTS order): the three others, its ally, its two enemies
+_OTHERS = np.array([[j for j in range(len(ROBOTS)) if j != i] for i in range(len(ROBOTS))])
+_ALLY = np.array([next(j for j in team.members if j != i) for i, team in enumerate(ROBOT_TEAMS)])
+_ENEMIES = np.array([team.other.members for team in ROBOT_TEAMS])
 
 
 def _match(pred: np.ndarray, truth: np.ndarray, radius: float):

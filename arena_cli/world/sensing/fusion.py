@@ -1,38 +1,6 @@
 """Fusion of a team's two lidars and tracking of the two enemies, batched over teams.
 
-A team knows its own two robots' cells exactly and must estimate the enemies'. Each step,
-for every team of every match at once (`fuse`):
-
-1. **Own robots.** A kept detection within `ally_gate` (1.2 cells) of either of the team's
-   robots is that robot (the ally, seen by its teammate; a lidar never sees its own robot)
-   and is dropped.
-2. **Merge.** A detection and its mutual nearest detection of the *other* robot, closer
-   than `merge_distance` (1.0), are one object seen twice: they merge into their mean weighted by
-   point count. One robot's detections never merge with each other (its circles of one
-   object were merged already by the detector), so two enemies in neighbouring cells seen
-   by one robot stay two.
-3. **Candidates.** What is left, strongest (most points) first, at most `max_candidates` (4).
-4. **Association with the two track slots.** A slot that has ever had a detection is
-   *known*; its gate is ``track_gate + max_speed * (age + 1)`` cells (1.5 + 1 (age + 1)),
-   `age` being the steps since its last detection (an enemy moves at most one cell a step,
-   so after `age` unseen steps it is within that distance of where it was last seen, up to
-   estimation error).
-   First the known slots take candidates: the assignment of at most one candidate per slot,
-   inside the gates, with the least total distance, a slot left without one costing its
-   gate (so a slot takes any candidate inside its gate unless another slot needs it more).
-   Then each unknown slot (slot 0 first) takes the strongest remaining candidate farther
-   than `new_track_separation` (1.5) from every known slot's estimate (and from the one
-   slot 0 just took). Any other candidates (3+
-   detections: false positives, or an enemy next to another) are ignored this step.
-5. **Update.** A slot given a candidate moves to it (age 0); a known slot without one keeps
-   its last estimate and ages by one; an unknown slot stays unknown.
-
-Which enemy is which cannot be told from a lidar: slot 0 and slot 1 are identities the
-tracker keeps, not the enemies' robot numbers.
-
-Output per team (`TeamEstimate`): the two slots' estimates (world xy, NaN while unknown),
-their nearest free cells (-1 while unknown), the known mask and the detected-this-step mask.
-State kept between steps (`TrackState`): each slot's estimate, known flag and age.
+Design (the rules and their gates): docs/perception.md#fusion-and-tracking
 """
 
 from __future__ import annotations
@@ -48,7 +16,7 @@ from arena_cli.world.sensing.lidar import scan_keys
 
 @dataclass(frozen=True)
 class FusionSettings:
-    """Fusion and tracking rules, in cells and steps (see the module docstring).
+    """Fusion and tracking rules, in cells and steps (docs/perception.md#fusion-and-tracking).
 
     Attributes:
         ally_gate: a detection this close to one of the team's robots is that robot. A
@@ -264,7 +232,7 @@ def fuse(
     state: TrackState,
     settings: FusionSettings | None = None,
 ) -> tuple[TeamEstimate, TrackState]:
-    """One step of fusion and tracking for T teams (rules in the module docstring).
+    """One step of fusion and tracking for T teams (docs/perception.md#fusion-and-tracking).
 
     det: the batch's detections (`Detector.sense`); scan_team: (S,) the team row of each
     scan; own_cells: (T, 2) cell ids of each team's robots; state: the teams' `TrackState`

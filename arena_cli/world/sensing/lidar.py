@@ -1,36 +1,7 @@
-"""Simulated 360-degree lidar (RPLIDAR A3) for robots standing on the arena's grid.
+"""Simulated 360-degree lidar (RPLIDAR A3) for robots standing on the arena's grid: beams, noise
+and the per-map tables that spare ray-casting at run time.
 
-Units are cells throughout (`MapSpec.cell_size_m` converts); a robot stands at its cell's
-centre (x + 0.5, y + 0.5) and `y` grows downward. Beam k points at angle
-``2 pi (k + 0.5) / K`` measured from +x towards +y; the half-beam offset keeps every beam off
-the grid's axes and diagonals, where a ray would run exactly along a wall's edge.
-
-What a beam returns (its *true range*) is the distance to the nearest of
-
-* a wall square: a cell with `walls[y, x]`, as the closed unit square [x, x+1] x [y, y+1];
-  everything outside the layout counts as wall, so every beam ends at the border;
-* another robot: a disc of `robot_radius` centred on that robot's cell (a robot never sees
-  itself),
-
-and nothing beyond `max_range` (the beam returns nothing: range `inf`). The measured range
-adds Gaussian noise, ``sigma(r) = noise_scale * fraction(r) * r``, and a beam drops out (no
-return) with probability `dropout`; a noisy range outside [min_range, max_range] is no return
-either.
-
-Only robots move, so the pipeline never ray-casts at run time. Two tables are built once per
-map and settings (`LidarTables`, cached per process):
-
-* `static[c, k]`: the true wall range of beam k from free cell c (exact grid traversal);
-* disc windows: robots stand on cell centres, so the beams that hit a robot at cell offset
-  (dx, dy) and their ranges depend on the offset alone; per offset the table keeps the
-  contiguous (circular) run of beams that hit the disc and their exact ranges.
-
-Randomness never comes from a global state. A scan's noise is a `ScanNoise`, either arrays
-given outright (`ScanNoise(normal, dropout)`), drawn from one Generator per scan
-(`ScanNoise.draw`), or, the fast path, a window into a fixed pool of normals chosen by a
-per-scan 64-bit key (`LidarTables.noise_from_keys`). Keys come from the caller (`scan_keys`
-mixes a match's key, the step and the robot), so a scan's noise depends on its own key alone,
-never on which scans share its batch.
+Design: docs/perception.md#the-lidar
 """
 
 from __future__ import annotations
@@ -42,6 +13,7 @@ from functools import cached_property
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from arena_cli.base.seeds import SeedChild, child_sequence
 from arena_cli.world.arena import Arena
 from arena_cli.world.lidar_options import A3_MIN_RANGE_M, DEFAULT_BEAMS, TUNABLES
 
@@ -453,12 +425,10 @@ def _splitmix64(x: np.ndarray) -> np.ndarray:
 
 
 def match_noise_key(seed: int) -> int:
-    """A match's sensing key from its seed: the 4th child of the match's SeedSequence.
-
-    `arena_cli.base.seeds.match_sequences` spawns children 0-2 (spawn, blue, red); child 3 is
-    unused, so sensing noise stays independent of everything else the match draws.
-    """
-    seq = np.random.SeedSequence(int(seed), spawn_key=(3,))
+    """A match's sensing key from its seed: the SENSING child of the match's SeedSequence
+    (arena_cli.base.seeds.SeedChild), which nothing else draws from, so sensing noise stays
+    independent of everything else the match draws."""
+    seq = child_sequence(int(seed), SeedChild.SENSING)
     return int(seq.generate_state(1, np.uint64)[0])
 
 

@@ -1,201 +1,44 @@
-"""Watching a match: an animated GIF, and a self-contained HTML replay player.
+"""Watching a match as an animated GIF: one frame a step, drawn with Pillow at twice the size
+and reduced, onto one fixed palette for every frame.
 
-Both show the same picture, drawn from the same facts (computed here, once, from the arena's
-attack table): walls, both teams' robots (robot 1 a disc, robot 2 a rounded square, each with
+A frame shows walls, both teams' robots (robot 1 a disc, robot 2 a rounded square, each with
 its number), each robot's trail so far (robot 1 solid, robot 2 dashed), a line for every robot
 that attacks an enemy, the 2 vs 1 on the frame where it happens (the match's last), and a
-caption: the match, the two policies, the step, and the outcome on the final frame.
-
-The player follows the pattern Kaggle's environments use for their replays: an HTML template
-(assets/player.html), the matches embedded as JSON, and a small JavaScript renderer
-(assets/player.js) inlined into the page. Nothing is ever loaded from the network.
-
-Pillow and the fonts are imported inside the functions, so that importing this module (and so
-the CLI) stays cheap.
+caption: the match, the two policies, the step, and the outcome on the final frame. Pillow and
+the fonts are imported inside the functions, so that importing this module stays cheap.
 """
 
 from __future__ import annotations
 
-import hashlib
-import html
 import io
-import json
-import re
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from arena_cli.base import atomic
+from arena_cli.base.codes import ROBOT_TEAMS, ROBOTS
+from arena_cli.base.palette import rgb
+from arena_cli.output.replay_facts import (
+    ROBOT_NUMBERS,
+    MatchFacts,
+    ReplayMatch,
+    caption_lines,
+    match_facts,
+)
+from arena_cli.output.style import GEOMETRY, STYLE, TRAILS, default_cell_px
 from arena_cli.world.arena import Arena
 
 if TYPE_CHECKING:
     from PIL import Image as PILImage
     from PIL import ImageFont
 
-OUTCOMES = ("blue", "red", "draw", "timeout")
-ROBOTS = ("blue 1", "blue 2", "red 1", "red 2")  # the engine's robot order
-TEAM_OF = ("blue", "blue", "red", "red")
-ENEMIES = {"blue": (2, 3), "red": (0, 1)}
-MATES = {"blue": (0, 1), "red": (2, 3)}
-
-# One palette for the GIF, the player (it is embedded in the page) and the report's figures.
-# The team colours are plots.py's.
-STYLE: dict[str, str] = {
-    "page": "#ffffff",
-    "floor": "#f6f6f3",
-    "gridline": "#e2e2dc",
-    "wall": "#4a5059",
-    "wall_edge": "#353a41",
-    "border": "#9a9a92",
-    "blue": "#1f4fd6",
-    "red": "#d62728",
-    "trail_blue1": "#7f9bea",
-    "trail_blue2": "#5fb7e8",
-    "trail_red1": "#ec8a8a",
-    "trail_red2": "#f2a35e",
-    "attack": "#7a7a7a",
-    "label": "#ffffff",
-    "text": "#222222",
-    "muted": "#666666",
-}
-TRAILS = ("trail_blue1", "trail_blue2", "trail_red1", "trail_red2")
-
-# Geometry, in cell units where it scales with the cell (shared with player.js via the JSON).
-GEOMETRY: dict[str, float] = {
-    "pad": 12,  # pixels around the grid
-    "robot_radius": 0.44,
-    "trail_width": 0.16,
-    "attack_width": 0.06,
-    "catch_width": 0.16,
-    "ring_radius": 0.72,
-    "ring_width": 0.12,
-    "spawn_radius": 0.16,
-}
 SUPERSAMPLE = 2  # the GIF is drawn at twice the size and reduced: smooth edges, cheaply
 CAPTION_LINE = 19  # pixels per caption line in the GIF
-
-
-@dataclass(frozen=True, eq=False)  # eq=False: arrays have no single truth value
-class ReplayMatch:
-    """One match to watch: its positions and what to call it.
-
-    `positions` is (steps + 1, 4, 2) int (x, y), spawn first, robots blue1, blue2, red1, red2
-    (what `BatchResult.positions` and a trace.jsonl line hold). `outcome` is the engine's.
-    """
-
-    positions: np.ndarray
-    outcome: str
-    blue: str  # the blue policy's spec
-    red: str
-    title: str = ""  # e.g. "icra2019 · round 0 · match 3 · seed 123"
-
-    def __post_init__(self) -> None:
-        pos = np.asarray(self.positions, dtype=np.int64)
-        if pos.ndim != 3 or pos.shape[1:] != (4, 2) or len(pos) == 0:
-            raise ValueError(
-                f"positions must have shape (steps + 1, 4, 2), got {np.shape(self.positions)}"
-            )
-        if self.outcome not in OUTCOMES:
-            raise ValueError(f"outcome must be one of {', '.join(OUTCOMES)}, got {self.outcome!r}")
-        object.__setattr__(self, "positions", pos)
-
-    @property
-    def steps(self) -> int:
-        return len(self.positions) - 1
-
-    @classmethod
-    def from_trace(
-        cls, entry: Mapping[str, Any], blue: str, red: str, *, map_name: str = ""
-    ) -> ReplayMatch:
-        """A match from one parsed trace.jsonl line (round, match, seed, outcome, positions)."""
-        parts = [map_name] if map_name else []
-        for key in ("round", "match", "seed"):
-            if key in entry:
-                parts.append(f"{key} {entry[key]}")
-        return cls(entry["positions"], entry["outcome"], blue, red, " · ".join(parts))
-
-
-@dataclass(frozen=True)
-class Catch:
-    """A 2 vs 1: both robots of `team` attack the enemy robot `target` (index 0-3)."""
-
-    team: str
-    target: int
-
-    @property
-    def attackers(self) -> tuple[int, int]:
-        return MATES[self.team]
-
-
-@dataclass(frozen=True, eq=False)
-class MatchFacts:
-    """What each frame shows besides positions, from the arena's attack table."""
-
-    attacks: np.ndarray  # (steps + 1, 4, 4) bool: [t, i, j] robot i attacks enemy robot j
-    catches: tuple[tuple[Catch, ...], ...]  # per frame: every 2 vs 1 that holds there
-
-    def attack_pairs(self, step: int) -> list[tuple[int, int]]:
-        """(blue robot, red robot) pairs joined by an attack line (either way) at `step`."""
-        a = self.attacks[step]
-        return [(i, j) for i in (0, 1) for j in (2, 3) if a[i, j] or a[j, i]]
-
-
-def match_facts(arena: Arena, match: ReplayMatch) -> MatchFacts:
-    """Attacks and 2 vs 1s of every frame; checks that every position is a free cell."""
-    pos = match.positions
-    xs, ys = pos[..., 0], pos[..., 1]
-    inside = (xs >= 0) & (xs < arena.width) & (ys >= 0) & (ys < arena.height)
-    free = np.zeros_like(inside)
-    free[inside] = ~arena.spec.walls[ys[inside], xs[inside]]
-    if not free.all():
-        t, robot = (int(v) for v in np.argwhere(~free)[0])
-        where = "a wall" if inside[t, robot] else f"outside the {arena.width}x{arena.height} map"
-        raise ValueError(
-            f"{ROBOTS[robot]} at step {t} is at {tuple(pos[t, robot].tolist())}, {where} "
-            f"of {arena.spec.name}: these positions are not from this map"
-        )
-    ids = arena.ids(pos)  # (T + 1, 4)
-    attacks = arena.attack[ids[:, :, None], ids[:, None, :]]
-    attacks &= np.array([[TEAM_OF[i] != TEAM_OF[j] for j in range(4)] for i in range(4)])
-    catches = []
-    for a in attacks:
-        found = []
-        for team in ("blue", "red"):
-            r1, r2 = MATES[team]
-            found += [Catch(team, e) for e in ENEMIES[team] if a[r1, e] and a[r2, e]]
-        catches.append(tuple(found))
-    return MatchFacts(attacks, tuple(catches))
-
-
-def outcome_text(match: ReplayMatch, facts: MatchFacts) -> str:
-    """The final frame's verdict, e.g. "blue wins: 2 vs 1 on red 2"."""
-    final = facts.catches[-1]
-
-    def on(team: str) -> str:
-        caught = [ROBOTS[c.target] for c in final if c.team == team]
-        return f"{team} 2 vs 1 on {' and '.join(caught)}" if caught else f"{team} 2 vs 1"
-
-    if match.outcome == "blue":
-        return f"blue wins: {on('blue').removeprefix('blue ')}"
-    if match.outcome == "red":
-        return f"red wins: {on('red').removeprefix('red ')}"
-    if match.outcome == "draw":
-        return f"draw: {on('blue')}, {on('red')}"
-    return f"timeout: no 2 vs 1 in {match.steps} steps"
-
-
-def caption_lines(match: ReplayMatch, facts: MatchFacts, step: int) -> tuple[str, str, str]:
-    """(title, "blue: A  vs  red: B", status) for a frame; the player shows the same text."""
-    status = f"step {step} / {match.steps}"
-    if step == match.steps:
-        status += f" · {outcome_text(match, facts)}"
-    return match.title, f"blue: {match.blue}  vs  red: {match.red}", status
 
 
 @dataclass(frozen=True)
@@ -215,12 +58,6 @@ class GifInfo:
     def cell_centre(self, x: int, y: int) -> tuple[int, int]:
         """The pixel at the centre of cell (x, y) in every frame."""
         return (self.pad + int((x + 0.5) * self.cell_px), self.pad + int((y + 0.5) * self.cell_px))
-
-
-def default_cell_px(arena: Arena) -> int:
-    """A cell size that makes the grid about 720 pixels wide (icra2019: 22 px a cell)."""
-    cell = max(12, min(48, round(720 / arena.width)))
-    return max(6, min(cell, 640 // arena.height))
 
 
 def render_frame(
@@ -291,11 +128,6 @@ def write_gif(
     )
 
 
-def _rgb(hex_colour: str) -> tuple[int, int, int]:
-    value = int(hex_colour.lstrip("#"), 16)
-    return (value >> 16) & 255, (value >> 8) & 255, value & 255
-
-
 class _Quantizer:
     """RGB frames onto one fixed palette of at most 255 colours, exactly.
 
@@ -310,7 +142,7 @@ class _Quantizer:
     def __init__(self, final: PILImage.Image) -> None:
         from PIL import Image
 
-        keys = np.array(list(dict.fromkeys(_rgb(c) for c in STYLE.values())), dtype=np.int64)
+        keys = np.array(list(dict.fromkeys(rgb(c) for c in STYLE.values())), dtype=np.int64)
         room = self.UNKNOWN - len(keys)
         adaptive = final.quantize(room, method=Image.Quantize.MEDIANCUT)
         rest = np.array(adaptive.getpalette() or [], dtype=np.int64).reshape(-1, 3)[:room]
@@ -323,10 +155,10 @@ class _Quantizer:
         self.palette = flat + [0] * (768 - len(flat))
 
     @staticmethod
-    def _codes(rgb: np.ndarray) -> np.ndarray:
+    def _codes(colours: np.ndarray) -> np.ndarray:
         """24-bit codes, r + g << 8 + b << 16: the byte order of an RGBX pixel read as <u4."""
-        rgb = rgb.astype(np.uint32)
-        return rgb[..., 0] | (rgb[..., 1] << 8) | (rgb[..., 2] << 16)
+        c = colours.astype(np.uint32)
+        return c[..., 0] | (c[..., 1] << 8) | (c[..., 2] << 16)
 
     def __call__(self, frame: PILImage.Image) -> PILImage.Image:
         from PIL import Image
@@ -338,8 +170,8 @@ class _Quantizer:
         unknown = index == self.UNKNOWN
         if unknown.any():
             new = np.unique(codes[unknown])
-            rgb = np.stack([new & 255, (new >> 8) & 255, (new >> 16) & 255], axis=1)
-            d = ((rgb[:, None, :].astype(np.int64) - self.colours[None, :, :]) ** 2).sum(axis=2)
+            seen = np.stack([new & 255, (new >> 8) & 255, (new >> 16) & 255], axis=1)
+            d = ((seen[:, None, :].astype(np.int64) - self.colours[None, :, :]) ** 2).sum(axis=2)
             self.lut[new] = d.argmin(axis=1).astype(np.uint8)
             index = self.lut[codes]
         out = Image.frombytes("P", frame.size, np.ascontiguousarray(index).tobytes())
@@ -391,33 +223,33 @@ class _Painter:
         from PIL import Image, ImageDraw
 
         s, c, p = self.s, self.cell * self.s, self.pad * self.s
-        img = Image.new("RGB", (self.width * s, self.height * s), _rgb(STYLE["page"]))
+        img = Image.new("RGB", (self.width * s, self.height * s), rgb(STYLE["page"]))
         draw = ImageDraw.Draw(img)
         w, h = self.arena.width, self.arena.height
-        draw.rectangle([p, p, p + w * c - 1, p + h * c - 1], fill=_rgb(STYLE["floor"]))
+        draw.rectangle([p, p, p + w * c - 1, p + h * c - 1], fill=rgb(STYLE["floor"]))
         line = max(1, s // 2)
         for x in range(1, w):
             draw.line(
                 [(p + x * c, p), (p + x * c, p + h * c - 1)],
-                fill=_rgb(STYLE["gridline"]),
+                fill=rgb(STYLE["gridline"]),
                 width=line,
             )
         for y in range(1, h):
             draw.line(
                 [(p, p + y * c), (p + w * c - 1, p + y * c)],
-                fill=_rgb(STYLE["gridline"]),
+                fill=rgb(STYLE["gridline"]),
                 width=line,
             )
         for y, x in np.argwhere(self.arena.spec.walls).tolist():
             draw.rectangle(
                 [p + x * c, p + y * c, p + (x + 1) * c - 1, p + (y + 1) * c - 1],
-                fill=_rgb(STYLE["wall"]),
-                outline=_rgb(STYLE["wall_edge"]),
+                fill=rgb(STYLE["wall"]),
+                outline=rgb(STYLE["wall_edge"]),
                 width=line,
             )
         draw.rectangle(
             [p - s, p - s, p + w * c - 1 + s, p + h * c - 1 + s],
-            outline=_rgb(STYLE["border"]),
+            outline=rgb(STYLE["border"]),
             width=s,
         )
         # spawn markers: where each robot started, under its trail
@@ -426,7 +258,7 @@ class _Painter:
             cx, cy = self.centre(xy)
             draw.ellipse(
                 [cx - r, cy - r, cx + r, cy + r],
-                outline=_rgb(STYLE[TRAILS[robot]]),
+                outline=rgb(STYLE[TRAILS[robot]]),
                 width=max(1, round(r / 2.5)),
             )
         self.texts: list[str] = []
@@ -443,12 +275,12 @@ class _Painter:
         width = max(1, round(self.units("trail_width")))
         pos = self.match.positions
         for t in range(self.trail_step + 1, upto + 1):
-            for robot in range(4):
+            for robot in range(len(ROBOTS)):
                 a, b = self.centre(pos[t - 1, robot]), self.centre(pos[t, robot])
                 if a == b:
                     continue
-                colour = _rgb(STYLE[TRAILS[robot]])
-                if robot in (0, 2):  # robot 1: a solid line with round joints
+                colour = rgb(STYLE[TRAILS[robot]])
+                if ROBOT_NUMBERS[robot] == 1:  # robot 1: a solid line with round joints
                     draw.line([a, b], fill=colour, width=width)
                     # the disc covers exactly the pixels the line covers across (centres are
                     # whole pixels; Pillow puts an even width's extra pixel right and below):
@@ -478,13 +310,13 @@ class _Painter:
             if (i, j) not in caught_lines and (j, i) not in caught_lines:
                 draw.line(
                     [self.centre(pos[i]), self.centre(pos[j])],
-                    fill=_rgb(STYLE["attack"]),
+                    fill=rgb(STYLE["attack"]),
                     width=thin,
                 )
         thick = max(2, round(self.units("catch_width")))
         ring_r, ring_w = self.units("ring_radius"), max(2, round(self.units("ring_width")))
         for c in catches:
-            colour = _rgb(STYLE[c.team])
+            colour = rgb(STYLE[c.team])
             for a in c.attackers:
                 draw.line(
                     [self.centre(pos[a]), self.centre(pos[c.target])], fill=colour, width=thick
@@ -493,7 +325,7 @@ class _Painter:
             cx, cy = self.centre(pos[c.target])
             draw.ellipse(
                 [cx - ring_r, cy - ring_r, cx + ring_r, cy + ring_r],
-                outline=_rgb(STYLE[c.team]),
+                outline=rgb(STYLE[c.team]),
                 width=ring_w,
             )
             tick = ring_r * 0.45
@@ -503,7 +335,7 @@ class _Painter:
                         (cx + dx * ring_r, cy + dy * ring_r),
                         (cx + dx * (ring_r + tick), cy + dy * (ring_r + tick)),
                     ],
-                    fill=_rgb(STYLE[c.team]),
+                    fill=rgb(STYLE[c.team]),
                     width=ring_w,
                 )
         self._draw_robots(draw, pos)
@@ -514,21 +346,21 @@ class _Painter:
         r = self.units("robot_radius")
         outline = max(1, round(r * 0.16))
         font = _font(max(6, round(r * 1.25)), bold=True)
-        for robot in range(4):
+        for robot in range(len(ROBOTS)):
             cx, cy = self.centre(pos[robot])
             box = [cx - r, cy - r, cx + r, cy + r]
-            fill = _rgb(STYLE[TEAM_OF[robot]])
-            if robot in (0, 2):
-                draw.ellipse(box, fill=fill, outline=_rgb(STYLE["label"]), width=outline)
+            fill = rgb(STYLE[ROBOT_TEAMS[robot]])
+            if ROBOT_NUMBERS[robot] == 1:
+                draw.ellipse(box, fill=fill, outline=rgb(STYLE["label"]), width=outline)
             else:
                 box = [cx - r * 0.92, cy - r * 0.92, cx + r * 0.92, cy + r * 0.92]
                 draw.rounded_rectangle(
-                    box, radius=r * 0.3, fill=fill, outline=_rgb(STYLE["label"]), width=outline
+                    box, radius=r * 0.3, fill=fill, outline=rgb(STYLE["label"]), width=outline
                 )
             draw.text(
                 (cx, cy + r * 0.04),
-                "12"[robot % 2],
-                fill=_rgb(STYLE["label"]),
+                str(ROBOT_NUMBERS[robot]),
+                fill=rgb(STYLE["label"]),
                 font=font,
                 anchor="mm",
             )
@@ -542,12 +374,12 @@ class _Painter:
         title = _fit(self.match.title, small, room) if self.match.title else ""
         self.texts.append(title)  # "" without a title: captions are (title, names, status)
         if title:
-            draw.text((x, y), title, fill=_rgb(STYLE["muted"]), font=small)
+            draw.text((x, y), title, fill=rgb(STYLE["muted"]), font=small)
             y += CAPTION_LINE * s
         blue, red = _fit_pair(self.match.blue, self.match.red, bold, room)
         parts = ((f"blue: {blue}", "blue"), ("  vs  ", "muted"), (f"red: {red}", "red"))
         for text, colour in parts:
-            draw.text((x, y), text, fill=_rgb(STYLE[colour]), font=bold)
+            draw.text((x, y), text, fill=rgb(STYLE[colour]), font=bold)
             x += bold.getlength(text)
         self.texts.append(f"blue: {blue}  vs  red: {red}")
         self.status_top = y + CAPTION_LINE * s
@@ -559,7 +391,7 @@ class _Painter:
         font = _font(13 * self.s, bold=final)
         colour = {"blue": "blue", "red": "red"}.get(self.match.outcome, "text") if final else "text"
         status = _fit(status, font, self.grid_w * self.s)
-        draw.text((self.pad * self.s, self.status_top), status, fill=_rgb(STYLE[colour]), font=font)
+        draw.text((self.pad * self.s, self.status_top), status, fill=rgb(STYLE[colour]), font=font)
         return status
 
 
@@ -583,133 +415,3 @@ def _fit_pair(blue: str, red: str, font: Any, room: float) -> tuple[str, str]:
         else:
             red = r[:-1] + "…"
     return blue, red
-
-
-# -- the HTML player ---------------------------------------------------------------------------
-
-ASSETS = "assets"
-
-
-def asset_text(name: str) -> str:
-    """A file of arena_cli/output/assets (a template, the player's script, a style sheet)."""
-    return (resources.files("arena_cli.output") / ASSETS / name).read_text(encoding="utf-8")
-
-
-def json_for_script(data: Any) -> str:
-    """JSON that is safe inside a <script> element: no `</script>`, `<!--` or `&` survives."""
-    text = json.dumps(data, separators=(",", ":"), ensure_ascii=False)
-    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
-
-
-def fill_template(template: str, values: Mapping[str, str]) -> str:
-    """Replace every {{name}} in one pass (a value that holds "{{x}}" is left as it is)."""
-
-    def value(m: re.Match[str]) -> str:
-        if m.group(1) not in values:
-            raise KeyError(f"template placeholder {{{{{m.group(1)}}}}} has no value")
-        return values[m.group(1)]
-
-    return re.sub(r"\{\{(\w+)\}\}", value, template)
-
-
-def player_data(arena: Arena, matches: Sequence[ReplayMatch], *, fps: float = 8.0) -> dict:
-    """The JSON the player reads: the map, the style, and per match its frames' facts."""
-    if not matches:
-        raise ValueError("a player needs at least one match")
-    walls = arena.spec.walls
-    out = {
-        "version": 1,
-        "fps": fps,
-        "style": STYLE,
-        "geometry": GEOMETRY,
-        "cell_px": default_cell_px(arena),
-        "map": {
-            "name": arena.spec.name,
-            "width": arena.width,
-            "height": arena.height,
-            "walls": ["".join("#" if w else "." for w in row) for row in walls.tolist()],
-        },
-        "matches": [],
-    }
-    for m in matches:
-        facts = match_facts(arena, m)
-        # [t] = 16 bits, bit 4 * i + j: robot i attacks robot j (compact: ~4 bytes a frame)
-        weights = (1 << np.arange(16)).reshape(4, 4)
-        attacks = (facts.attacks * weights).sum(axis=(1, 2)).tolist()
-        catches = [[t, c.team, c.target] for t, cs in enumerate(facts.catches) for c in cs]
-        out["matches"].append(
-            {
-                "title": m.title,
-                "blue": m.blue,
-                "red": m.red,
-                "outcome": m.outcome,
-                "final": outcome_text(m, facts),
-                "positions": m.positions.tolist(),
-                "attacks": attacks,
-                "catches": catches,
-            }
-        )
-    return out
-
-
-def player_assets() -> str:
-    """The player's <style> and <script>, to put once in a page that holds player fragments."""
-    return (
-        f"<style>\n{asset_text('player.css')}</style>\n"
-        f"<script>\n{asset_text('player.js')}</script>\n"
-    )
-
-
-def player_fragment(
-    arena: Arena,
-    matches: Sequence[ReplayMatch],
-    *,
-    fps: float = 8.0,
-    include_assets: bool = False,
-    player_id: str | None = None,
-) -> str:
-    """The player as an HTML fragment: a <div> holding its data; player.js builds the rest.
-
-    A page needs player_assets() once (or one fragment with include_assets=True); any number
-    of fragments may follow. The default id comes from the data, so the same input gives the
-    same page; give `player_id` when a page shows the same matches twice.
-    """
-    data = json_for_script(player_data(arena, matches, fps=fps))
-    pid = player_id or f"arena-player-{hashlib.sha256(data.encode()).hexdigest()[:12]}"
-    label = html.escape(f"replay of {len(matches)} match{'es' if len(matches) > 1 else ''}")
-    fragment = (
-        f'<div class="arena-player" id="{html.escape(pid)}" aria-label="{label}">\n'
-        f'<script type="application/json" class="arena-player-data">{data}</script>\n'
-        "<noscript>This replay needs JavaScript.</noscript>\n</div>\n"
-    )
-    return (player_assets() + fragment) if include_assets else fragment
-
-
-def player_html(
-    arena: Arena, matches: Sequence[ReplayMatch], *, title: str | None = None, fps: float = 8.0
-) -> str:
-    """A whole self-contained page: the player, its script, its style and the matches."""
-    if title is None:
-        first = matches[0] if matches else None
-        title = f"{arena.spec.name}: {first.blue} vs {first.red}" if first else arena.spec.name
-    return fill_template(
-        asset_text("player.html"),
-        {
-            "title": html.escape(title),
-            "assets": player_assets(),
-            "player": player_fragment(arena, matches, fps=fps, player_id="arena-player-1"),
-        },
-    )
-
-
-def write_player_html(
-    arena: Arena,
-    matches: Sequence[ReplayMatch],
-    out_path: Path | str,
-    *,
-    title: str | None = None,
-    fps: float = 8.0,
-) -> Path:
-    """Write player_html(...) atomically; open it in any browser, offline."""
-    atomic.write_text(Path(out_path), player_html(arena, matches, title=title, fps=fps))
-    return Path(out_path)

@@ -1,0 +1,90 @@
+"""Helpers the CLI tests share: a CLI call in this process, its one error line, a small run
+and its status, a run stopped by a real Ctrl-C, a YAML bomb, a one-matchup baseline."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import yaml
+from typer.testing import CliRunner
+
+from arena_cli.cli.app import app
+
+runner = CliRunner()
+ARENA = [sys.executable, "-m", "arena_cli"]
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def one_error_line(result) -> str:
+    assert "Traceback" not in result.output, result.output
+    lines = [x for x in result.output.splitlines() if x.startswith("error")]
+    assert len(lines) == 1, result.output
+    return lines[0]
+
+
+def small_run(out: Path, blue: str, red: str, *extra: str):
+    return invoke(
+        "run",
+        "--blue",
+        blue,
+        "--red",
+        red,
+        "--rounds",
+        "2",
+        "--matches",
+        "10",
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    )
+
+
+def status(out: Path) -> str:
+    return json.loads((out / "run.json").read_text())["status"]
+
+
+#: Red, size and seed of the runs the resume tests cut and compare: 3 rounds of 2 chunks.
+THREE_ROUNDS = ("--red", "random", "--rounds", "3", "--matches", "150", "--seed", "5")
+
+
+def _interrupted(tmp_path: Path, name: str = "cut") -> Path:
+    """A run of 3 rounds x 2 chunks, stopped (a real Ctrl-C) after its first three chunks."""
+    out = tmp_path / name
+    result = invoke("run", "--blue", "interrupt:4", *THREE_ROUNDS, "--out", str(out), "--quiet")
+    assert result.exit_code == 130, result.output
+    return out
+
+
+BOMB = """name: bomb
+a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]
+b: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]
+c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]
+d: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]
+e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]
+f: &f [*e,*e,*e,*e,*e,*e,*e,*e,*e]
+g: &g [*f,*f,*f,*f,*f,*f,*f,*f,*f]
+description: [*g,*g,*g,*g,*g,*g,*g,*g,*g]
+layout: |
+  ....
+  ....
+"""
+
+
+def _baseline(tmp_path: Path, **matchup) -> Path:
+    path = tmp_path / "base.yaml"
+    item = {
+        "name": "stop vs random",
+        "blue": "scripted:focus",
+        "red": "random",
+        "rounds": 1,
+        "matches": 20,
+        **matchup,
+    }
+    path.write_text(yaml.safe_dump({"matchups": [item]}))
+    return path
