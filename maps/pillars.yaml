@@ -2,7 +2,7 @@ name: pillars
 description: >-
   A 32 x 20 arena at 0.25 m cells strewn with small pillars (1 x 1 and 1 x 2 cells, 48 wall
   cells in all), laid point-symmetrically like icra2019 (cell (c, r) mirrors to
-  (31 - c, 19 - r)). Made for the lidar sensing pipeline (arena_cli.world.sensing): a pillar's
+  (31 - c, 19 - r)). Made for the lidar sensing pipeline (arena_cli.sensing): a pillar's
   face is a short segment that the circle detector turns into a robot-sized circle, so the
   paper's wall filter (drop circles centred inside a wall) has work to do. Spawn anywhere.
 cell_size_m: 0.25

@@ -36,3 +36,13 @@ def test_the_app_lists_the_table_in_order_and_builds_a_command_when_asked():
     assert group.list_commands(None) == list(COMMANDS)
     assert group.get_command(None, "run").params  # built: its options are there
     assert group.get_command(None, "no-such-command") is None
+
+
+def test_a_mistyped_command_is_told_the_near_ones_though_none_is_built_yet():
+    from tests.helpers import invoke, one_error_line
+
+    result = invoke("rn")
+    assert result.exit_code == 2
+    assert "No such command 'rn'. Did you mean 'run'?" in one_error_line(result)
+    assert "Did you mean 'map', 'maps'?" in one_error_line(invoke("mapz"))
+    assert one_error_line(invoke("xyzzy")).startswith("error: No such command 'xyzzy'. (")

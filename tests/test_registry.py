@@ -83,3 +83,33 @@ def test_env_var_pins_which_plugins_load(plugins, monkeypatch):
 def test_a_plugin_that_fails_to_import_names_itself(plugins):
     with pytest.raises(SpecError, match="broken .*failed to import"):
         make_policy("broken")
+
+
+def test_a_plugin_importing_an_old_module_path_is_told_the_new_one(tmp_path, monkeypatch):
+    """arena 0.1's flat modules became layers: a plugin written against the old paths gets
+    one line that names the module's new place (arena_cli.engine.moved)."""
+    from tests.conftest import install_plugin
+
+    source = "from arena_cli.policy import BasePolicy\n\nclass Old(BasePolicy):\n    pass\n"
+    root = install_plugin(
+        tmp_path / "site", "arena-old", "arena_old", source, {"old": "arena_old:Old"}
+    )
+    monkeypatch.syspath_prepend(str(root))
+    monkeypatch.setenv("ARENA_PLUGINS", "arena-old")
+    registry.entries(refresh=True)
+    try:
+        with pytest.raises(SpecError, match=r"arena_cli.policy is now arena_cli.engine.policy"):
+            make_policy("old")
+    finally:
+        monkeypatch.undo()
+        registry.entries(refresh=True)
+
+
+def test_every_moved_module_names_a_module_that_imports():
+    import importlib
+
+    from arena_cli.engine.moved import MOVED
+
+    for old, new in MOVED.items():
+        importlib.import_module(new.split(",")[0].split(" ")[0])
+        assert old.startswith("arena_cli.") and old != new

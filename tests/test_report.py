@@ -352,7 +352,7 @@ def test_standings_and_pairings_parse_from_csv_text():
     assert (s.rating, s.ci_low, s.ci_high) == (None, None, None)
     page = tournament_report_html(TournamentReport([s], []))
     assert parse(page).tables["standings"]["rows"][0][2:5] == ["–", "–", "–"]
-    # pairings.csv holds points (tournament.py's writer): a's 6 of the 10 matches' points
+    # pairings.csv holds points (jobs/standings.py's writer): a's 6 of the 10 matches' points
     p = Pairing.from_row(
         {
             "map": "open",

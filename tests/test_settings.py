@@ -129,3 +129,31 @@ def test_resume_takes_how_to_play_and_what_to_show(tmp_path):
     result = invoke("run", "--resume", str(out), "--workers", "2", "--quiet", "--json")
     # not refused as a setting: it goes on to find the run complete
     assert result.exit_code == 2 and "holds a complete run" in one_error_line(result)
+
+
+@pytest.mark.parametrize(
+    "bad,message",
+    [
+        ({"alpha": 10**5000}, "--alpha must be a number between 0 and 0.5, got a number of"),
+        ({"sprt": [0, 10**400]}, "--sprt needs ELO0,ELO1 with ELO0 < ELO1, got a list"),
+        ({"sprt": [10**40, 3]}, "--sprt bounds must lie within +-1000.0 Elo"),
+        ({"a": None}, "policy A must be a non-empty text, got None"),
+        ({"observability": "x" * 500}, "--observability must be one of full, fused, lidar"),
+    ],
+)
+def test_a_hostile_value_read_back_is_one_short_line(bad, message):
+    """Huge integers (past what a float or even str() holds) and long texts from a duel.json:
+    one line that says what is wrong, never an OverflowError or a flood of digits."""
+    data = {**DuelSettings("astar", "random").to_json(), **bad}
+    with pytest.raises(UsageError) as caught:
+        DuelSettings.from_json(data, "d.json")
+    assert str(caught.value).startswith("d.json: " + message) and len(str(caught.value)) < 200
+
+
+def test_the_count_and_repeat_messages_name_what_is_missing():
+    with pytest.raises(UsageError, match="give at least two policy specs, got 1"):
+        TournamentSettings(("astar",)).check()
+    with pytest.raises(UsageError, match="policy spec 'astar' is given twice"):
+        TournamentSettings(("astar", "astar")).check()
+    with pytest.raises(UsageError, match="give at least one --map, got 0"):
+        made(DuelSettings, maps=())

@@ -38,6 +38,21 @@ class OneLineErrors(TyperGroup):
         self.commands[name] = build(name, new_app)
         return self.commands[name]
 
+    def resolve_command(self, ctx: Any, args: list[str]) -> Any:
+        try:
+            return super().resolve_command(ctx, args)
+        except Exception as exc:  # no such command: suggest from every command, built or not
+            message = getattr(exc, "message", None)
+            if isinstance(message, str) and args:
+                import difflib
+
+                said = message.split(". Did you mean", 1)[0].rstrip(".")
+                near = difflib.get_close_matches(args[0], self.list_commands(ctx))
+                exc.message = said + (
+                    f". Did you mean {', '.join(repr(m) for m in near)}?" if near else "."
+                )
+            raise
+
     def format_help(self, ctx: Any, formatter: Any) -> None:
         self.listing = True
         try:

@@ -45,9 +45,12 @@ class PolicyEntry:
         try:
             return guard.call(self.entry_point.load, timeout=DEFAULT_POLICY_TIMEOUT_S)
         except guard.PolicyCallError as exc:
+            from arena_cli.engine.moved import moved_hint
+
+            detail = exc.detail.removeprefix("raised ")
             raise SpecError(
                 f"policy {self.name} (from {self.package} {self.version}) failed to import: "
-                f"{exc.detail.removeprefix('raised ')}"
+                f"{detail}{moved_hint(detail)}"
             ) from None
 
     def help(self) -> str:

@@ -90,7 +90,7 @@ class Settings:
                 except ValueError:
                     choices = ", ".join(e.value for e in kind.enum)
                     raise UsageError(
-                        f"{flag_of(f)} must be one of {choices}, got {value!r}"
+                        f"{flag_of(f)} must be one of {choices}, got {shown(value)}"
                     ) from None
             elif f.name == "lidar":
                 object.__setattr__(self, f.name, canonical_lidar(value))
@@ -223,7 +223,7 @@ class RunSettings(JobSettings):
 class TournamentSettings(JobSettings):
     """Everything that decides a tournament's results."""
 
-    specs: tuple[str, ...] = setting("Two or more policy specs.", low=2, flag="SPEC")
+    specs: tuple[str, ...] = setting("Two or more policy specs.", low=2, flag="policy spec")
     format: Format = setting(
         "round-robin: every pair of specs; gauntlet: the first spec against each of the others.",
         Format.ROUND_ROBIN,
@@ -275,8 +275,8 @@ class TournamentSettings(JobSettings):
 class DuelSettings(JobSettings):
     """Everything that decides a duel's results."""
 
-    a: str = setting("Policy spec A.", flag="A")
-    b: str = setting("Policy spec B.", flag="B")
+    a: str = setting("Policy spec A.", flag="policy A")
+    b: str = setting("Policy spec B.", flag="policy B")
     maps: tuple[str, ...] = setting(
         TournamentSettings.__dataclass_fields__["maps"].metadata["help"],
         (DEFAULT_MAP,),
@@ -304,13 +304,15 @@ class DuelSettings(JobSettings):
             raise UsageError(f"a duel of {self.a} against itself: give two different specs")
         if self.sprt is not None:
             if any(_finite(x) and abs(x) > MAX_ELO for x in self.sprt):
-                raise UsageError(f"--sprt bounds must lie within +-{MAX_ELO} Elo, got {self.sprt}")
+                raise UsageError(
+                    f"--sprt bounds must lie within +-{MAX_ELO} Elo, got {shown(self.sprt)}"
+                )
             if (
                 len(self.sprt) != 2
                 or not all(_finite(x) for x in self.sprt)
                 or not self.sprt[0] < self.sprt[1]
             ):
-                raise UsageError(f"--sprt needs ELO0,ELO1 with ELO0 < ELO1, got {self.sprt!r}")
+                raise UsageError(f"--sprt needs ELO0,ELO1 with ELO0 < ELO1, got {shown(self.sprt)}")
 
     @property
     def planned_pairs(self) -> int:
@@ -452,10 +454,10 @@ def _check_field(settings: Settings, f: Field[Any], kind: _Kind) -> None:
         return  # a pair (the duel's --sprt): its class checks it
     elif kind.base is str:
         if not isinstance(value, str) or not value.strip():
-            raise UsageError(f"{flag} must be a non-empty text, got {value!r}")
+            raise UsageError(f"{flag} must be a non-empty text, got {shown(value)}")
     elif kind.base is bool:
         if not isinstance(value, bool):
-            raise UsageError(f"{flag} must be true or false, got {value!r}")
+            raise UsageError(f"{flag} must be true or false, got {shown(value)}")
     elif kind.base is int:
         check_int(flag, value, meta["min"], meta["max"])
     elif kind.base is float:
@@ -468,7 +470,8 @@ def check_texts(flag: str, value: Any, fewest: int | None) -> None:
         raise UsageError(f"{flag} must be a list of non-empty texts")
     if fewest is not None and len(value) < fewest:
         count = {1: "one", 2: "two"}.get(fewest, f"{fewest:,}")
-        raise UsageError(f"{flag}: give at least {count}, got {len(value)}")
+        plural = "s" if fewest > 1 and not flag.startswith("-") else ""
+        raise UsageError(f"give at least {count} {flag}{plural}, got {len(value)}")
     seen = [v for i, v in enumerate(value) if v in value[:i]]
     if seen:
         raise UsageError(f"{flag} {seen[0]!r} is given twice; give each once")
@@ -476,17 +479,37 @@ def check_texts(flag: str, value: Any, fewest: int | None) -> None:
 
 def check_number(flag: str, value: Any, low: float, high: float, open_bounds: bool) -> float:
     """A finite number (not a bool) within [low, high], or (low, high) if open_bounds."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = _finite(value)
     if open_bounds:
         if not ok or not low < value < high:
-            raise UsageError(f"{flag} must be a number between {low:g} and {high:g}, got {value!r}")
+            raise UsageError(
+                f"{flag} must be a number between {low:g} and {high:g}, got {shown(value)}"
+            )
     elif not ok or not low <= value <= high:
-        raise UsageError(f"{flag} must be a number from {low:g} to {high:,g}, got {value!r}")
+        raise UsageError(f"{flag} must be a number from {low:g} to {high:,g}, got {shown(value)}")
     return value
 
 
+def shown(value: Any) -> str:
+    """A value read back from a file, as a message shows it: in full if short, else said in
+    words (a 5,000-digit integer cannot even be printed, and a long text would flood the
+    line)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return f"a number of about {int(abs(value).bit_length() * 0.30103) + 1:,} digits"
+    if isinstance(value, tuple | list) and any(
+        isinstance(v, int) and abs(v) > 10**30 for v in value
+    ):
+        return "a list with a number of over 30 digits"
+    text = repr(value)
+    return text if len(text) <= 60 else f"a {type(value).__name__} of {len(text):,} characters"
+
+
 def _finite(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+    """A number that is not a bool, not NaN or infinite, and fits a float (a JSON integer of
+    400 digits is refused, not an OverflowError)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return False
+    return abs(x) <= 1e300 if isinstance(x, int) else math.isfinite(x)
 
 
 def fingerprint_of(settings: dict[str, Any]) -> str:

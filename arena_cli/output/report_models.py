@@ -125,7 +125,7 @@ def run_report(folder: RunFolder) -> RunReport:
     return RunReport(folder.run_info(), summary, picks, arena, replay_notes=notes)
 
 
-# -- a tournament (to move beside jobs/tournament.py's writers) -----------------------------------
+# -- a tournament (its files are read by jobs/standings.py) ------------------------------------
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 /* arena replay player: draws the matches embedded in the page as JSON on a canvas.
  *
- * No network and no libraries: arena_cli/output/replay.py inlines this file into the page. Every
- * <div class="arena-player"> that holds a <script type="application/json"
- * class="arena-player-data"> becomes a player. The drawing mirrors the GIF's (replay.py): the
+ * No network and no libraries: arena_cli/output/replay_player.py inlines this file into the
+ * page. Every <div class="arena-player"> that holds a <script type="application/json"
+ * class="arena-player-data"> becomes a player. The drawing mirrors the GIF's (replay_gif.py): the
  * same style, geometry and facts (attacks and 2 vs 1s are computed in Python and embedded, so
  * the two never disagree about the rules).
  *
@@ -238,7 +238,7 @@
     if (this.onDraw) this.onDraw(this.frame, this.drawn);
   };
 
-  // -- drawing: the same picture as replay.py's _Painter ----------------------------------
+  // -- drawing: the same picture as replay_gif.py's _Painter ----------------------------------
   Player.prototype.centre = function (xy) {
     return [this.pad + (xy[0] + 0.5) * this.cell, this.pad + (xy[1] + 0.5) * this.cell];
   };
