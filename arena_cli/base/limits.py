@@ -41,6 +41,7 @@ DEFAULT_POLICY_TIMEOUT_S = 60.0  # per call into a policy: creating it, reset, o
 MAX_POLICY_TIMEOUT_S = 86_400.0
 MIN_POLICY_TIMEOUT_S = 0.001
 MAX_BOOTSTRAP = 100_000  # a tournament's --bootstrap resamples
+MAX_SUITE = 10_000  # generated maps in one gen:A..B, or one arena map generate --count
 
 # Training (arena train).
 MAX_TRAIN_BYTES = 8 * GIB  # the network with its optimizer state, and the replay buffer

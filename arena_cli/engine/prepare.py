@@ -22,11 +22,9 @@ from arena_cli.world.arena import Arena, build_arena, cached_arena
 from arena_cli.world.lidar_options import Overrides, check_for_map, merged, parse_option
 from arena_cli.world.mapfile import (
     MapSpec,
+    map_bytes,
     parse_map,
-    read_map_bytes,
-    resolve_map,
     shipped_maps,
-    shown,
 )
 
 
@@ -63,15 +61,14 @@ def read_map(name_or_path: str, lidar: str = "") -> MapSource:
 
     `lidar`: `--lidar` text, laid over the map file's own lidar settings (UsageError if bad).
     """
-    path = resolve_map(name_or_path)
-    raw = read_map_bytes(path)
-    spec = parse_map(raw, shown(path, name_or_path))
+    raw, where, found = map_bytes(name_or_path)
+    spec = parse_map(raw, where)
     try:
         overrides = merged(spec.lidar, parse_option(lidar))
         check_for_map(overrides, spec.free_cells, spec.cell_size_m)
     except ValueError as exc:
         raise UsageError(f"{spec.source}: {exc}" if not lidar else str(exc)) from None
-    source = MapSource(raw, spec.source, str(path.resolve()), spec.sha256, spec.name, overrides)
+    source = MapSource(raw, spec.source, found, spec.sha256, spec.name, overrides)
     # the spec just parsed builds the arena (MapSource.arena() then finds it cached); a map on
     # which no spawn avoids a 2 vs 1 fails here, before any file is written
     match_spawn(build_arena(replace(spec, lidar=overrides)), match_seed(0, 0, 0))

@@ -182,7 +182,7 @@ class RunSettings(JobSettings):
 
     blue: str = setting("Blue policy spec, e.g. astar.")
     red: str = setting("Red policy spec, e.g. dqn:model1.pt.")
-    map: str = setting("A shipped map's name or a map file.", DEFAULT_MAP)
+    map: str = setting("A shipped map's name, a map file or gen:N (a generated map).", DEFAULT_MAP)
     rounds: int = setting("Rounds.", 5, low=1, high=MAX_ROUNDS)
     matches: int = setting("Matches per round.", 100, low=1, high=MAX_MATCHES)
     seed: int = _seed("Base seed of every match.")
@@ -229,7 +229,8 @@ class TournamentSettings(JobSettings):
         Format.ROUND_ROBIN,
     )
     maps: tuple[str, ...] = setting(
-        f"A shipped map's name or a map file; repeat for several [default: {DEFAULT_MAP}].",
+        "A shipped map's name, a map file, gen:N (a generated map), or a suite: gen:A..B, a "
+        f"folder or a glob; repeat for several [default: {DEFAULT_MAP}].",
         (DEFAULT_MAP,),
         low=1,
         flag="--map",

@@ -135,8 +135,25 @@ def read_map_bytes(path: Path) -> bytes:
 
 def load_map(name_or_path: str | Path) -> MapSpec:
     """Load and validate a map; every violation raises MapError with one line."""
-    path = resolve_map(str(name_or_path))
-    return parse_map(read_map_bytes(path), shown(path, str(name_or_path)))
+    raw, where, _ = map_bytes(str(name_or_path))
+    return parse_map(raw, where)
+
+
+def map_bytes(name_or_path: str) -> tuple[bytes, str, str]:
+    """(the map file's bytes, how messages name it, where to find it again): a shipped map's
+    name, a file, or `gen:N` (the generated map of seed N, made here: it has no file)."""
+    from arena_cli.world.generate import generate, generated_seed, is_suite
+
+    if is_suite(name_or_path):
+        raise UnknownMapError(
+            f"map {name_or_path} is a suite of generated maps, not one map: arena tournament "
+            "and arena duel take a suite (--map gen:A..B); this command takes one (gen:N)"
+        )
+    seed = generated_seed(name_or_path)
+    if seed is not None:
+        return generate(seed), name_or_path, name_or_path
+    path = resolve_map(name_or_path)
+    return read_map_bytes(path), shown(path, name_or_path), str(path.resolve())
 
 
 def shown(path: Path, given: str) -> str:

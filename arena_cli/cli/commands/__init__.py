@@ -24,7 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench", "Measure arena's speed: medians over repeats."),
     "train": ("train", "Train a DQN: the paper's Models 1-3."),
     "plot-training": ("train", "Plot training curves from CSV logs."),
-    "map": ("maps", "Inspect one map."),
+    "map": ("maps", "Show, validate or generate maps."),
 }
 
 

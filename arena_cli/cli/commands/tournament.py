@@ -75,7 +75,7 @@ def tournament_command(
         settings = TournamentSettings(
             tuple(specs or ()),
             format,
-            tuple(maps or (DEFAULT_MAP,)),
+            suites(maps),
             pairs,
             seed,
             max_steps,
@@ -99,6 +99,13 @@ def tournament_command(
         after(f"95% CI and LOS {outcome.info['intervals']}", output_format)
     after(f"wrote {outcome.out}", output_format, dim=not quiet)
     _end(job, outcome)
+
+
+def suites(maps: list[str] | None) -> tuple[str, ...]:
+    """The --map values with each gen:A..B range written out, one map a name."""
+    from arena_cli.world.generate import expand_suites
+
+    return expand_suites(maps or [DEFAULT_MAP])
 
 
 def _end(job: Any, outcome: Any, failure_code: int = 1) -> None:
@@ -216,7 +223,7 @@ def duel_command(
         settings = DuelSettings(
             a,
             b,
-            tuple(maps or (DEFAULT_MAP,)),
+            suites(maps),
             _elo_pair(sprt),
             alpha,
             beta,
