@@ -174,10 +174,16 @@ def _round_seconds(
 
 
 ROUND_BUDGET_S = 1.0  # a 100-match round of two built-in policies, on 2 cores
+SEARCH_ROUND_BUDGET_S = 10.0  # the same with `search` at its default budget on one side
 
 
 def round_time(
-    blue: str, red: str, repeats: int, matches: int = 100, map_name: str = "icra2019"
+    blue: str,
+    red: str,
+    repeats: int,
+    matches: int = 100,
+    map_name: str = "icra2019",
+    budget: float = ROUND_BUDGET_S,
 ) -> Measure:
     """Wall time of one round of `matches` matches in one process."""
     samples = _round_seconds(blue, red, repeats, matches, map_name, 10_000)
@@ -187,8 +193,8 @@ def round_time(
         value,
         "s",
         repeats,
-        target=f"<= {ROUND_BUDGET_S:g}",
-        met=value <= ROUND_BUDGET_S,
+        target=f"<= {budget:g}",
+        met=value <= budget,
         samples=samples,
     )
 
@@ -591,6 +597,7 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
     add(batched)
     add(round_time("random", "random", reps))
     add(round_time("astar", "scripted:focus", reps))
+    add(round_time("search", "astar", reps, budget=SEARCH_ROUND_BUDGET_S))
     add(observability_cost("lidar", reps))
     add(observability_cost("camera", reps))
     if "model1.pt" in shipped_checkpoints():

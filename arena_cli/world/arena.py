@@ -119,7 +119,7 @@ class Arena:
         """(N, N) shortest 4-connected path lengths in steps (walls count); UNREACHABLE between
         cells that no path joins (a map that loads has none)."""
         if self._search_in_numpy:
-            return read_only(_steps_to_sets(self.move, np.eye(self.n_cells, dtype=bool)))
+            return read_only(steps_to_sets(self.move, np.eye(self.n_cells, dtype=bool)))
         from scipy.sparse.csgraph import shortest_path
 
         steps = shortest_path(_grid_graph(self.move), unweighted=True, directed=False)
@@ -155,7 +155,7 @@ class Arena:
         if self._search_in_numpy:
             # attack is symmetric, so column s of goals is the goal set of s: the search gives
             # [c, s], and the table is its transpose
-            return read_only(np.ascontiguousarray(_steps_to_sets(self.move, goals).T))
+            return read_only(np.ascontiguousarray(steps_to_sets(self.move, goals).T))
         from scipy.sparse.csgraph import dijkstra
 
         path = self.path  # symmetric: row g, read in order, is the steps from g to every cell
@@ -208,7 +208,7 @@ class Arena:
 UNREACHABLE = np.iinfo(np.int32).max  # path and goal_path where no path leads
 
 # path and goal_path come from a breadth-first search over all sources at once in numpy
-# (_steps_to_sets) on maps of up to _NUMPY_CELLS free cells, or of a diameter of up to
+# (steps_to_sets) on maps of up to _NUMPY_CELLS free cells, or of a diameter of up to
 # _NUMPY_STEPS steps; from scipy's C search, one source at a time, on the others. The numpy
 # search costs about diameter x N^2 / 8 byte operations, scipy's about N^2 each whatever the
 # diameter: on maps of 1,000 to 8,192 cells they meet near 350 steps (an open 128 x 64 map,
@@ -224,7 +224,7 @@ _NUMPY_STEPS = 300
 _GOAL_ROWS = 256
 
 
-def _steps_to_sets(move: np.ndarray, start: np.ndarray) -> np.ndarray:
+def steps_to_sets(move: np.ndarray, start: np.ndarray) -> np.ndarray:
     """(N, S) int32: [c, s] = the fewest moves from cell c to a cell where column s of the
     (N, S) bool `start` is True; UNREACHABLE where none can be reached."""
     # Breadth-first, all columns at once, packed 8 to a byte: the cells one step from the

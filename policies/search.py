@@ -1,0 +1,85 @@
+"""`search`: a team-level game-tree search over joint moves (arena_cli.engine.minimax).
+Options: `search:depth=D,nodes=N` (plies searched at most; positions evaluated per match and
+step at most, a count, so a result never depends on the machine).
+
+Design (the search, the evaluation, the budget): docs/policies.md#search-a-game-tree-search
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from arena_cli.base.actions import split_joint
+from arena_cli.base.errors import SpecError
+from arena_cli.engine.minimax import PLY, best_moves, races, widths
+from arena_cli.engine.policy import BasePolicy, Observation, parse_options
+from arena_cli.engine.search import EnemySearch
+from arena_cli.world.arena import Arena
+
+DEPTH, NODES = 2, 16_000  # the default budget: depth 2, five moves against five replies
+MAX_DEPTH, MAX_NODES = 4, 10_000_000
+TRUST = 8  # steps neither enemy has moved after which its team is believed to stay
+PATIENCE = 16  # steps without the enemy closing in after which it is taken to wait
+
+
+class SearchPolicy(BasePolicy):
+    """a game-tree search: our 25 joint moves against their 25 replies, deepened in budget"""
+
+    help = "game-tree search over joint moves (minimax, alpha-beta, a node budget)"
+
+    def __init__(self, arg: str | None = None) -> None:
+        super().__init__(arg)
+        opts = parse_options(arg, {"depth": int, "nodes": int}, "search")
+        self.depth = opts.get("depth", DEPTH)
+        self.nodes = opts.get("nodes", NODES)
+        if not 1 <= self.depth <= MAX_DEPTH:
+            raise SpecError(f"policy search: depth must be 1 to {MAX_DEPTH}, got {self.depth}")
+        if not PLY <= self.nodes <= MAX_NODES:
+            raise SpecError(
+                f"policy search: nodes must be {PLY} (one ply) to {MAX_NODES:,}, got {self.nodes}"
+            )
+
+    def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
+        super().reset(arena, team, rngs)
+        arena.goal_path  # noqa: B018 - build the table once, before the first step
+        self.search = EnemySearch(arena, team, len(rngs))  # enemies not located yet
+        # the enemy's race (minimax.races) over the last PATIENCE steps; -1: not seen yet
+        self.closing = np.full((len(rngs), PATIENCE + 1), -1, dtype=np.int64)
+        self.seen = np.full((len(rngs), 2), -1, dtype=np.int64)  # the enemies' cells last step
+        self.still = np.zeros(len(rngs), dtype=np.int64)  # steps neither has moved
+
+    def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
+        self.search.reset_rows(rows)
+        self.closing[rows] = -1
+        self.still[rows] = 0
+        self.seen[rows] = -1
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "depth": self.depth,
+            "nodes": self.nodes,
+            "searched": len(widths(self.nodes, self.depth)),
+        }
+
+    def act(self, obs: Observation) -> np.ndarray:
+        actions = np.zeros((obs.batch, 2), dtype=np.int64)
+        rows = np.flatnonzero(obs.active)
+        if len(rows) == 0:
+            return actions
+        # an enemy not located yet is searched against where the search would look for it
+        states = np.concatenate([obs.own_cells[rows], self.search.targets(obs, rows)], axis=1)
+        _, theirs, _ = races(self.arena, states)
+        history = np.concatenate([self.closing[rows, 1:], theirs[:, None]], axis=1)
+        self.closing[rows] = history
+        waits = (history[:, 0] >= 0) & (history[:, -1] >= history[:, 0])
+        enemies = states[:, 2:]
+        same = (enemies == self.seen[rows]).all(axis=1)
+        self.still[rows] = np.where(same, self.still[rows] + 1, 0)
+        self.seen[rows] = enemies
+        trusted = self.still[rows] >= TRUST
+        moves = best_moves(self.arena, states, self.depth, self.nodes, waits, trusted)
+        actions[rows] = split_joint(moves)
+        return actions

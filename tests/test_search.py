@@ -1,0 +1,110 @@
+"""The `search` policy (docs/policies.md, search): its plies follow the engine's own rules, its
+alpha-beta cut-offs never change a value, its budget is a count, and it plays to win."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from arena_cli.base.codes import Outcome
+from arena_cli.base.errors import SpecError
+from arena_cli.engine import minimax
+from arena_cli.engine.lockstep import play_batch, resolve_moves, two_vs_one
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
+
+ARENA = read_map("gen:1000").arena()  # a map of the training suite: no strength figure here
+FOUR = st.lists(st.integers(0, ARENA.n_cells - 1), min_size=4, max_size=4, unique=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(FOUR)
+def test_a_ply_is_the_move_rule_for_every_move_and_reply(four):
+    states = np.array([four], dtype=np.int64)
+    kids = minimax.children(ARENA, states)[0].reshape(-1, 4)
+    every = resolve_moves(ARENA.move, np.repeat(states, 625, axis=0), minimax._GRID)
+    assert (kids == every).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(FOUR, st.booleans())
+def test_an_ended_position_is_valued_by_the_2v1_rule(four, waits):
+    cells = np.array([four], dtype=np.int64)
+    value, over = minimax.evaluate(ARENA, cells, np.array([waits]))
+    ours, theirs = two_vs_one(ARENA.attack, cells)
+    assert over[0] == (ours[0] or theirs[0])
+    if ours[0] and theirs[0]:
+        assert value[0] == minimax.DRAW
+    elif ours[0] or theirs[0]:
+        assert value[0] == (minimax.WIN if ours[0] else -minimax.WIN)
+    else:
+        assert abs(value[0]) < minimax.WIN // 2
+
+
+def _reference(ply: minimax._Ply, order: np.ndarray, width: int, waits: np.ndarray) -> float:
+    """Depth 2 without cut-offs, for one position: the same moves and replies searched."""
+    best = -np.inf
+    for move in order[:width]:
+        replies = ply.values[0, move]
+        danger = np.argsort(replies, kind="stable")
+        now = replies[danger[width:]].min() if width < 25 else np.inf
+        for reply in danger[:width]:
+            if ply.over[0, move, reply]:
+                value = replies[reply]
+            else:
+                child = ply.kids[0, move, reply][None]
+                value = minimax._Ply(ARENA, child, waits).worst.max()
+            now = min(now, value)
+        best = max(best, now)
+    return float(best)
+
+
+@settings(max_examples=25, deadline=None)
+@given(FOUR, st.integers(2, 5))
+def test_alpha_beta_cut_offs_never_change_the_value(four, width):
+    states = np.array([four], dtype=np.int64)
+    waits = np.zeros(1, dtype=bool)
+    ply = minimax._Ply(ARENA, states, waits)
+    order = ply.order()
+    value, reordered = minimax._deepen(ARENA, ply, order.copy(), 2, width, waits)
+    assert value[0] == _reference(ply, order[0], width, waits)
+    assert sorted(reordered[0].tolist()) == list(range(25))
+
+
+def test_the_budget_is_a_count_of_positions_that_buys_depth():
+    assert minimax.widths(625, 2) == [25]  # one ply: nothing deeper is affordable
+    assert minimax.widths(16_000, 2) == [25, 5]
+    assert minimax.widths(16_000, 3) == [25, 5, 2]
+    assert minimax.widths(10**7, 4) == [25, 25, 11, 5]
+
+
+@pytest.mark.parametrize("arg", ["depth=0", "depth=9", "nodes=10", "nodes=x", "width=3"])
+def test_bad_options_are_one_line(arg):
+    with pytest.raises(SpecError, match="policy search"):
+        make_policy(f"search:{arg}")
+
+
+def _score(a: str, b: str, arena, seeds: list[int]) -> float:
+    """a's points per match, colour-swapped (1 a win, 0.5 a draw or a timeout)."""
+    points = 0.0
+    for blue, red, ours in ((a, b, Outcome.BLUE), (b, a, Outcome.RED)):
+        result = play_batch(arena, make_policy(blue), make_policy(red), seeds)
+        for o in result.outcome.tolist():
+            points += 1.0 if o == ours else 0.5 if o in (Outcome.DRAW, Outcome.TIMEOUT) else 0.0
+    return points / (2 * len(seeds))
+
+
+def test_the_same_seed_gives_the_same_matches():
+    seeds = list(range(8))
+    first = play_batch(ARENA, make_policy("search"), make_policy("astar"), seeds, trace=True)
+    again = play_batch(ARENA, make_policy("search"), make_policy("astar"), seeds, trace=True)
+    assert (first.trace == again.trace).all() and (first.outcome == again.outcome).all()
+
+
+@pytest.mark.parametrize("opponent", ["stop", "scripted:focus"])
+def test_it_beats_a_team_that_waits_and_one_that_charges(opponent):
+    # a team that never comes is walked to and caught (not waited for until the clock runs
+    # out); one that comes without care walks into our 2 vs 1
+    assert _score("search", opponent, ARENA, list(range(12))) >= 0.75
