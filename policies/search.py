@@ -22,7 +22,7 @@ from arena_cli.world.arena import Arena
 DEPTH, NODES = 2, 16_000  # the default budget: depth 2, five moves against five replies
 MAX_DEPTH, MAX_NODES = 4, 10_000_000
 TRUST = 8  # steps neither enemy has moved after which its team is believed to stay
-PATIENCE = 16  # steps without the enemy closing in after which it is taken to wait
+PATIENCE = 32  # steps without the enemy closing in after which it is taken to wait
 
 
 class SearchPolicy(BasePolicy):
@@ -46,14 +46,14 @@ class SearchPolicy(BasePolicy):
         super().reset(arena, team, rngs)
         arena.goal_path  # noqa: B018 - build the table once, before the first step
         self.search = EnemySearch(arena, team, len(rngs))  # enemies not located yet
-        # the enemy's race (minimax.races) over the last PATIENCE steps; -1: not seen yet
-        self.closing = np.full((len(rngs), PATIENCE + 1), -1, dtype=np.int64)
+        # the enemies' cells over the last PATIENCE steps, oldest first; -1: not seen yet
+        self.past = np.full((len(rngs), PATIENCE + 1, 2), -1, dtype=np.int64)
         self.seen = np.full((len(rngs), 2), -1, dtype=np.int64)  # the enemies' cells last step
         self.still = np.zeros(len(rngs), dtype=np.int64)  # steps neither has moved
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
         self.search.reset_rows(rows)
-        self.closing[rows] = -1
+        self.past[rows] = -1
         self.still[rows] = 0
         self.seen[rows] = -1
 
@@ -64,6 +64,16 @@ class SearchPolicy(BasePolicy):
             "searched": len(widths(self.nodes, self.depth)),
         }
 
+    def waiting(self, states: np.ndarray, then: np.ndarray) -> np.ndarray:
+        """(M,) bool: the enemy is no closer to us than PATIENCE steps ago (its race against
+        our robots where they stand now, from its cells then and now: our own moves must
+        not make a waiting team look as if it came)."""
+        known = (then >= 0).all(axis=1)
+        before = np.concatenate([states[:, :2], np.where(known[:, None], then, states[:, 2:])], 1)
+        _, now, _ = races(self.arena, states)
+        _, earlier, _ = races(self.arena, before)
+        return known & (now >= earlier)
+
     def act(self, obs: Observation) -> np.ndarray:
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
@@ -71,11 +81,10 @@ class SearchPolicy(BasePolicy):
             return actions
         # an enemy not located yet is searched against where the search would look for it
         states = np.concatenate([obs.own_cells[rows], self.search.targets(obs, rows)], axis=1)
-        _, theirs, _ = races(self.arena, states)
-        history = np.concatenate([self.closing[rows, 1:], theirs[:, None]], axis=1)
-        self.closing[rows] = history
-        waits = (history[:, 0] >= 0) & (history[:, -1] >= history[:, 0])
         enemies = states[:, 2:]
+        past = np.concatenate([self.past[rows, 1:], enemies[:, None]], axis=1)
+        self.past[rows] = past
+        waits = self.waiting(states, past[:, 0])
         same = (enemies == self.seen[rows]).all(axis=1)
         self.still[rows] = np.where(same, self.still[rows] + 1, 0)
         self.seen[rows] = enemies

@@ -32,7 +32,7 @@ def test_a_ply_is_the_move_rule_for_every_move_and_reply(four):
 @given(FOUR, st.booleans())
 def test_an_ended_position_is_valued_by_the_2v1_rule(four, waits):
     cells = np.array([four], dtype=np.int64)
-    value, over = minimax.evaluate(ARENA, cells, np.array([waits]))
+    value, over = minimax.evaluate(ARENA, cells, minimax.Root(np.array([waits])))
     ours, theirs = two_vs_one(ARENA.attack, cells)
     assert over[0] == (ours[0] or theirs[0])
     if ours[0] and theirs[0]:
@@ -65,7 +65,7 @@ def _reference(ply: minimax._Ply, order: np.ndarray, width: int, waits: np.ndarr
 @given(FOUR, st.integers(2, 5))
 def test_alpha_beta_cut_offs_never_change_the_value(four, width):
     states = np.array([four], dtype=np.int64)
-    waits = np.zeros(1, dtype=bool)
+    waits = minimax.Root(np.zeros(1, dtype=bool))
     ply = minimax._Ply(ARENA, states, waits)
     order = ply.order()
     value, reordered = minimax._deepen(ARENA, ply, order.copy(), 2, width, waits)
@@ -108,3 +108,17 @@ def test_it_beats_a_team_that_waits_and_one_that_charges(opponent):
     # a team that never comes is walked to and caught (not waited for until the clock runs
     # out); one that comes without care walks into our 2 vs 1
     assert _score("search", opponent, ARENA, list(range(12))) >= 0.75
+
+
+def test_a_team_that_stands_still_is_waiting_however_we_move():
+    # regression: "waiting" was once read off the race alone, which our own approach
+    # shortens; a team that stood still then looked as if it came, and was never attacked
+    policy = make_policy("search")
+    policy.reset(ARENA, "blue", [np.random.default_rng(0)])
+    far = np.array([[0, 1, ARENA.n_cells - 1, ARENA.n_cells - 2]], dtype=np.int64)
+    closer = far.copy()
+    closer[0, :2] = [ARENA.move[0, 4], ARENA.move[1, 4]]  # both our robots a step right
+    assert policy.waiting(closer, far[:, 2:])[0]
+    nearer = closer.copy()
+    nearer[0, 2:] = [ARENA.move[c, 3] for c in far[0, 2:]]  # they step left, towards us
+    assert not policy.waiting(nearer, far[:, 2:])[0]

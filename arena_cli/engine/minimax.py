@@ -20,6 +20,8 @@ The rules searched, and why: docs/policies.md#search-a-game-tree-search
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from arena_cli.base.actions import split_joint
@@ -97,7 +99,33 @@ def races(arena: Arena, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     return ours, theirs.astype(np.int64), progress
 
 
-def evaluate(arena: Arena, cells: np.ndarray, waits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def free_fields(arena: Arena, states: np.ndarray) -> np.ndarray:
+    """(K, 2, N) steps from every cell to a 2 vs 1 on enemy 1 (2) that the other enemy cannot
+    answer, for (K, 4) positions: cells that attack it and that the other does not attack,
+    neither enemy's own cell. Where there is no such cell, every cell that attacks it (a
+    2 vs 1 from there is at worst a draw)."""
+    k, n = len(states), arena.n_cells
+    enemies = states[:, 2:]
+    attack = arena.attack
+    goal = attack[enemies] & ~attack[enemies[:, ::-1]]  # (K, 2, N)
+    empty = ~goal.any(axis=2)
+    goal[empty] = attack[enemies][empty]
+    goal[np.arange(k)[:, None], :, enemies] = False
+    steps = steps_to_sets(arena.move, goal.reshape(2 * k, n).T).T.reshape(k, 2, n)
+    return np.minimum(steps, UNREACHABLE).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Root:
+    """What the search knows of each of K root positions, for every position below it."""
+
+    waits: np.ndarray  # (K,) bool: the enemy does not come (`evaluate`)
+
+    def take(self, rows: np.ndarray) -> Root:
+        return Root(self.waits[rows])
+
+
+def evaluate(arena: Arena, cells: np.ndarray, root: Root) -> tuple[np.ndarray, np.ndarray]:
     """Our value of positions (K, ..., 4), our robots first, and whether a 2 vs 1 ends the
     match there: then WIN, -WIN or DRAW; otherwise `STEP * (theirs - ours) - progress`
     (`races`), or only `-progress` in the rows where `waits` (K,): against a team that does
@@ -105,7 +133,7 @@ def evaluate(arena: Arena, cells: np.ndarray, waits: np.ndarray) -> tuple[np.nda
     won, lost = two_vs_one(arena.attack, cells.reshape(-1, 4))
     won, lost = won.reshape(cells.shape[:-1]), lost.reshape(cells.shape[:-1])
     ours, theirs, progress = races(arena, cells)
-    race = np.where(waits.reshape((-1,) + (1,) * (cells.ndim - 2)), 0, theirs - ours)
+    race = np.where(root.waits.reshape((-1,) + (1,) * (cells.ndim - 2)), 0, theirs - ours)
     value = STEP * race - progress
     value = np.where(won, np.where(lost, DRAW, WIN), np.where(lost, -WIN, value))
     return value, won | lost
@@ -116,9 +144,9 @@ class _Ply:
     lead to, `values` and `over` (K, 25, 25) their values and whether the match ends there,
     `worst` (K, 25) each move's value against its worst reply."""
 
-    def __init__(self, arena: Arena, states: np.ndarray, waits: np.ndarray) -> None:
+    def __init__(self, arena: Arena, states: np.ndarray, root: Root) -> None:
         self.kids = children(arena, states)
-        self.values, self.over = evaluate(arena, self.kids, waits)
+        self.values, self.over = evaluate(arena, self.kids, root)
         self.worst = self.values.min(axis=2)
 
     def order(self) -> np.ndarray:
@@ -159,7 +187,8 @@ def best_moves(
     we walk to a 2 vs 1 it cannot answer, by moves no reply can punish, or by any move where
     `still` (K,): it has not moved at all for a while (the rules of _against_waiting).
     """
-    ply = _Ply(arena, states, waits)
+    root = Root(waits)
+    ply = _Ply(arena, states, root)
     order = ply.order()
     if waits.any():
         w = np.flatnonzero(waits)
@@ -172,7 +201,7 @@ def best_moves(
         if len(near):
             sub = ply.take(near)
             for d, w in enumerate(plan[1:], start=2):
-                _, order[near] = _deepen(arena, sub, order[near], d, w, waits[near])
+                _, order[near] = _deepen(arena, sub, order[near], d, w, root.take(near))
     return order[:, 0]
 
 
@@ -180,31 +209,18 @@ def _against_waiting(
     arena: Arena, states: np.ndarray, ply: _Ply, trusted: np.ndarray
 ) -> np.ndarray:
     """(K, 25) our moves, best first, against a team that waits: taken to stay (its reply
-    0), but never into a loss by any reply; towards a 2 vs 1 its other robot cannot answer.
-
-    The goal of each enemy: the cells that attack it and that its ally does not attack (a
-    2 vs 1 from there wins; from elsewhere the ally can make it a draw), and where it has
-    none, every cell that attacks it."""
-    k, n = len(states), arena.n_cells
-    enemies = states[:, 2:]
-    attack = arena.attack
-    goal = attack[enemies] & ~attack[enemies[:, ::-1]]  # (K, 2, N)
-    rows = np.arange(k)[:, None]
-    goal[rows, :, enemies] = False
-    empty = ~goal.any(axis=2)
-    goal[empty] = attack[enemies][empty]
-    steps = steps_to_sets(arena.move, goal.reshape(2 * k, n).T).T.reshape(k, 2, n)
-    steps = np.minimum(steps, UNREACHABLE).astype(np.int64)
+    0), towards a 2 vs 1 its other robot cannot answer (`free_fields`), by moves no reply
+    turns into a loss, or by any move where `trusted` (K,)."""
+    k = len(states)
+    steps = free_fields(arena, states)  # (K, 2 enemies, N)
     ours = ply.kids[:, :, 0, :2]  # (K, 25, 2) our cells after each move, they staying
-    to = steps[
-        np.arange(k)[:, None, None, None], np.arange(2)[None, None, :, None], ours[:, :, None, :]
-    ]
-    slower = to.max(axis=3)  # (K, 25, 2 enemies)
-    best = slower.argmin(axis=2)
-    pick = np.take_along_axis(slower, best[..., None], axis=2)[..., 0]
-    both = np.take_along_axis(to.sum(axis=3), best[..., None], axis=2)[..., 0]
-    stay = ply.values[:, :, 0]
-    ended = ply.over[:, :, 0]
+    rows, enemy = np.arange(k)[:, None, None, None], np.arange(2)[None, None, :, None]
+    to = steps[rows, enemy, ours[:, :, None, :]]  # (K, 25, 2 enemies, 2 robots)
+    slower = to.max(axis=3)
+    best = slower.argmin(axis=2)[..., None]
+    pick = np.take_along_axis(slower, best, axis=2)[..., 0]
+    both = np.take_along_axis(to.sum(axis=3), best, axis=2)[..., 0]
+    stay, ended = ply.values[:, :, 0], ply.over[:, :, 0]
     # a draw here is only a draw: a team that stays lets us walk on to a win
     value = np.where(ended, np.where(stay == DRAW, -WIN // 2, stay), -STEP * pick - both)
     safe = (ply.worst > -WIN) | trusted[:, None]
@@ -219,7 +235,7 @@ def contact_in(arena: Arena, states: np.ndarray) -> np.ndarray:
 
 
 def _deepen(
-    arena: Arena, ply: _Ply, order: np.ndarray, depth: int, width: int, waits: np.ndarray
+    arena: Arena, ply: _Ply, order: np.ndarray, depth: int, width: int, root: Root
 ) -> tuple[np.ndarray, np.ndarray]:
     """One iteration at `depth` from a ply: (K,) the best value, (K, 25) the moves re-ordered
     by it (the searched ones first, in their new order; the rest after, as they were)."""
@@ -243,7 +259,7 @@ def _deepen(
             live = np.flatnonzero(~over[rows, reply] & (now > best))
             if len(live):
                 child = ply.kids[live, move[live], reply[live]]
-                value[live] = _max_value(arena, child, depth - 1, width, waits[live])
+                value[live] = _max_value(arena, child, depth - 1, width, root.take(live))
             now = np.minimum(now, value)
         found[:, i] = now
         best = np.maximum(best, now)
@@ -252,12 +268,10 @@ def _deepen(
     return best, np.concatenate([searched, order[:, width:]], axis=1)
 
 
-def _max_value(
-    arena: Arena, states: np.ndarray, depth: int, width: int, waits: np.ndarray
-) -> np.ndarray:
+def _max_value(arena: Arena, states: np.ndarray, depth: int, width: int, root: Root) -> np.ndarray:
     """(K,) the value of positions where we move next, searched `depth` plies."""
-    ply = _Ply(arena, states, waits)
+    ply = _Ply(arena, states, root)
     if depth <= 1:
         return ply.worst.max(axis=1).astype(np.float64)
-    best, _ = _deepen(arena, ply, ply.order(), depth, width, waits)
+    best, _ = _deepen(arena, ply, ply.order(), depth, width, root)
     return best
