@@ -128,8 +128,9 @@ def test_a_run_and_a_tournament_play_generated_maps_and_record_them(tmp_path):
     )
     recorded = json.loads((run / "run.json").read_text())["map"]
     assert recorded["source"] == "gen:4" and recorded["sha256"] == load_map("gen:4").sha256
-    suite = invoke("run", "--blue", "astar", "--red", "random", "--map", "gen:0..2", "--quiet")
-    assert suite.exit_code == 2 and "is a suite of generated maps" in one_error_line(suite)
+    # a command that draws one map refuses a suite (exit 1: an invalid map, as map show has it)
+    suite = invoke("map", "show", "gen:0..2")
+    assert suite.exit_code == 1 and "is a suite of generated maps" in one_error_line(suite)
     tour = tmp_path / "tour"
     result = invoke(
         "tournament",

@@ -31,9 +31,13 @@ JOB_FILES = frozenset(
         "crosstable.csv",
         "crosstable.png",
         "sprt.csv",
+        "by-map.csv",  # a duel over several maps (arena_cli.jobs.duel.DUEL_BY_MAP)
+        "standings-by-map.csv",  # a tournament over several maps (jobs.map_standings)
         ".lock",
     }
 )
+#: A folder of a job folder whose every file the job keeps (a tournament's per-map heat maps).
+JOB_FOLDERS = frozenset({"crosstables"})
 
 
 def check_outputs(
@@ -66,9 +70,10 @@ def check_outputs(
             continue
         if ident in read:
             raise UsageError(f"{option} {given} is an input of this command; choose another name")
-        if path.name in JOB_FILES and any((path.parent / n).is_file() for n in JOB_INFO_FILES):
+        job = _job_folder_of(path)
+        if job is not None:
             raise UsageError(
-                f"{option} {given} would replace a file of the job folder {path.parent}; "
+                f"{option} {given} would replace a file of the job folder {job}; "
                 "choose another name"
             )
         if os.path.lexists(path) and not overwrite:
@@ -76,6 +81,20 @@ def check_outputs(
                 f"{option} {given} already exists and this command did not write it for this "
                 "job: choose another name, or pass --overwrite to replace it"
             )
+
+
+def _job_folder_of(path: Path) -> Path | None:
+    """The job folder that keeps `path` (one of its JOB_FILES, or a file of one of its
+    JOB_FOLDERS), or None."""
+
+    def is_job(folder: Path) -> bool:
+        return any((folder / n).is_file() for n in JOB_INFO_FILES)
+
+    if path.name in JOB_FILES and is_job(path.parent):
+        return path.parent
+    if path.parent.name in JOB_FOLDERS and is_job(path.parent.parent):
+        return path.parent.parent
+    return None
 
 
 def where(path: Path) -> Path:

@@ -24,11 +24,12 @@ from arena_cli import __version__
 from arena_cli.base import atomic, safeyaml
 from arena_cli.base.errors import ArenaError, UsageError
 from arena_cli.base.limits import MAX_FILE_BYTES
+from arena_cli.engine.prepare import read_map
 from arena_cli.jobs import chunks
 from arena_cli.jobs.backends import backend_for
 from arena_cli.jobs.chunks import Job, Matchup
-from arena_cli.jobs.run import Run
-from arena_cli.jobs.runner import pinned
+from arena_cli.jobs.run import MixedStepsError, Run
+from arena_cli.jobs.runner import POOLED, check_distinct_maps, map_labels, pinned
 from arena_cli.jobs.settings import BaselineSettings, Execution, RunSettings
 from arena_cli.stats.intervals import holm, mcnemar_one_sided, paired_difference_ci
 from arena_cli.world.lidar_options import check_overrides, show
@@ -48,6 +49,7 @@ SETTING_KEYS = (
 MATCHUP_KEYS = {"name", "reference", *SETTING_KEYS}
 FILE_KEYS = {"level", "min_effect", "matchups"}
 REFERENCE_COLUMNS = ("round", "match", "seed", "blue_success", "red_success", "outcome")
+SUITE_REFERENCE_COLUMNS = ("map", *REFERENCE_COLUMNS)  # a matchup over several maps
 VERDICTS = ("same", "better", "worse", "changed")
 
 
@@ -76,10 +78,18 @@ class Verdict:
     p_adjusted: float = 1.0
     verdict: str = ""
     ci: tuple[float, float] = (0.0, 0.0)
+    map: str = ""  # a matchup over a suite: one map's label, or "all" (pooled); else ""
+
+    @property
+    def shown(self) -> str:
+        """The matchup as a line names it: with its map, for one map of a suite."""
+        return f"{self.matchup} on {self.map}" if self.map not in ("", POOLED) else self.matchup
 
     def to_json(self) -> dict[str, Any]:
+        on = {"map": self.map} if self.map else {}  # a baseline on one map: as it always was
         return {
             "matchup": self.matchup,
+            **on,
             "team": self.team,
             "baseline_rate": self.baseline,
             "current_rate": self.current,
@@ -107,7 +117,8 @@ class Baseline:
         return [self.path, *(folder / outcomes_name(self, m.name) for m in self.matchups)]
 
 
-Outcomes = dict[tuple[int, int], tuple[int, bool, bool, str]]  # (round, match) -> ...
+# (round, match), or (map, round, match) for a suite -> (seed, blue, red success, outcome)
+Outcomes = dict[tuple[Any, ...], tuple[int, bool, bool, str]]
 
 
 def slug(text: str) -> str:
@@ -177,6 +188,8 @@ def _matchup(item: Any, at: str) -> BaselineMatchup:
             given["lidar"] = show(check_overrides(given["lidar"]))
         except ValueError as exc:
             raise BaselineError(f"{at}: {exc}") from None
+    if isinstance(given.get("map"), str):
+        given.update(suite_maps(given["map"], at))
     try:
         settings = RunSettings.from_json(given, at)
     except UsageError as exc:
@@ -193,6 +206,18 @@ def _matchup(item: Any, at: str) -> BaselineMatchup:
     return BaselineMatchup(name, settings, reference)
 
 
+def suite_maps(name: str, at: str) -> dict[str, Any]:
+    """A matchup's `map` that names a suite (gen:A..B, a folder, a glob): its maps written
+    out, as `arena run --map` writes them; nothing for one map."""
+    from arena_cli.world.generate import expand_suites
+
+    try:
+        names = expand_suites([name])
+    except UsageError as exc:
+        raise BaselineError(f"{at}: {exc}") from None
+    return {"maps": list(names)} if len(names) > 1 else {"map": names[0]}
+
+
 def play_matchups(
     base: Baseline,
     execution: Execution,
@@ -203,33 +228,57 @@ def play_matchups(
     for m in base.matchups:
         timeout = execution.policy_timeout
         # the run's own checks of its inputs: a bad map or spec is one line, as in arena run
-        s, (source,), described = Run.inputs(m.settings, timeout)
-        matchup = Matchup(
-            s.blue,
-            s.red,
-            source.sha256,
-            s.max_steps,
-            s.observability,
-            label=f"matchup {m.name}",
+        with _in_matchup(base, m):
+            s, sources, described = Run.inputs(m.settings, timeout)
+        labels = map_labels(sources)
+        matchups = tuple(
+            Matchup(
+                s.blue,
+                s.red,
+                source.sha256,
+                s.max_steps,
+                s.observability,
+                label=f"matchup {m.name}" + (f" on {label}" if s.maps else ""),
+            )
+            for source, label in zip(sources, labels, strict=True)
         )
-        job = Job({source.sha256: source}, (matchup,), timeout, pinned(described))
-        todo = chunks.plan(0, s.rounds, s.matches, s.batch, s.seed)
-        n_chunks = s.rounds * -(-s.matches // s.batch)
+        job = Job({x.sha256: x for x in sources}, matchups, timeout, pinned(described))
+        # the plan of arena run on these maps: the same chunks, so the same matches
+        todo = chunks.map_by_map(len(sources), s.rounds, s.matches, s.batch, s.seed)
+        n_chunks = chunks.n_map_by_map(len(sources), s.rounds, s.matches, s.batch)
         out: Outcomes = {}
         for outcome in backend_for(execution, n_chunks).play(job, todo):
             if outcome.failure:
                 raise ArenaError(outcome.failure)
+            label = labels[outcome.chunk.matchup]
             for r in outcome.records:
-                out[(r.round, r.match)] = (r.seed, r.blue_success, r.red_success, r.outcome)
-        results[m.name] = out
+                key = (label, r.round, r.match) if s.maps else (r.round, r.match)
+                out[key] = (r.seed, r.blue_success, r.red_success, r.outcome)
+        # in plan order (map by map), whatever order the workers finished in
+        place = {label: k for k, label in enumerate(labels)}
+        results[m.name] = dict(
+            sorted(out.items(), key=lambda kv: (place[kv[0][0]], *kv[0][1:]) if s.maps else kv[0])
+        )
         if on_matchup:
             on_matchup(m.name)
     return results
 
 
+@contextmanager
+def _in_matchup(base: Baseline, m: BaselineMatchup) -> Iterator[None]:
+    """A suite's maps of different max_steps, said as the other errors of a matchup are."""
+    try:
+        yield
+    except MixedStepsError as exc:
+        at = f"{base.path}: matchup {base.matchups.index(m) + 1}"
+        raise BaselineError(
+            f"{at}: map: {exc.given}: {exc.detail}; give max_steps: for them all"
+        ) from None
+
+
 def read_reference(
     base: Baseline, m: BaselineMatchup
-) -> dict[tuple[int, int], tuple[int, bool, bool]]:
+) -> dict[tuple[Any, ...], tuple[int, bool, bool]]:
     """A matchup's reference outcomes, checked against the file's record and the matchup."""
     ref = m.reference
     if not ref or not isinstance(ref.get("outcomes"), str):
@@ -263,17 +312,21 @@ def read_reference(
             "(edited, or an --update that did not finish); record again with "
             "--update"
         )
-    table = _parse_reference(raw, csv_path)
     s = m.settings
-    expected = {(r, i) for r in range(s.rounds) for i in range(s.matches)}
+    table = _parse_reference(raw, csv_path, m)
+    expected: set[tuple[Any, ...]] = {(r, i) for r in range(s.rounds) for i in range(s.matches)}
+    if s.maps:  # every map the file names (compared with the maps played, before any play)
+        labels = reference_maps(table)
+        expected = {(label, *k) for label in labels for k in expected}
     if set(table) != expected:
+        maps = f" x {len(labels)} maps" if s.maps else ""
         raise BaselineError(
             f"{csv_path}: {len(table)} outcomes, not the {len(expected)} "
-            f"matches (rounds x matches) of {m.name!r}"
+            f"matches (rounds x matches{maps}) of {m.name!r}"
         )
     from arena_cli.base.seeds import match_seed
 
-    for (r, i), (seed, *_rest) in table.items():
+    for (*_map, r, i), (seed, *_rest) in table.items():
         if seed != match_seed(s.seed, r, i):
             raise BaselineError(
                 f"{csv_path}: round {r} match {i} has seed {seed}, not the seed "
@@ -282,21 +335,38 @@ def read_reference(
     return table
 
 
-def _parse_reference(raw: bytes, csv_path: Path) -> dict[tuple[int, int], tuple[int, bool, bool]]:
+def reference_maps(table: dict[tuple[Any, ...], Any]) -> list[str]:
+    """The map labels of a suite's reference outcomes, in the file's order."""
+    return list(dict.fromkeys(k[0] for k in table))
+
+
+def _parse_reference(
+    raw: bytes, csv_path: Path, m: BaselineMatchup
+) -> dict[tuple[Any, ...], tuple[int, bool, bool]]:
+    """(round, match) -> (seed, blue, red success); over a suite, (map, round, match): its
+    rows have the map first."""
     bad = BaselineError(f"{csv_path}: not an outcomes CSV that arena check wrote")
     try:
         rows = list(csv.reader(io.StringIO(raw.decode("utf-8"))))
     except (UnicodeDecodeError, csv.Error):
         raise bad from None
-    if not rows or tuple(rows[0]) != REFERENCE_COLUMNS:
+    suite = bool(m.settings.maps)
+    columns = SUITE_REFERENCE_COLUMNS if suite else REFERENCE_COLUMNS
+    other = REFERENCE_COLUMNS if suite else SUITE_REFERENCE_COLUMNS
+    if rows and tuple(rows[0]) == other:
+        raise _other_shape(csv_path, m, rows)
+    if not rows or tuple(rows[0]) != columns:
         raise bad
-    table = {}
+    table: dict[tuple[Any, ...], tuple[int, bool, bool]] = {}
     flag = {"1": True, "0": False}
-    for row in rows[1:]:
-        if len(row) != len(REFERENCE_COLUMNS) or row[3] not in flag or row[4] not in flag:
+    for full in rows[1:]:
+        if len(full) != len(columns):
+            raise bad
+        on, row = (full[:1], full[1:]) if suite else ([], full)
+        if row[3] not in flag or row[4] not in flag:
             raise bad  # successes are written 1 and 0; TRUE/FALSE is a spreadsheet's re-save
         try:
-            key = (int(row[0]), int(row[1]))
+            key = (*on, int(row[0]), int(row[1]))
             table[key] = (int(row[2]), flag[row[3]], flag[row[4]])
         except ValueError:
             raise bad from None
@@ -305,37 +375,76 @@ def _parse_reference(raw: bytes, csv_path: Path) -> dict[tuple[int, int], tuple[
     return table
 
 
+def _other_shape(csv_path: Path, m: BaselineMatchup, rows: list[list[str]]) -> BaselineError:
+    """A reference recorded on a suite for a matchup on one map now, or the other way round."""
+    s = m.settings
+    if s.maps:
+        return BaselineError(
+            f"{csv_path}: the reference of {m.name!r} was played on one map, and its map: "
+            f"{s.map} is a suite of {len(s.maps)} maps now; record it with --update"
+        )
+    import os
+
+    from arena_cli.world.generate import generated_seed
+    from arena_cli.world.mapfile import shipped_maps
+
+    labels = list(dict.fromkeys(row[0] for row in rows[1:] if row))
+    shown = ", ".join(labels[:5]) + (", ..." if len(labels) > 5 else "")
+    known = s.map in shipped_maps() or generated_seed(s.map) is not None
+    how = (
+        "record it with --update"
+        if known or Path(s.map).exists()
+        else f"no such file or folder from {os.getcwd()}, where arena check reads a folder or "
+        "glob: run it from the folder it was recorded in, or record it with --update"
+    )
+    return BaselineError(
+        f"{csv_path}: the reference of {m.name!r} was played on {len(labels)} maps ({shown}), "
+        f"and its map: {s.map} is one map now; {how}"
+    )
+
+
+def check_maps(base: Baseline, m: BaselineMatchup, ref: dict[tuple[Any, ...], Any]) -> None:
+    """A suite's maps now, as the files label them, against its reference's: before any play."""
+    if not m.settings.maps:
+        return
+    s = m.settings
+    sources = [read_map(name, s.lidar) for name in s.map_names]
+    check_distinct_maps(sources, s.map_names)
+    with _in_matchup(base, m):
+        Run.completed(s, sources)  # one max_steps for every map, or one line now
+    now, before = map_labels(sources), reference_maps(ref)
+    if now == before:
+        return
+    gone = [x for x in before if x not in now]
+    new = [x for x in now if x not in before]
+    parts = [f"gone: {', '.join(gone)}"] * bool(gone) + [f"new: {', '.join(new)}"] * bool(new)
+    what = "; ".join(parts) or "the same maps in another order"
+    raise BaselineError(
+        f"{base.path}: matchup {m.name!r}: its map: {s.map} is not the suite its reference "
+        f"was played on ({what}); record it with --update"
+    )
+
+
 def compare(
     base: Baseline,
     execution: Execution | None = None,
     on_matchup: Callable[[str], None] | None = None,
 ) -> list[Verdict]:
     refs = {m.name: read_reference(base, m) for m in base.matchups}  # all checked first
+    for m in base.matchups:
+        check_maps(base, m, refs[m.name])
     played = play_matchups(base, execution or Execution(), on_matchup)
     verdicts = []
     for m in base.matchups:
         ref, now = refs[m.name], played[m.name]
-        keys = sorted(ref)
-        for t, team in enumerate(TEAMS):
-            before = [ref[k][1 + t] for k in keys]
-            after = [now[k][1 + t] for k in keys]
-            losses = sum(b and not a for b, a in zip(before, after, strict=True))
-            gains = sum(a and not b for b, a in zip(before, after, strict=True))
-            n = len(before)
-            verdicts.append(
-                Verdict(
-                    m.name,
-                    team,
-                    sum(before) / n,
-                    sum(after) / n,
-                    losses,
-                    gains,
-                    n,
-                    mcnemar_one_sided(losses, gains),
-                    mcnemar_one_sided(gains, losses),
-                    ci=paired_difference_ci(losses, gains, n),
-                )
-            )
+        assert set(ref) == set(now)  # the same maps (check_maps), rounds and matches
+        if not m.settings.maps:
+            verdicts += _verdicts(m.name, "", sorted(ref), ref, now)
+            continue
+        # the pooled test first, then one a map: all of them in the Holm correction
+        verdicts += _verdicts(m.name, POOLED, list(ref), ref, now)
+        for label in dict.fromkeys(k[0] for k in ref):
+            verdicts += _verdicts(m.name, label, [k for k in ref if k[0] == label], ref, now)
     worse_p = holm([v.p_worse for v in verdicts])
     better_p = holm([v.p_better for v in verdicts])
     for v, pw, pb in zip(verdicts, worse_p, better_p, strict=True):
@@ -348,6 +457,35 @@ def compare(
             v.verdict, v.p_adjusted = "better", pb
         else:
             v.verdict, v.p_adjusted = "changed", min(pw, pb)
+    return verdicts
+
+
+def _verdicts(
+    name: str, label: str, keys: list[tuple[Any, ...]], ref: dict[Any, Any], now: Outcomes
+) -> list[Verdict]:
+    """Each team's paired comparison over the matches `keys` (one map's, or all of them)."""
+    verdicts = []
+    for t, team in enumerate(TEAMS):
+        before = [ref[k][1 + t] for k in keys]
+        after = [now[k][1 + t] for k in keys]
+        losses = sum(b and not a for b, a in zip(before, after, strict=True))
+        gains = sum(a and not b for b, a in zip(before, after, strict=True))
+        n = len(before)
+        verdicts.append(
+            Verdict(
+                name,
+                team,
+                sum(before) / n,
+                sum(after) / n,
+                losses,
+                gains,
+                n,
+                mcnemar_one_sided(losses, gains),
+                mcnemar_one_sided(gains, losses),
+                ci=paired_difference_ci(losses, gains, n),
+                map=label,
+            )
+        )
     return verdicts
 
 
@@ -368,10 +506,10 @@ def update(
         name = outcomes_name(base, m.name)
         lines = io.StringIO()
         writer = csv.writer(lines, lineterminator="\n")
-        writer.writerow(REFERENCE_COLUMNS)
-        rows = sorted(played[m.name].items())
-        for (r, i), (seed, b, red, outcome) in rows:
-            writer.writerow([r, i, seed, int(b), int(red), outcome])
+        writer.writerow(SUITE_REFERENCE_COLUMNS if m.settings.maps else REFERENCE_COLUMNS)
+        rows = list(played[m.name].items())  # in plan order
+        for key, (seed, b, red, outcome) in rows:
+            writer.writerow([*key, seed, int(b), int(red), outcome])
         data = lines.getvalue().encode()
         staged.append((base.path.parent / name, data))
         n = len(rows)

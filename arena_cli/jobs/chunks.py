@@ -64,6 +64,18 @@ def plan(matchup: int, rounds: int, matches: int, batch: int, seed: int) -> Iter
             yield Chunk(matchup, r, start, min(start + batch, matches), seed)
 
 
+def map_by_map(maps: int, rounds: int, matches: int, batch: int, seed: int) -> Iterator[Chunk]:
+    """A run's chunks on each of `maps` maps (matchup m is map m), map by map, each map's in
+    (round, match) order: the same rounds and seeds on every map."""
+    for m in range(maps):
+        yield from plan(m, rounds, matches, batch, seed)
+
+
+def n_map_by_map(maps: int, rounds: int, matches: int, batch: int) -> int:
+    """How many chunks `map_by_map` plans."""
+    return maps * rounds * -(-matches // batch)
+
+
 @dataclass(frozen=True)
 class Job:
     """What a worker needs to play any chunk of a job: maps, matchups, the policy timeout."""

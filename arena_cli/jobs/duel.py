@@ -20,7 +20,7 @@ from typing import Any
 from arena_cli.base import atomic
 from arena_cli.jobs.chunks import Chunk
 from arena_cli.jobs.results import MatchRecord
-from arena_cli.jobs.runner import chunk_fingerprint
+from arena_cli.jobs.runner import POOLED, chunk_fingerprint
 from arena_cli.jobs.settings import DuelSettings, Execution
 from arena_cli.jobs.standings import PairingTally
 from arena_cli.jobs.tournament import MATCH_COLUMNS, Tournament
@@ -114,6 +114,8 @@ class Duel(Tournament):
             writer.writerow(MATCH_COLUMNS)
             self._tally = self.tallies(finished, writer)
         look = self.look(at_end=False)
+        if len(self.sources) > 1:
+            write_by_map(self.dir.path / DUEL_BY_MAP, self._tally, look)
         # only a look at a complete range decides: none while stopped or failed in between
         decided = self.last is not None and look.pairs == self.last.pairs
         look.verdict = self.last.verdict if decided else None  # type: ignore[union-attr]
@@ -130,6 +132,64 @@ class Duel(Tournament):
             matches=look.matches,
         )
         return look
+
+
+DUEL_BY_MAP = "by-map.csv"  # a duel over several maps: each map's row, then the pooled one
+DUEL_BY_MAP_COLUMNS = (
+    "map",
+    "pairs",
+    "matches",
+    "a_score",
+    "b_score",
+    "draws",
+    "timeouts",
+    "pairs_0",
+    "pairs_0.5",
+    "pairs_1",
+    "pairs_1.5",
+    "pairs_2",
+    "elo",
+    "elo_low",
+    "elo_high",
+)
+
+
+def write_by_map(path: Path, tallies: list[PairingTally], pooled: Look) -> None:
+    """by-map.csv: A's and B's points, the pentanomial and the Elo estimate of A over B (with
+    its 95% interval) on each map, then over all of them (map `all`: the numbers duel.json
+    has). The SPRT decides on the pooled pairs only."""
+    from arena_cli.stats.sprt import elo_estimate
+
+    rows = []
+    for t in tallies:
+        e = elo_estimate(t.pentanomial())
+        rows.append(_row(t.map, t.pentanomial(), t.a_points, t.matches, t.draws, t.timeouts,
+                         (e.elo, e.low, e.high)))  # fmt: skip
+    draws, timeouts = sum(t.draws for t in tallies), sum(t.timeouts for t in tallies)
+    elo = (pooled.elo, *pooled.elo_ci)
+    rows.append(
+        _row(POOLED, pooled.pentanomial, pooled.score, pooled.matches, draws, timeouts, elo)
+    )
+    atomic.write_csv(path, DUEL_BY_MAP_COLUMNS, rows)
+
+
+def _row(
+    label: str,
+    pent: list[int],
+    score: float,
+    matches: int,
+    draws: int,
+    timeouts: int,
+    elo: tuple[float, ...],
+) -> list[Any]:
+    points = (f"{score:g}", f"{matches - score:g}")
+    return [label, sum(pent), matches, *points, draws, timeouts, *pent, *(_elo(x) for x in elo)]
+
+
+def _elo(x: float) -> str:
+    """An Elo as by-map.csv writes it: 6 significant digits, and an even map's rounding error
+    (8.88178e-14) as the 0 it is."""
+    return f"{0.0 if abs(x) < 1e-9 else x:.6g}"
 
 
 def _finite(x: float) -> float | str:

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 MATCH_COLUMNS = ("round", "match", "seed", "outcome", "steps", "blue_success", "red_success")
+SUITE_MATCH_COLUMNS = ("map", *MATCH_COLUMNS)  # a run over several maps: the map first
 SUMMARY_COLUMNS = (
     "round",
     "matches",
@@ -180,6 +181,7 @@ class SummaryRow:
     draws: int = 0
     timeouts: int = 0
     total_steps: int = field(default=0, repr=False)
+    map: str | None = None  # a run over several maps: the row's map label, or "all"
 
     def add(self, r: MatchRecord) -> None:
         self.matches += 1
@@ -213,10 +215,11 @@ class SummaryRow:
 
     def record(self) -> dict[str, Any]:
         """summary.csv's row by column name, with numbers as numbers (for --format json)."""
-        return {
+        record = {
             k: (float(v) if isinstance(v, str) and k != "round" else v)
             for k, v in zip(SUMMARY_COLUMNS, self.row(), strict=True)
         }
+        return record if self.map is None else {"map": self.map, **record}
 
     def row(self) -> list[Any]:
         f = _fmt
@@ -254,7 +257,7 @@ def write_outputs(
     pooled = SummaryRow("all")
     with (
         atomic.open_text(out / "matches.csv") as matches,
-        atomic.open_text(out / "trace.jsonl") if trace else _Nowhere() as traces,
+        atomic.open_text(out / "trace.jsonl") if trace else Nowhere() as traces,
     ):
         writer = csv.writer(matches, lineterminator="\n")
         writer.writerow(MATCH_COLUMNS)
@@ -271,8 +274,10 @@ def write_outputs(
     return summary
 
 
-class _Nowhere:
-    def __enter__(self) -> _Nowhere:
+class Nowhere:
+    """A file that keeps nothing: what a run without --trace writes its trace to."""
+
+    def __enter__(self) -> Nowhere:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -286,52 +291,85 @@ class _Nowhere:
 
 
 def read_matches(
-    path: Path, max_steps: int, rounds: int, matches: int
-) -> Iterator[tuple[int, MatchRecord]]:
-    """Every matches.csv row of a run of `rounds` x `matches`, with its place among the data
-    rows (0-based: its trace.jsonl line), in file order; each checked against the rules, and
-    all in (round, match) order, as write_outputs writes them. RunDirError names the line."""
+    path: Path, max_steps: int, rounds: int, matches: int, maps: Sequence[str] = ()
+) -> Iterator[tuple[int, str, MatchRecord]]:
+    """Every matches.csv row of a run of `rounds` x `matches` (on each of `maps`, the labels of
+    a run over several maps in play order, whose rows have the map first), with its place among
+    the data rows (0-based: its trace.jsonl line) and its map ("" on one map), in file order;
+    each checked against the rules, and all in (round, match) order, or (map, round, match),
+    as the writers write them. RunDirError names the line."""
     if not path.is_file():
         raise RunDirError(f"{path} is missing: the run has written no results yet")
+    columns = SUITE_MATCH_COLUMNS if maps else MATCH_COLUMNS
+    place = {label: k for k, label in enumerate(maps)}
     try:
         with open(path, encoding="utf-8", newline="") as handle:
             reader = csv.reader(handle)
             header = next(reader, None)
-            if header is None or tuple(header) != MATCH_COLUMNS:
-                raise RunDirError(f"{path}: its header is not matches.csv's")
-            last: tuple[int, int] | None = None
+            if header is None or tuple(header) != columns:
+                what = "that of a run over several maps" if maps else "matches.csv's"
+                raise RunDirError(f"{path}: its header is not {what}")
+            last: tuple[int, ...] | None = None
             for k, row in enumerate(reader):
                 line = f"{path}, line {k + 2}"
+                label = _row_map(row, place, line) if maps else ""
                 try:
-                    rec = MatchRecord.from_row(row, max_steps)
+                    rec = MatchRecord.from_row(row[1:] if maps else row, max_steps)
                 except RecordError as exc:
                     raise RunDirError(f"{line}: {exc}") from None
                 if rec.round >= rounds or rec.match >= matches:
                     raise RunDirError(
                         f"{line}: round {rec.round} match {rec.match} is not in this "
-                        f"run of {rounds} x {matches} matches"
+                        f"run of {rounds} x {matches} matches" + (" a map" if maps else "")
                     )
-                if last is not None and (rec.round, rec.match) <= last:
-                    raise RunDirError(f"{line}: rows are not in (round, match) order")
-                last = (rec.round, rec.match)
-                yield k, rec
+                at = (*([place[label]] if maps else []), rec.round, rec.match)
+                if last is not None and at <= last:
+                    order = "(map, round, match)" if maps else "(round, match)"
+                    raise RunDirError(f"{line}: rows are not in {order} order")
+                last = at
+                yield k, label, rec
     except (UnicodeDecodeError, csv.Error) as exc:
         raise RunDirError(f"{path}: not a CSV file arena wrote ({type(exc).__name__})") from None
     except OSError as exc:
         raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
 
 
-def read_trace(path: Path, index: int, record: MatchRecord, walls: np.ndarray) -> np.ndarray:
+def _row_map(row: list[str], place: Mapping[str, int], line: str) -> str:
+    """A row's map, its first cell, checked: one of this run's, and the row of the right size."""
+    if not row:
+        raise RunDirError(f"{line}: an empty row; arena writes none")
+    if len(row) != len(SUITE_MATCH_COLUMNS):
+        hint = ": is its map, the first column, missing?" if len(row) == len(MATCH_COLUMNS) else ""
+        raise RunDirError(
+            f"{line}: {len(row)} cells, not the {len(SUITE_MATCH_COLUMNS)} of a run over "
+            f"several maps ({', '.join(SUITE_MATCH_COLUMNS[:3])}, ...){hint}"
+        )
+    if not row[0]:
+        raise RunDirError(f"{line}: no map in the first column")
+    if row[0] not in place:
+        names = list(place)
+        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+        raise RunDirError(f"{line}: map {row[0][:40]!r} is not one of this run's ({shown})")
+    return row[0]
+
+
+def read_trace(
+    path: Path, index: int, record: MatchRecord, walls: np.ndarray, map: str | None = None
+) -> np.ndarray:
     """(steps + 1, 4, 2) positions from trace.jsonl's line `index + 1` (the trace has a line
-    per matches.csv row, in the same order), which must be `record`'s match and stand on the
-    free cells of a map with these `walls`. Reads up to that line only; RunDirError if not."""
+    per matches.csv row, in the same order), which must be `record`'s match (on `map`, in a
+    run over several maps) and stand on the free cells of a map with these `walls`. Reads up
+    to that line only; RunDirError if not."""
     import numpy as np
 
     line_no = index + 1
     where = f"{path}, line {line_no}"
     entry = _trace_line(path, line_no)
-    if not isinstance(entry, dict) or set(entry) != set(TRACE_KEYS):
+    keys = {*TRACE_KEYS, *(["map"] if map is not None else [])}
+    if not isinstance(entry, dict) or set(entry) != keys:
         raise RunDirError(f"{where}: not a trace line arena wrote")
+    if map is not None and entry["map"] != map:
+        raise RunDirError(f"{where} is not a match on {map}: the trace does not fit matches.csv")
     if [entry["round"], entry["match"], entry["seed"], entry["outcome"]] != [
         record.round,
         record.match,

@@ -37,6 +37,13 @@ class Found:
 
     index: int
     record: MatchRecord
+    map: str = ""  # its map's label in a run over several maps ("" on one map)
+
+    @property
+    def key(self) -> tuple[str, int, int] | tuple[int, int]:
+        """(map, round, match) in a run over several maps, else (round, match)."""
+        rec = self.record
+        return (self.map, rec.round, rec.match) if self.map else (rec.round, rec.match)
 
 
 @dataclass
@@ -46,7 +53,7 @@ class MatchIndex:
 
     count: int = 0
     first: Found | None = None
-    wanted: Found | None = None  # the row asked for by (round, match)
+    wanted: Found | None = None  # the row asked for by (round, match) or (map, round, match)
     first_blue_fail: Found | None = None
     first_red_fail: Found | None = None
     first_draw: Found | None = None
@@ -126,7 +133,7 @@ class RunFolder:
     path: Path
     info: dict[str, Any]
     settings: RunSettings
-    _arena: Arena | None = field(default=None, repr=False)
+    _arenas: dict[str, Arena] = field(default_factory=dict, repr=False)
 
     @classmethod
     def open(cls, path: Path) -> RunFolder:
@@ -140,7 +147,45 @@ class RunFolder:
         settings = RunSettings.from_json(info.get("settings"), where)
         if settings.max_steps is None:
             raise RunDirError(f"{where}: max_steps is not recorded; not a run.json arena wrote")
-        return cls(path, info, settings)
+        folder = cls(path, info, settings)
+        if folder.several:  # its rows name their maps: a record of each, in the settings' order
+            for k, (name, record) in enumerate(
+                zip(settings.maps, folder.map_records(), strict=True)
+            ):
+                if not same_map(name, record, folder.cwd):
+                    raise RunDirError(
+                        f"{where}: map {k + 1} of the {len(settings.maps)} is {name} in "
+                        f"settings.maps but {record.get('source')} in maps; the two lists "
+                        "disagree, so this is not a run.json arena wrote (was it edited?)"
+                    )
+        return folder
+
+    @property
+    def several(self) -> bool:
+        """A run over several maps (a suite)."""
+        return bool(self.settings.maps)
+
+    def map_records(self) -> list[dict[str, Any]]:
+        """run.json's record of each map the run played: one, or a suite's."""
+        where = self.path / "run.json"
+        recorded = self.info.get("maps") if self.several else [self.info.get("map")]
+        ok = isinstance(recorded, list) and len(recorded) == len(self.settings.map_names)
+        if not ok or not all(
+            isinstance(m, dict)
+            and isinstance(m.get("sha256"), str)
+            and isinstance(m.get("name"), str)
+            for m in recorded  # type: ignore[union-attr]
+        ):
+            maps = "maps" if self.several else "map"
+            raise RunDirError(f"{where}: no record of the {maps} it was played on")
+        return recorded  # type: ignore[return-value]
+
+    @property
+    def labels(self) -> list[str]:
+        """Each map's label, as matches.csv names it (a run over several maps)."""
+        from arena_cli.jobs.runner import map_labels
+
+        return map_labels([_Named(m["name"], m["sha256"]) for m in self.map_records()])
 
     @property
     def cwd(self) -> Any:
@@ -148,6 +193,8 @@ class RunFolder:
 
     @property
     def map_name(self) -> str:
+        if self.several:
+            return self.settings.map  # the suite, as given
         m = self.info.get("map")
         name = m.get("name") if isinstance(m, dict) else None
         return name if isinstance(name, str) and name else self.settings.map
@@ -158,27 +205,29 @@ class RunFolder:
         s = self.settings
         return RunInfo.from_run_json({**self.info, "settings": s.to_json(), "base_seed": s.seed})
 
-    def arena(self) -> Arena:
-        """The run's map, read again and checked against the sha256 that run.json records."""
-        if self._arena is None:
+    def arena(self, label: str = "") -> Arena:
+        """The map a match was played on (`label`: its map in a run over several maps), read
+        again and checked against the sha256 that run.json records."""
+        if label not in self._arenas:
             from arena_cli.engine.prepare import read_map_at
             from arena_cli.jobs.runner import working_directory
 
             where = self.path / "run.json"
-            recorded = self.info.get("map")
-            if not isinstance(recorded, dict) or not isinstance(recorded.get("sha256"), str):
-                raise RunDirError(f"{where}: no record of the map it was played on")
+            k = self.labels.index(label) if self.several else 0
+            recorded = self.map_records()[k]
             with working_directory(self.cwd):
                 source = read_map_at(
-                    str(recorded.get("source", "")), self.settings.map, self.settings.lidar
+                    str(recorded.get("source", "")),
+                    self.settings.map_names[k],
+                    self.settings.lidar,
                 )
             if source.sha256 != recorded["sha256"]:
                 raise RunDirError(
                     f"map {source.source} changed since the run (its sha256 differs from "
                     f"{where}'s): the run's matches cannot be drawn on it"
                 )
-            self._arena = source.arena()
-        return self._arena
+            self._arenas[label] = source.arena()
+        return self._arenas[label]
 
     # -- matches.csv ----------------------------------------------------------------------------
 
@@ -186,17 +235,21 @@ class RunFolder:
         """Every matches.csv row, checked against the rules and the settings, in file order."""
         s = self.settings
         assert s.max_steps is not None
-        for k, rec in read_matches(self.path / "matches.csv", s.max_steps, s.rounds, s.matches):
-            yield Found(k, rec)
+        maps = self.labels if self.several else ()
+        for k, label, rec in read_matches(
+            self.path / "matches.csv", s.max_steps, s.rounds, s.matches, maps
+        ):
+            yield Found(k, rec, label)
 
-    def scan(self, wanted: tuple[int, int] | None = None) -> MatchIndex:
-        """One pass over matches.csv (constant memory, however long the run)."""
+    def scan(self, wanted: tuple[Any, ...] | None = None) -> MatchIndex:
+        """One pass over matches.csv (constant memory, however long the run); `wanted` as
+        `Found.key` has it."""
         index = MatchIndex()
         for found in self.records():
             rec = found.record
             index.count += 1
             index.first = index.first or found
-            if (rec.round, rec.match) == wanted:
+            if found.key == wanted:
                 index.wanted = found
             if not rec.blue_success:
                 index.first_blue_fail = index.first_blue_fail or found
@@ -212,9 +265,10 @@ class RunFolder:
 
     # -- one match's positions --------------------------------------------------------------
 
-    def match_title(self, rec: MatchRecord) -> str:
+    def match_title(self, rec: MatchRecord, label: str = "") -> str:
         """How a picture of the match names it: map, round, match and seed."""
-        return f"{self.map_name} · round {rec.round} · match {rec.match} · seed {rec.seed}"
+        shown = label or self.map_name
+        return f"{shown} · round {rec.round} · match {rec.match} · seed {rec.seed}"
 
     def load_match(self, found: Found, arena: Arena) -> tuple[np.ndarray, bool]:
         """The match's (steps + 1, 4, 2) positions: from trace.jsonl, or replayed from its
@@ -226,7 +280,8 @@ class RunFolder:
 
     def traced(self, trace: Path, found: Found, arena: Arena) -> np.ndarray:
         """Positions from trace line `found.index`, checked against the row and the rules."""
-        positions = read_trace(trace, found.index, found.record, arena.spec.walls)
+        label = found.map if self.several else None
+        positions = read_trace(trace, found.index, found.record, arena.spec.walls, label)
         problem = rules_problem(arena, positions, found.record.outcome)
         if problem:
             where = f"{trace}, line {found.index + 1}"
@@ -301,6 +356,29 @@ class RunFolder:
                 f"the {team} checkpoint {now.get('spec')} changed since the run (its sha256 "
                 f"differs from {self.path / 'run.json'}'s): its matches cannot be replayed"
             )
+
+
+def same_map(name: str, record: Mapping[str, Any], cwd: Any) -> bool:
+    """Whether a map as the settings name it (`gen:3`, a shipped name, a path from the run's
+    working folder `cwd`) is the map that run.json's `record` describes (its `source`:
+    `gen:N`, or the file's absolute path)."""
+    import os
+
+    source = record.get("source")
+    if not isinstance(source, str):
+        return False
+    if name == source or name == record.get("shipped"):
+        return True
+    if not os.path.isabs(source):
+        return False
+    given = os.path.join(cwd if isinstance(cwd, str) else os.getcwd(), name)
+    return os.path.normpath(given) == source or os.path.realpath(given) == source
+
+
+@dataclass(frozen=True)
+class _Named:
+    name: str
+    sha256: str
 
 
 def rules_problem(arena: Arena, positions: np.ndarray, outcome: str) -> str | None:

@@ -16,12 +16,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Protocol, Self
 
 from arena_cli.base.errors import RunDirError, UsageError
 from arena_cli.engine import guard
@@ -358,6 +358,27 @@ def check_distinct_maps(sources: list[MapSource], given: tuple[str, ...]) -> Non
                 f"sha256, {source.sha256[:12]}...); give it once"
             )
         first[source.sha256] = name
+
+
+class Named(Protocol):
+    name: str
+    sha256: str
+
+
+#: The map and round of the rows pooled over every map of a suite: no map's label.
+POOLED = "all"
+
+
+def map_labels(maps: Sequence[Named]) -> list[str]:
+    """Each map as the files name it: its name; where maps share a name, or one of several maps
+    is named `all` (the pooled rows' label), the name and the first 8 hex digits of its sha256
+    (`name@1a2b3c4d`), so that their rows can be told apart."""
+    names = [m.name for m in maps]
+
+    def clashes(name: str) -> bool:
+        return names.count(name) > 1 or (name == POOLED and len(names) > 1)
+
+    return [f"{m.name}@{m.sha256[:8]}" if clashes(m.name) else m.name for m in maps]
 
 
 def check_new_folder(out: Path, command: str) -> None:

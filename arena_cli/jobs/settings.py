@@ -182,7 +182,11 @@ class RunSettings(JobSettings):
 
     blue: str = setting("Blue policy spec, e.g. astar.")
     red: str = setting("Red policy spec, e.g. dqn:model1.pt.")
-    map: str = setting("A shipped map's name, a map file or gen:N (a generated map).", DEFAULT_MAP)
+    map: str = setting(
+        "A shipped map's name, a map file, gen:N (a generated map), or a suite: gen:A..B, a "
+        "folder or a glob (the same rounds and seeds on each map).",
+        DEFAULT_MAP,
+    )
     rounds: int = setting("Rounds.", 5, low=1, high=MAX_ROUNDS)
     matches: int = setting("Matches per round.", 100, low=1, high=MAX_MATCHES)
     seed: int = _seed("Base seed of every match.")
@@ -191,21 +195,35 @@ class RunSettings(JobSettings):
     lidar: str = setting(LIDAR_HELP, "")
     trace: bool = setting("Also write trace.jsonl.", False)
     batch: int = setting("Matches per chunk.", BATCH, low=1, high=MAX_BATCH)
+    # a suite's maps, written out (`map` then holds the suite as given); empty for one map,
+    # and then left out of the JSON, so that a run on one map keeps its files and fingerprint
+    maps: tuple[str, ...] = setting("The maps of a suite, one a name.", (), flag="--map")
 
     def check_together(self) -> None:
-        if self.rounds * self.matches > MAX_TOTAL_MATCHES:
+        if self.maps and len(self.maps) < 2:
             raise UsageError(
-                f"--rounds x --matches is {self.rounds * self.matches:,} matches; "
+                f"--map {shown(self.map)}: a suite of one map is that map; give it as --map NAME"
+            )
+        if self.total > MAX_TOTAL_MATCHES:
+            maps = f" x {len(self.maps)} maps" if self.maps else ""
+            raise UsageError(
+                f"--rounds x --matches{maps} is {self.total:,} matches; "
                 f"at most {MAX_TOTAL_MATCHES:,} in one run"
             )
 
+    def to_json(self) -> dict[str, Any]:
+        data = super().to_json()
+        if not data["maps"]:
+            del data["maps"]
+        return data
+
     @property
     def total(self) -> int:
-        return self.rounds * self.matches
+        return self.rounds * self.matches * len(self.map_names)
 
     @property
     def map_names(self) -> tuple[str, ...]:
-        return (self.map,)
+        return self.maps or (self.map,)
 
     def roles(self) -> dict[str, str]:
         return {"blue": self.blue, "red": self.red}

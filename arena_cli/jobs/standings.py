@@ -310,25 +310,7 @@ def write_tables(
         )
     atomic.write_csv(out / "pairings.csv", PAIRING_COLUMNS, rows)
     table, shares = standings(settings, tallies, full)
-    atomic.write_csv(
-        out / "standings.csv",
-        STANDING_COLUMNS,
-        [
-            [
-                s.rank,
-                s.policy,
-                _f(s.rating),
-                _f(s.ci_low),
-                _f(s.ci_high),
-                _f(s.score),
-                s.matches,
-                _f(s.rate_2v1),
-                _f(s.los_next),
-                s.bound,
-            ]
-            for s in table
-        ],
-    )
+    atomic.write_csv(out / "standings.csv", STANDING_COLUMNS, [standing_row(s) for s in table])
     order = [specs.index(s.policy) for s in table]
     atomic.write_csv(
         out / "crosstable.csv",
@@ -347,6 +329,22 @@ def write_tables(
     )
     atomic.write_bytes(out / "crosstable.png", png)
     return table
+
+
+def standing_row(s: Standing) -> list[Any]:
+    """A standing as standings.csv writes it."""
+    return [
+        s.rank,
+        s.policy,
+        _f(s.rating),
+        _f(s.ci_low),
+        _f(s.ci_high),
+        _f(s.score),
+        s.matches,
+        _f(s.rate_2v1),
+        _f(s.los_next),
+        s.bound,
+    ]
 
 
 def _f(x: float | None) -> str:
@@ -428,7 +426,7 @@ class Crosstable:
         return cls(list(policies), score)
 
 
-def _read_rows(path: Path, header: tuple[str, ...], parse: Callable[[dict[str, str]], Any]) -> list:
+def read_rows(path: Path, header: tuple[str, ...], parse: Callable[[dict[str, str]], Any]) -> list:
     """Every row of a tournament table, parsed; RunDirError names the line that is not."""
     rows = []
     for k, row in enumerate(read_table(path, header), start=2):
@@ -445,9 +443,9 @@ def _read_rows(path: Path, header: tuple[str, ...], parse: Callable[[dict[str, s
 
 def read_standings(path: Path) -> list[Standing]:
     """standings.csv's rows; RunDirError names the line that is not one arena wrote."""
-    return _read_rows(path, STANDINGS_READ, Standing.from_row)
+    return read_rows(path, STANDINGS_READ, Standing.from_row)
 
 
 def read_pairings(path: Path) -> list[Pairing]:
     """pairings.csv's rows (scores as fractions); RunDirError names a bad line."""
-    return _read_rows(path, PAIRINGS_READ, Pairing.from_row)
+    return read_rows(path, PAIRINGS_READ, Pairing.from_row)

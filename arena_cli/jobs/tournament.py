@@ -15,8 +15,9 @@ from typing import Any
 from arena_cli.base import atomic
 from arena_cli.engine.prepare import MapSource
 from arena_cli.jobs.chunks import Chunk, Job, Matchup
+from arena_cli.jobs.map_standings import MapStanding, write_map_tables
 from arena_cli.jobs.results import MatchRecord
-from arena_cli.jobs.runner import FolderJob, pinned
+from arena_cli.jobs.runner import FolderJob, map_labels, pinned
 from arena_cli.jobs.settings import Execution, TournamentSettings
 from arena_cli.jobs.standings import (
     HeatMap,
@@ -46,6 +47,7 @@ class Tournament(FolderJob):
     command = "arena tournament"
     settings_type = TournamentSettings
     heat_map: HeatMap | None = None  # None: no crosstable.png
+    per_map_heat_maps = False  # True: crosstables/<map>.png too (several maps only)
 
     def __init__(
         self,
@@ -57,6 +59,7 @@ class Tournament(FolderJob):
     ) -> None:
         self.settings, self.sources = settings, sources
         self.labels = map_labels(sources)
+        self.by_map: list[MapStanding] = []  # each map's standings, once written (several maps)
         matchups = []
         for source, shown in zip(sources, self.labels, strict=True):
             max_steps = settings.max_steps or source.spec().max_steps
@@ -168,16 +171,18 @@ class Tournament(FolderJob):
         full = not self.stopped
         standings = write_tables(out, self.settings, tallies, full, self.heat_map)
         drawn = full and self.heat_map is not None
-        self.info["files"] = [*TABLES, *(["crosstable.png"] if drawn else [])]
+        per_map = self.heat_map if self.per_map_heat_maps else None
+        self.by_map, map_files = write_map_tables(
+            out, self.settings, tallies, standings, full, per_map
+        )
+        self.info["files"] = [
+            *TABLES,
+            *map_files[:1],
+            *(["crosstable.png"] if drawn else []),
+            *map_files[1:],
+        ]
         self.info.pop("intervals", None)
         why = missing_intervals(tallies, full)
         if why is not None:
             self.info["intervals"] = why
         return standings
-
-
-def map_labels(sources: list[MapSource]) -> list[str]:
-    """Each map as the files name it: its name; where maps share a name, the name and the first
-    8 hex digits of its sha256 (`name@1a2b3c4d`), so that their rows can be told apart."""
-    names = [s.name for s in sources]
-    return [f"{s.name}@{s.sha256[:8]}" if names.count(s.name) > 1 else s.name for s in sources]

@@ -69,7 +69,8 @@ def load_replay(folder: RunFolder, found: Found, arena: Arena) -> tuple[ReplayMa
     """A run's match to watch: from trace.jsonl, or replayed from its seed (then True)."""
     positions, replayed = folder.load_match(found, arena)
     rec, s = found.record, folder.settings
-    return ReplayMatch(positions, rec.outcome, s.blue, s.red, folder.match_title(rec)), replayed
+    title = folder.match_title(rec, found.map)
+    return ReplayMatch(positions, rec.outcome, s.blue, s.red, title), replayed
 
 
 @dataclass(frozen=True)

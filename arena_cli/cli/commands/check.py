@@ -67,7 +67,7 @@ def check_command(
         runs = [m.settings for m in base.matchups]
         inputs = [
             *base.files(),
-            *map_files(r.map for r in runs),
+            *map_files(name for r in runs for name in r.map_names),
             *spec_files(spec for r in runs for spec in (r.blue, r.red)),
         ]
         check_outputs([("--report", report)], inputs, overwrite=overwrite)
@@ -98,10 +98,10 @@ def check_command(
         )
     worse = [v for v in verdicts if v.verdict == "worse"]
     if worse:
-        raise fail("worse: " + ", ".join(f"{v.matchup} ({v.team})" for v in worse), 1)
+        raise fail("worse: " + ", ".join(f"{v.shown} ({v.team})" for v in worse), 1)
     changed = [v for v in verdicts if v.verdict != "same"]
     if strict and changed:
-        names = ", ".join(f"{v.matchup} ({v.team}: {v.verdict})" for v in changed)
+        names = ", ".join(f"{v.shown} ({v.team}: {v.verdict})" for v in changed)
         raise fail(f"--strict: not the same: {names}", 1)
     after("nothing got worse" if not strict else "every match is the same", output_format, False)
 
@@ -118,6 +118,11 @@ def verdict_table(title: str, verdicts: list[Any]) -> Any:
 
     columns = [
         Column("matchup", lambda r: r["matchup"], right=False),
+        *(
+            [Column("map", lambda r: r.get("map", ""), right=False)]
+            if any(v.map for v in verdicts)
+            else []
+        ),
         Column("team", lambda r: r["team"], right=False),
         Column("base %", lambda r: f"{100 * r['baseline_rate']:.1f}"),
         Column("now %", lambda r: f"{100 * r['current_rate']:.1f}"),

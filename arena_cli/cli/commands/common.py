@@ -17,6 +17,41 @@ def fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
+def given_once(*names: str) -> type:
+    """A command class whose options `names` (parameter names) may each be given once: click
+    keeps the last of a repeated single-value option and drops the others without a word, so
+    `--map gen:0..1 --map gen:1` would play gen:1 only. A repeat is one line and exit 2."""
+    from typer.core import TyperCommand
+
+    class GivenOnce(TyperCommand):
+        def make_parser(self, ctx: Any) -> Any:
+            parser = super().make_parser(ctx)
+            parse = parser.parse_args
+
+            def recording(args: list[str]) -> Any:
+                opts, rest, order = parse(args=args)
+                ctx.meta["arena.given"] = [p.name for p in order]  # one entry a use
+                return opts, rest, order
+
+            parser.parse_args = recording  # type: ignore[method-assign]
+            return parser
+
+        def invoke(self, ctx: Any) -> Any:
+            given = ctx.meta.get("arena.given", [])
+            for p in self.params:
+                if p.name in names and given.count(p.name) > 1:
+                    flag = p.opts[0]
+                    raise fail(
+                        f"{flag} is given {given.count(p.name)} times, and arena "
+                        f"{ctx.info_name} takes one (a suite such as gen:0..9, a folder or a "
+                        f"glob names several maps): give {flag} once",
+                        2,
+                    )
+            return super().invoke(ctx)
+
+    return GivenOnce
+
+
 def handled(func: Callable[..., Any]) -> Callable[..., Any]:
     """Turn the library's typed errors into one line on stderr and the error's exit code."""
 

@@ -43,6 +43,14 @@ def execution_option(name: str) -> Any:
 
 
 MapOption = Annotated[str, typer.Option("--map", help="A shipped map's name or a map file.")]
+SuiteMapOption = Annotated[
+    str,
+    typer.Option(
+        "--map",
+        help="A shipped map's name, a map file, gen:N, or a suite: gen:A..B, a folder or a "
+        "glob (one figure a map).",
+    ),
+]
 ObservabilityOption = Annotated[Observability, run_option("observability")]
 LidarOption = Annotated[str, run_option("lidar", metavar="NAME=VALUE,...")]
 WorkersOption = Annotated[int, execution_option("workers")]
@@ -78,7 +86,11 @@ def execution(
 # What a resumed job may be told: how to play (Execution) and how to show it, never what to
 # play, which its info file holds.
 KEPT_ON_RESUME = frozenset(
-    {*(f.name for f in fields(Execution)), "resume", "quiet", "as_json", "as_csv"}
+    {
+        *(f.name for f in fields(Execution)),
+        *("resume", "quiet", "as_json", "as_csv"),
+        "crosstable_per_map",  # what a tournament draws of its results, not what it plays
+    }
 )
 OutOption = Annotated[
     Path | None, typer.Option("--out", help="Output folder [default: results/<UTC time>-...].")

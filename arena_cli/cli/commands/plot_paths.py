@@ -9,19 +9,19 @@ from arena_cli.base.codes import Observability
 from arena_cli.base.limits import MAX_SEED, MAX_STEPS
 from arena_cli.cli.commands.options import (
     LidarOption,
-    MapOption,
     ObservabilityOption,
     OverwriteOption,
     PolicyTimeoutOption,
+    SuiteMapOption,
     default,
 )
 from arena_cli.jobs.settings import DEFAULT_MAP, Execution
 
 
 def register(app: typer.Typer) -> None:
-    from arena_cli.cli.commands.common import handled
+    from arena_cli.cli.commands.common import given_once, handled
 
-    app.command("plot-paths")(handled(plot_paths_command))
+    app.command("plot-paths", cls=given_once("map_name"))(handled(plot_paths_command))
 
 
 def plot_paths_command(
@@ -32,9 +32,16 @@ def plot_paths_command(
             "to compare."
         ),
     ],
-    out_png: Annotated[Path, typer.Option("--out", help="The PNG to write (a .csv beside it).")],
+    out_png: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="The PNG to write (a .csv beside it); over a suite, OUT-MAP.png and "
+            "OUT-MAP.csv for each map.",
+        ),
+    ],
     red: Annotated[str, typer.Option(help="Red policy spec.")] = "stop",
-    map_name: MapOption = DEFAULT_MAP,
+    map_name: SuiteMapOption = DEFAULT_MAP,
     seed: Annotated[
         int | None,
         typer.Option(
@@ -77,27 +84,44 @@ def plot_paths_command(
     if out_png.suffix.lower() != ".png":
         raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
     check_lidar(lidar, observability)
-    csv_path = out_png.with_suffix(".csv")
-    check_outputs(
-        [("--out", out_png), ("its CSV", csv_path)],
-        [*spec_files([*specs, red]), *map_files([map_name])],
-        overwrite=overwrite,
-    )
-    arena = read_map(map_name, lidar).arena()
-    if spawn is not None:
-        match, cells = 0, parse_spawn(arena, spawn)
-    else:
-        match, cells = seeded_spawn(arena, seed or 0)
-    runs = play_trajectories(
-        arena, list(specs), red, cells, match, steps, observability, policy_timeout, list(colours)
-    )
+    from arena_cli.world.generate import expand_suites
+
+    names = expand_suites([map_name])
+    if len(names) > 1 and spawn is not None:
+        raise UsageError(
+            f"--spawn names cells of one map, and --map {map_name} is {len(names)} maps: give "
+            "--seed (each map's spawn of that seed), or one map"
+        )
+    sources = [read_map(name, lidar) for name in names]
+    from arena_cli.jobs.runner import check_distinct_maps, map_labels
+
+    check_distinct_maps(sources, names)
+    # one map: --out itself; a suite: OUT-MAP.png for each map, beside it
+    labels = map_labels(sources) if len(names) > 1 else [""]
+    pngs = [out_png.with_stem(f"{out_png.stem}-{x}") if x else out_png for x in labels]
+    outputs = [(f"--out ({x})" if x else "--out", png) for x, png in zip(labels, pngs, strict=True)]
+    outputs += [("its CSV", png.with_suffix(".csv")) for png in pngs]
+    check_outputs(outputs, [*spec_files([*specs, red]), *map_files(names)], overwrite=overwrite)
     from arena_cli.output.plots import plot_trajectories
 
-    plot_trajectories(arena, runs, red, out_png)
-    atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), trajectory_rows(runs))
-    for r in runs:
-        say(
-            f"{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "
-            f"{r.exposure.robot_steps} robot-steps ({r.exposure.share:.1%}) in the hare's range"
-        )
-    say(f"wrote {out_png} and {csv_path}")
+    for source, label, png in zip(sources, labels, pngs, strict=True):
+        arena = source.arena()
+        if spawn is not None:
+            match, cells = 0, parse_spawn(arena, spawn)
+        else:
+            match, cells = seeded_spawn(arena, seed or 0)
+        runs = play_trajectories(
+            arena, list(specs), red, cells, match, steps, observability, policy_timeout,
+            list(colours),
+        )  # fmt: skip
+        csv_path = png.with_suffix(".csv")
+        plot_trajectories(arena, runs, red, png)
+        atomic.write_csv(csv_path, ("policy", "robot", "step", "x", "y"), trajectory_rows(runs))
+        on = f"{label}: " if label else ""
+        for r in runs:
+            say(
+                f"{on}{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "
+                f"{r.exposure.robot_steps} robot-steps ({r.exposure.share:.1%}) in the hare's "
+                "range"
+            )
+        say(f"wrote {png} and {csv_path}")

@@ -25,9 +25,9 @@ from arena_cli.jobs.settings import Execution, RunSettings
 
 
 def register(app: typer.Typer) -> None:
-    from arena_cli.cli.commands.common import handled
+    from arena_cli.cli.commands.common import given_once, handled
 
-    app.command("run")(handled(run))
+    app.command("run", cls=given_once("map_name"))(handled(run))
 
 
 def run(
@@ -73,10 +73,15 @@ def run(
         missing = [k for k, v in (("--blue", blue), ("--red", red)) if v is None]
         if missing:
             raise fail(f"arena run needs {' and '.join(missing)} (a policy spec such as astar)", 2)
+        from arena_cli.world.generate import expand_suites
+
+        names = expand_suites([map_name])
         settings = RunSettings(
             blue=blue,  # type: ignore[arg-type]
             red=red,  # type: ignore[arg-type]
-            map=map_name,
+            # a suite: as given, and written out in `maps`; one map (a suite of one too): its name
+            map=map_name if len(names) > 1 else names[0],
+            maps=names if len(names) > 1 else (),
             rounds=rounds,
             matches=matches,
             seed=seed,
@@ -94,7 +99,7 @@ def run(
     from arena_cli.cli.tables import after, emit
 
     if outcome.summary is not None and (not quiet or output_format is not Format.TABLE):
-        emit(summary_table(job, outcome.summary), output_format)
+        emit(summary_table(job, outcome.summary, output_format), output_format)
     after(f"wrote {outcome.out}", output_format, dim=not quiet)
     if outcome.status == "failed":
         raise failure_error(job, outcome)
@@ -106,14 +111,20 @@ def run(
         )
 
 
-def summary_table(job: Any, summary: list[Any]) -> Any:
+def summary_table(job: Any, summary: list[Any], fmt: Format = Format.TABLE) -> Any:
+    """The run's summary.csv rows; over several maps, a person's table shows each map's pooled
+    row and the pool (--json and --csv print every row, as summary.csv has them)."""
     from arena_cli.cli.tables import Column, Table
 
     s = job.settings
+    where = f"{len(job.sources)} maps ({s.map})" if job.several else job.map.name
     title = (
-        f"{s.blue} (blue) vs {s.red} (red) on {job.map.name}, seed {s.seed}, "
+        f"{s.blue} (blue) vs {s.red} (red) on {where}, seed {s.seed}, "
         f"{s.observability} observability"
     )
+    if job.several and fmt is Format.TABLE:
+        # a row a map (its pooled row) and the pooled row of all: summary.csv has the rounds
+        summary = [row for row in summary if row.round == "all"]
 
     def pct(key: str) -> Column:
         return Column(key.split("_")[0] + " %", lambda r: f"{100 * r[key]:.1f}")
@@ -123,8 +134,9 @@ def summary_table(job: Any, summary: list[Any]) -> Any:
         shown = lambda r: f"{100 * r[low]:.1f}-{100 * r[high]:.1f}"  # noqa: E731
         return Column("95% CI", shown, long=f"{team} 95% CI")
 
+    first = Column("map", lambda r: r["map"], right=False) if job.several else None
     columns = [
-        Column("round", lambda r: str(r["round"])),
+        first or Column("round", lambda r: str(r["round"])),
         Column("matches", lambda r: str(r["matches"])),
         pct("blue_success_rate"),
         ci("blue"),
@@ -138,8 +150,11 @@ def summary_table(job: Any, summary: list[Any]) -> Any:
         title,
         columns,
         [row.record() for row in summary],
-        notes=["success: 2 vs 1 at the final step, with 95% Wilson intervals"],
-        bold=lambda r: r["round"] == "all",
+        notes=[
+            "success: 2 vs 1 at the final step, with 95% Wilson intervals"
+            + ("; each map's rounds are in summary.csv" if job.several else "")
+        ],
+        bold=lambda r: r.get("map", "all") == "all" and r["round"] == "all",
         pooled_last=True,
         compact=True,
     )

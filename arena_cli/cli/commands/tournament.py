@@ -55,6 +55,14 @@ def tournament_command(
     scheduler: SchedulerOption = None,
     out_dir: OutOption = None,
     resume: ResumeOption = None,
+    crosstable_per_map: Annotated[
+        bool,
+        typer.Option(
+            "--crosstable-per-map",
+            help="With several maps: also draw each map's crosstable, crosstables/MAP.png "
+            "(standings-by-map.csv has each map's standings either way).",
+        ),
+    ] = False,
     quiet: QuietOption = False,
     as_json: JsonOption = False,
     as_csv: CsvOption = False,
@@ -71,7 +79,9 @@ def tournament_command(
     if resume is not None:
         refuse_settings_on_resume(ctx, resume, Tournament.info_name)
         job = Tournament.resume(resume, done)
+        _check_per_map(crosstable_per_map, job.settings.maps)
     else:
+        _check_per_map(crosstable_per_map, suites(maps))
         settings = TournamentSettings(
             tuple(specs or ()),
             format,
@@ -87,6 +97,7 @@ def tournament_command(
     from arena_cli.output.report_figures import heat_map
 
     job.heat_map = heat_map
+    job.per_map_heat_maps = crosstable_per_map
     s = job.settings
     with progress_bar(f"tournament of {len(s.specs)}", job.total(), quiet) as update:
         outcome = job.play(update)
@@ -97,8 +108,25 @@ def tournament_command(
         emit(standings_table(job, outcome.summary), output_format)
     if outcome.summary and not quiet and "intervals" in outcome.info:
         after(f"95% CI and LOS {outcome.info['intervals']}", output_format)
+    if outcome.summary and not quiet:
+        from arena_cli.jobs.map_standings import spread_line
+
+        spread = spread_line(job.by_map)
+        if spread is not None:
+            after(spread, output_format)
     after(f"wrote {outcome.out}", output_format, dim=not quiet)
     _end(job, outcome)
+
+
+def _check_per_map(wanted: bool, maps: tuple[str, ...]) -> None:
+    """--crosstable-per-map draws one picture a map: with one map, crosstable.png is it."""
+    from arena_cli.base.errors import UsageError
+
+    if wanted and len(maps) < 2:
+        raise UsageError(
+            "--crosstable-per-map draws each map's crosstable, and this tournament has one "
+            "map (its crosstable.png is that map's): drop it, or give several maps"
+        )
 
 
 def suites(maps: list[str] | None) -> tuple[str, ...]:

@@ -47,11 +47,12 @@ def replay_command(
         str | None,
         typer.Option(
             "--match",
-            help="ROUND:MATCH (e.g. 0:3); first-loss: the first match blue failed (no 2 vs 1 "
-            "for blue: red won or time ran out); worst: the match blue failed that lasted "
-            "longest (the longest match if blue never failed) [default: first-loss if blue "
-            "failed any match, else the first match, 0:0].",
-            metavar="ROUND:MATCH|worst|first-loss",
+            help="ROUND:MATCH (e.g. 0:3), or MAP:ROUND:MATCH in a run over several maps (e.g. "
+            "gen-4:0:3); first-loss: the first match blue failed (no 2 vs 1 for blue: red won "
+            "or time ran out); worst: the match blue failed that lasted longest (the longest "
+            "match if blue never failed) [default: first-loss if blue failed any match, else "
+            "the first match, 0:0].",
+            metavar="[MAP:]ROUND:MATCH|worst|first-loss",
         ),
     ] = None,
     out: Annotated[
@@ -59,7 +60,7 @@ def replay_command(
         typer.Option(
             "--out",
             help="The file to write: .gif (animated) or .html (a player) "
-            "[default: RUN_DIR/replay-ROUND-MATCH.gif].",
+            "[default: RUN_DIR/replay-[MAP-]ROUND-MATCH.gif].",
         ),
     ] = None,
     fps: Annotated[
@@ -86,19 +87,23 @@ def replay_command(
             f"faster ones down); give --fps {GIF_MAX_FPS} or less, or --out a .html player"
         )
     folder = RunFolder.open(run_dir)
+    check_match_form(wanted, folder)
     index = folder.scan(wanted if isinstance(wanted, tuple) else None)
     found, why = choose(index, wanted, folder)
     rec = found.record
-    path = out if out is not None else folder.path / f"replay-{rec.round}-{rec.match}.gif"
+    on = f"{found.map}-" if found.map else ""
+    default = folder.path / f"replay-{on}{rec.round}-{rec.match}.gif"
+    path = out if out is not None else default
     # the default name is this command's own file in the folder: replaying again replaces it
     own = [("--out", path)] if out is None else []
     check_outputs([("--out", path)], overwrite=overwrite, own=own)
-    arena = folder.arena()
+    arena = folder.arena(found.map)
     replay, replayed = load_replay(folder, found, arena)
     # said once the match is loaded: a command that fails prints its one error line only
     chosen = f", {why}" if why else ""
+    where = f"{found.map} " if found.map else ""
     say(
-        f"round {rec.round} match {rec.match} (seed {rec.seed}){chosen}: "
+        f"{where}round {rec.round} match {rec.match} (seed {rec.seed}){chosen}: "
         f"{outcome_words(rec.outcome)} after {rec.steps} steps"
     )
     if replayed:
@@ -107,7 +112,8 @@ def replay_command(
             "record positions); the replay ends as matches.csv says"
         )
     try:
-        frames = write_replay(arena, replay, path, fps, f"round {rec.round} match {rec.match}")
+        which = f"{where}round {rec.round} match {rec.match}"
+        frames = write_replay(arena, replay, path, fps, which)
     except ValueError as exc:  # positions that do not fit the map: checked before, kept safe
         raise RunDirError(f"{folder.path}: {exc}") from None
     say(f"wrote {path} ({frames} frames at {fps} fps)")
@@ -153,7 +159,14 @@ def report_command(
         from arena_cli.output.report_models import run_report
         from arena_cli.output.report_pages import write_run_report
 
-        report = run_report(RunFolder.open(folder))
+        run = RunFolder.open(folder)
+        if run.several:
+            raise UsageError(
+                f"{folder} is a run over {len(run.settings.maps)} maps, and arena report draws "
+                "a run on one map: its summary.csv has each map's rows and the pooled ones; "
+                f"watch a match with arena replay {folder} --match MAP:ROUND:MATCH"
+            )
+        report = run_report(run)
         write_run_report(report, path)
         say(f"wrote {path} (run report, {len(report.replays)} replays)")
     elif (folder / "tournament.json").is_file():
@@ -170,20 +183,43 @@ def report_command(
 # -- the options -----------------------------------------------------------------------------
 
 
-def parse_match(text: str | None) -> tuple[int, int] | str | None:
-    """(round, match), "worst", "first-loss", or None (the default); UsageError if malformed."""
+def parse_match(text: str | None) -> tuple[int, int] | tuple[str, int, int] | str | None:
+    """(round, match), (map, round, match), "worst", "first-loss", or None (the default);
+    UsageError if malformed."""
     if text is None:
         return None
     word = text.strip().lower()
     if word in (FIRST_LOSS, WORST):
         return word
-    m = re.fullmatch(r"(\d{1,19}):(\d{1,19})", word)
+    m = re.fullmatch(r"(?:([a-z0-9_@-]{1,80}):)?(\d{1,19}):(\d{1,19})", word)
     if m is None:
         shown = text if len(text) <= 40 else text[:40] + "…"
         raise UsageError(
-            f"--match {shown!r}: give ROUND:MATCH (two numbers, e.g. 0:3), worst or first-loss"
+            f"--match {shown!r}: give ROUND:MATCH (two numbers, e.g. 0:3), MAP:ROUND:MATCH in "
+            "a run over several maps, worst or first-loss"
         )
-    return int(m.group(1)), int(m.group(2))
+    numbers = int(m.group(2)), int(m.group(3))
+    return numbers if m.group(1) is None else (m.group(1), *numbers)
+
+
+def check_match_form(wanted: tuple | str | None, folder: RunFolder) -> None:
+    """A match named with its map in a run over several maps, without one on one map."""
+    if not isinstance(wanted, tuple):
+        return
+    if folder.several and len(wanted) == 2:
+        r, m = wanted
+        raise UsageError(
+            f"--match {r}:{m}: {folder.path} is a run over {len(folder.labels)} maps; name the "
+            f"map too, MAP:ROUND:MATCH (e.g. {folder.labels[0]}:{r}:{m})"
+        )
+    if not folder.several and len(wanted) == 3:
+        raise UsageError(
+            f"--match {':'.join(map(str, wanted))}: {folder.path} is a run on one map; "
+            "give ROUND:MATCH"
+        )
+    if folder.several and wanted[0] not in folder.labels:
+        shown = ", ".join(folder.labels[:5]) + (", ..." if len(folder.labels) > 5 else "")
+        raise UsageError(f"--match: {wanted[0]} is not a map of this run ({shown})")
 
 
 def check_out(out: Path, suffixes: tuple[str, ...], option: str) -> None:
@@ -195,9 +231,7 @@ def check_out(out: Path, suffixes: tuple[str, ...], option: str) -> None:
         raise UsageError(f"{option} {out} is a folder; give a file name")
 
 
-def choose(
-    index: MatchIndex, wanted: tuple[int, int] | str | None, folder: RunFolder
-) -> tuple[Found, str]:
+def choose(index: MatchIndex, wanted: tuple | str | None, folder: RunFolder) -> tuple[Found, str]:
     """(the row, why it was chosen: "" when named) for --match, or UsageError."""
     s = folder.settings
     if index.count == 0:
@@ -221,15 +255,17 @@ def choose(
         return index.longest, "the longest match (blue failed none)"
     assert isinstance(wanted, tuple)
     if index.wanted is None:
-        r, m = wanted
+        r, m = wanted[-2:]
+        named = ":".join(map(str, wanted))
         if r >= s.rounds or m >= s.matches:
             plural = "s" if s.rounds > 1 else ""
+            a_map = " a map" if folder.several else ""
             raise UsageError(
-                f"--match {r}:{m}: no such match; the run has {s.rounds} round{plural} "
-                f"(0-{s.rounds - 1}) of {s.matches} matches (0-{s.matches - 1})"
+                f"--match {named}: no such match; the run has {s.rounds} round{plural} "
+                f"(0-{s.rounds - 1}) of {s.matches} matches (0-{s.matches - 1}){a_map}"
             )
         raise UsageError(
-            f"--match {r}:{m}: that match is not in {folder.path / 'matches.csv'} (the run "
+            f"--match {named}: that match is not in {folder.path / 'matches.csv'} (the run "
             f"finished {index.count} of {s.total} matches)"
         )
     return index.wanted, ""
