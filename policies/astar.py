@@ -22,7 +22,9 @@ from arena_cli.world.arena import Arena
 from arena_cli.world.goals import StagRule, choose_stag, stag_and_hare
 
 SWITCH_MARGIN = 2  # steps by which another enemy must beat the current stag to take over
-STILL = 4  # steps an enemy robot must have stood still before it is believed to stay
+# steps an enemy robot must have stood still before it is believed to stay: long enough that
+# a team lying in wait does not draw a lone robot of ours into its range
+STILL = 32
 UNREACHABLE = 1 << 40
 
 

@@ -22,7 +22,7 @@ from arena_cli.world.arena import Arena
 DEPTH, NODES = 2, 16_000  # the default budget: depth 2, five moves against five replies
 MAX_DEPTH, MAX_NODES = 4, 10_000_000
 TRUST = 8  # steps neither enemy has moved after which its team is believed to stay
-PATIENCE = 32  # steps without the enemy closing in after which it is taken to wait
+PATIENCE = 64  # steps without the enemy closing in after which it is taken to wait
 
 
 class SearchPolicy(BasePolicy):

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Remake results/tournament/: every built-in policy (and every shipped checkpoint) against every
-# other on icra2019, 100 colour-swapped spawn pairs per pairing (about 5 minutes on 2 cores).
+# other on icra2019, 100 colour-swapped spawn pairs per pairing (under a minute on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rm -rf results/tournament

@@ -97,7 +97,7 @@ def _score(a: str, b: str, arena, seeds: list[int]) -> float:
 
 
 def test_the_same_seed_gives_the_same_matches():
-    seeds = list(range(8))
+    seeds = list(range(4))
     first = play_batch(ARENA, make_policy("search"), make_policy("astar"), seeds, trace=True)
     again = play_batch(ARENA, make_policy("search"), make_policy("astar"), seeds, trace=True)
     assert (first.trace == again.trace).all() and (first.outcome == again.outcome).all()

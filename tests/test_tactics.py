@@ -138,3 +138,32 @@ def test_the_fast_apart_outcomes_follow_the_engines_2v1_rule(map_name):
     fast = tactics._apart(arena, cells)
     for got, want in zip(fast, rule, strict=True):
         assert np.array_equal(got, want.reshape(m, joint, joint))
+
+
+GEN = read_map("gen:1000").arena()  # a training-suite map
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, GEN.n_cells - 1), st.data())
+def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first, data):
+    # regression (issue 20): a move safe for one step could lose the next, a lone robot of
+    # ours caught because the enemy was closer to a 2 vs 1 on it than we were to ours
+    from arena_cli.engine.minimax import children, races
+
+    around = np.flatnonzero(GEN.path[first] <= 8)  # the four near each other: contact
+    others = data.draw(st.lists(st.sampled_from(around.tolist()), min_size=3, max_size=3))
+    four = [first, *others]
+    assume(len(set(four)) == 4)
+    c = np.array([four], dtype=np.int64)
+    own, enemies = c[:, :2], c[:, 2:]
+    assume(tactics.near(GEN, own, enemies)[0])
+    plan = np.zeros((1, 2), dtype=np.int64)
+    goal = GEN.goal_path[enemies[:, 0]]
+    chosen = tactics.choose(GEN, own, enemies, Team.BLUE, plan, goal)[0]
+    success, loss = tactics.outcomes(GEN, own, enemies, Team.BLUE)
+    ours, theirs = races(GEN, children(GEN, c))[:2]
+    behind = -np.minimum(theirs - ours, 0).min(axis=2)[0]  # (25,)
+    key = (~success[0].all(axis=1), loss[0].any(axis=1), loss[0].sum(axis=1))
+    pick = chosen[0] * 5 + chosen[1]
+    as_safe = np.all([k == k[pick] for k in key], axis=0)
+    assert behind[pick] == behind[as_safe].min()

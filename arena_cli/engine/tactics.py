@@ -11,6 +11,7 @@ import numpy as np
 from arena_cli.base.actions import split_joint
 from arena_cli.base.codes import N_ACTIONS, N_JOINT, Team
 from arena_cli.engine.lockstep import resolve_moves, two_vs_one
+from arena_cli.engine.minimax import children, races
 from arena_cli.world.arena import Arena
 
 JOINT = N_JOINT
@@ -105,6 +106,10 @@ def choose(
     (default all; a policy may leave out moves of an enemy it believes will stand still).
     `stuck` (M, 2): each robot's action that keeps being blocked, or -1; a joint move that
     repeats one ranks below the others, safety coming first.
+
+    After safety, a move whose worst reply leaves the enemy ahead in the race to the next
+    2 vs 1 (`minimax.races`: a robot of ours it could catch sooner than we catch one of
+    theirs) ranks below one that does not: a move safe for one step can lose the next.
     """
     success, loss = outcomes(arena, own, enemies, team)
     if replies is not None:
@@ -120,12 +125,17 @@ def choose(
     targets = arena.move[own[:, None, :], _PAIRS[None, :, :]]  # (M,25,2)
     progress = goal[m[:, None, None], targets].sum(axis=2)  # lower is better
     not_plan = np.arange(JOINT)[None, :] != plan_index[:, None]
+    ours, theirs, _ = races(arena, children(arena, np.concatenate([own, enemies], axis=1)))
+    behind = np.minimum(theirs - ours, 0)  # (M, 25, 25): steps they would be ahead
+    if replies is not None:
+        behind = np.where(replies[:, None, :], behind, 0)
+    behind = -behind.min(axis=2)
     repeats = np.zeros((len(own), JOINT), dtype=bool)
     if stuck is not None:
         repeats = ((_A1[None, :] == stuck[:, :1]) & (stuck[:, :1] != 0)) | (
             (_A2[None, :] == stuck[:, 1:]) & (stuck[:, 1:] != 0)
         )
     # lexicographic, the first key the most important (np.lexsort takes the last as primary)
-    ranks = (~certain, ~safe, losses, repeats, -wins, not_plan, progress)
+    ranks = (~certain, ~safe, losses, behind, repeats, -wins, not_plan, progress)
     best = np.lexsort(ranks[::-1], axis=-1)[:, 0]
     return _PAIRS[best]

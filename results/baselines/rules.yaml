@@ -12,11 +12,11 @@ matchups:
   seed: 0
   reference:
     blue_success_rate: 1.0
-    red_success_rate: 0.022
+    red_success_rate: 0.03
     outcomes: rules.astar-vs-stop.csv
-    outcomes_sha256: 3f6de9205c10b63cfe5ac11252ea0fae0cfee59257121b3a3c916c2bc17836d0
+    outcomes_sha256: 6f895663dd99855839f73ef1f7461c7b137618c14bccbe97c22d2153d658ce94
     arena_version: 0.1.0
-    recorded_utc: '2026-12-14T20:58:42+00:00'
+    recorded_utc: '2026-12-23T21:10:43+00:00'
 - name: astar vs focus
   blue: astar
   red: scripted:focus
@@ -25,12 +25,12 @@ matchups:
   matches: 100
   seed: 0
   reference:
-    blue_success_rate: 0.766
-    red_success_rate: 0.41
+    blue_success_rate: 0.782
+    red_success_rate: 0.39
     outcomes: rules.astar-vs-focus.csv
-    outcomes_sha256: 7cf698a0eed2abf8a8581ebdd1b035aeab013e86e2a7e55832549645c2c5fec7
+    outcomes_sha256: 21786df8d1acf37cecb6dc409fb8e46e8e00ef4e5aa6faf4c8f66dcc4095f488
     arena_version: 0.1.0
-    recorded_utc: '2026-12-14T20:58:42+00:00'
+    recorded_utc: '2026-12-23T21:10:43+00:00'
 - name: plain astar vs astar
   blue: astar:safe=0
   red: astar
@@ -39,12 +39,12 @@ matchups:
   matches: 100
   seed: 0
   reference:
-    blue_success_rate: 0.43
-    red_success_rate: 0.788
+    blue_success_rate: 0.39
+    red_success_rate: 0.82
     outcomes: rules.plain-astar-vs-astar.csv
-    outcomes_sha256: 324c5502ab015c14a179f8d981186cf2e8961aa891711e122aef22bad8713830
+    outcomes_sha256: c6c4cfb377ba730d2531f609b13dc26fd6556939f3a5b294d8d585a2e6327f9a
     arena_version: 0.1.0
-    recorded_utc: '2026-12-14T20:58:42+00:00'
+    recorded_utc: '2026-12-23T21:10:43+00:00'
 - name: focus vs random
   blue: scripted:focus
   red: random
@@ -58,7 +58,7 @@ matchups:
     outcomes: rules.focus-vs-random.csv
     outcomes_sha256: 808d6d8333ccc136453cfb53a3b4fe29a4249af9fec8443243da6cada5d6fb52
     arena_version: 0.1.0
-    recorded_utc: '2026-12-14T20:58:42+00:00'
+    recorded_utc: '2026-12-23T21:10:43+00:00'
 - name: chase vs focus
   blue: scripted:chase
   red: scripted:focus
@@ -72,4 +72,4 @@ matchups:
     outcomes: rules.chase-vs-focus.csv
     outcomes_sha256: 300dab0c6429980ca9c3fed98cc881643474b6de7795216696f88cfe45dad5dd
     arena_version: 0.1.0
-    recorded_utc: '2026-12-14T20:58:42+00:00'
+    recorded_utc: '2026-12-23T21:10:43+00:00'
