@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import textwrap
 from pathlib import Path
@@ -324,6 +325,25 @@ def install_plugin(
     lines = "".join(f"{name} = {target}\n" for name, target in entries.items())
     (info / "entry_points.txt").write_text(f"[arena.policies]\n{lines}")
     return root
+
+
+_HANDLED = tuple(
+    getattr(signal, name)
+    for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGALRM")
+    if hasattr(signal, name)
+)
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_as_found():
+    """Every test starts with the signal handlers the one before found: a test that leaves
+    one changed (seen once in CI: after some test, a real Ctrl-C no longer stopped an
+    in-process run) must not decide what a later test in the same worker sees."""
+    before = {s: signal.getsignal(s) for s in _HANDLED}
+    yield
+    for s, handler in before.items():
+        if signal.getsignal(s) is not handler:
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
 
 
 @pytest.fixture
