@@ -340,6 +340,10 @@ def _signal_handlers_as_found():
     one changed (seen once in CI: after some test, a real Ctrl-C no longer stopped an
     in-process run) must not decide what a later test in the same worker sees."""
     before = {s: signal.getsignal(s) for s in _HANDLED}
+    # and with Python's own Ctrl-C handler, as every `arena` process starts: arena takes
+    # SIGINT only from that handler, and a test that cuts a run with a real Ctrl-C needs it
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     for s, handler in before.items():
         if signal.getsignal(s) is not handler:
