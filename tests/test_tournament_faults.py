@@ -167,6 +167,35 @@ def test_a_sigterm_during_a_resumed_final_write_never_leaves_the_last_status(tmp
     assert info["status"] == "interrupted" and info["matches_done"] == 120
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_stop_whose_interrupt_a_finalizer_dropped_still_stops_the_final_write(
+    tmp_path, monkeypatch
+):
+    # a signal handled while Python runs a finalizer (here an import's module-lock callback in
+    # a fresh-clone CI run) has its KeyboardInterrupt printed and dropped: the final write went
+    # on and the job said "complete" with exit 0, as if no stop had come
+    from arena_cli.engine import guard
+    from arena_cli.jobs.tournament import Tournament
+
+    class StopInFinalizer:
+        def __del__(self) -> None:
+            guard._on_stop_signal(signal.SIGTERM, None)
+
+    write = Tournament.write_outputs
+
+    def spy(self, finished):
+        StopInFinalizer()  # collected at once: the handler runs inside its __del__
+        return write(self, finished)
+
+    monkeypatch.setattr(Tournament, "write_outputs", spy)
+    out = tmp_path / "o"
+    with guard.interrupt_handlers():
+        result = invoke("tournament", "stop", "random", "--pairs", "2", "--quiet", "--out", str(out))
+    assert result.exit_code == 130, result.output
+    info = assert_consistent(out)
+    assert info["status"] == "interrupted" and info["matches_done"] == 4
+
+
 def test_the_info_file_says_running_while_the_outputs_are_rewritten(tmp_path, plugins, monkeypatch):
     from arena_cli.jobs.tournament import Tournament
 

@@ -216,6 +216,7 @@ class FolderJob:
                         if self.decides and self.decide(chunk, records or []):
                             last = chunk
                             break
+                        guard.raise_if_stopped()
             except KeyboardInterrupt:
                 status = "interrupted"
             finally:
@@ -257,6 +258,7 @@ class FolderJob:
             self.stopped = False
             try:
                 summary, counted = self._write(unsaved, last)
+                guard.raise_if_stopped()  # a stop whose interrupt a finalizer dropped
             except KeyboardInterrupt:
                 status = "interrupted"
             except OSError as exc:  # a full disk: the info file must not go on saying running
