@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from arena_cli.base.codes import Team
 from arena_cli.base.errors import SpecError
 from arena_cli.engine.policy import BasePolicy, Observation, parse_options
 from arena_cli.engine.search import EnemySearch
@@ -227,7 +226,6 @@ class AStarPolicy(BasePolicy):
             self.arena,
             own[close],
             enemies[close],
-            Team(self.team),
             plan[close],
             self.arena.goal_path[stag[close]],
             replies,

@@ -32,7 +32,7 @@ def test_a_ply_is_the_move_rule_for_every_move_and_reply(four):
 @given(FOUR, st.booleans())
 def test_an_ended_position_is_valued_by_the_2v1_rule(four, waits):
     cells = np.array([four], dtype=np.int64)
-    value, over = minimax.evaluate(ARENA, cells, minimax.Root(np.array([waits])))
+    value, over = minimax.evaluate(ARENA, cells, np.array([waits]))
     ours, theirs = two_vs_one(ARENA.attack, cells)
     assert over[0] == (ours[0] or theirs[0])
     if ours[0] and theirs[0]:
@@ -65,7 +65,7 @@ def _reference(ply: minimax._Ply, order: np.ndarray, width: int, waits: np.ndarr
 @given(FOUR, st.integers(2, 5))
 def test_alpha_beta_cut_offs_never_change_the_value(four, width):
     states = np.array([four], dtype=np.int64)
-    waits = minimax.Root(np.zeros(1, dtype=bool))
+    waits = np.zeros(1, dtype=bool)
     ply = minimax._Ply(ARENA, states, waits)
     order = ply.order()
     value, reordered = minimax._deepen(ARENA, ply, order.copy(), 2, width, waits)

@@ -9,7 +9,6 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from arena_cli.base.codes import Team
 from arena_cli.engine import tactics
 from arena_cli.engine.lockstep import Lockstep, play_batch
 from arena_cli.engine.prepare import read_map
@@ -19,23 +18,30 @@ from tests.conftest import cells, make_arena
 ICRA = read_map("icra2019").arena()
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.lists(st.integers(0, ICRA.n_cells - 1), min_size=4, max_size=4, unique=True))
-def test_the_fast_path_for_teams_apart_is_exact(four):
+def test_outcomes_are_the_engines_step_for_every_move_and_reply_from_either_team(four):
+    # blue's cells first, as the engine has them: every one of the 625 pairs stepped and
+    # judged by the engine's own rules, red's table read with red's moves first
+    from arena_cli.engine.lockstep import resolve_moves, two_vs_one
+
     c = np.array([four], dtype=np.int64)
-    xy = ICRA.cells[c[0]]
-    apart = min(np.abs(xy[i] - xy[j]).sum() for i in (0, 1) for j in (2, 3)) >= 3
-    assume(apart)
-    fast, slow = tactics._apart(ICRA, c), tactics._together(ICRA, c)
-    assert (fast[0] == slow[0]).all() and (fast[1] == slow[1]).all()
+    pairs = np.stack(np.divmod(np.arange(25), 5), axis=1)
+    grid = np.concatenate([np.repeat(pairs, 25, axis=0), np.tile(pairs, (25, 1))], axis=1)
+    blue, red = two_vs_one(ICRA.attack, resolve_moves(ICRA.move, np.repeat(c, 625, 0), grid))
+    blue, red = blue.reshape(25, 25), red.reshape(25, 25)  # [blue move, red move]
+    win_b, loss_b, _ = tactics.outcomes(ICRA, c[:, :2], c[:, 2:])
+    win_r, loss_r, _ = tactics.outcomes(ICRA, c[:, 2:], c[:, :2])
+    assert (win_b[0] == blue).all() and (loss_b[0] == red & ~blue).all()
+    assert (win_r[0] == red.T).all() and (loss_r[0] == (blue & ~red).T).all()
 
 
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.integers(0, ICRA.n_cells - 1), min_size=4, max_size=4, unique=True))
 def test_outcomes_are_the_same_seen_from_either_team(four):
     c = np.array([four], dtype=np.int64)
-    win_b, loss_b = tactics.outcomes(ICRA, c[:, :2], c[:, 2:], Team.BLUE)
-    win_r, loss_r = tactics.outcomes(ICRA, c[:, 2:], c[:, :2], Team.RED)
+    win_b, loss_b, _ = tactics.outcomes(ICRA, c[:, :2], c[:, 2:])
+    win_r, loss_r, _ = tactics.outcomes(ICRA, c[:, 2:], c[:, :2])
     # red's table is blue's transposed (ours first): blue's loss is red's win without blue's
     assert (win_r[0].T & ~win_b[0] == loss_b[0]).all()
     assert (win_b[0] & ~win_r[0].T == loss_r[0].T).all()
@@ -74,7 +80,7 @@ def test_a_holding_robot_steps_out_of_a_coming_2_vs_1():
     assert moved[0] != 0
     own = cells(THREAT, (4, 4), (14, 0))[None, :]
     enemies = cells(THREAT, (7, 4), (4, 8))[None, :]
-    _, loss = tactics.outcomes(THREAT, own, enemies, Team.BLUE)
+    _, loss, _ = tactics.outcomes(THREAT, own, enemies)
     assert not loss[0, moved[0] * 5 + moved[1]].any()  # no reply of theirs makes a 2 vs 1
     assert loss[0, 0 * 5 + moved[1]].any()  # while holding, one did
 
@@ -116,30 +122,6 @@ def test_astar_plays_as_well_in_red_as_in_blue():
     assert abs(blue.blue_success.mean() - red.red_success.mean()) < 0.1
 
 
-@pytest.mark.parametrize("map_name", ["icra2019", "maze", "open", "pillars"])
-def test_the_fast_apart_outcomes_follow_the_engines_2v1_rule(map_name):
-    """tactics._apart spells out the 2 vs 1 rule on its (M, 25, 25) grid, for speed: it must
-    give what lockstep.two_vs_one gives on the same positions after the same moves."""
-    from arena_cli.engine.lockstep import match_spawn, resolve_moves, two_vs_one
-    from arena_cli.world.arena import build_arena
-    from arena_cli.world.mapfile import load_map
-
-    arena = build_arena(load_map(map_name))
-    cells = np.stack([match_spawn(arena, s) for s in range(12)])
-    m, joint = len(cells), tactics.JOINT
-    still = np.zeros((joint, 2), dtype=np.int64)
-    rep = np.repeat(cells, joint, axis=0)
-    pairs = tactics._PAIRS
-    blue = resolve_moves(arena.move, rep, np.tile(np.concatenate([pairs, still], 1), (m, 1)))
-    red = resolve_moves(arena.move, rep, np.tile(np.concatenate([still, pairs], 1), (m, 1)))
-    b = np.broadcast_to(blue[:, :2].reshape(m, joint, 1, 2), (m, joint, joint, 2))
-    r = np.broadcast_to(red[:, 2:].reshape(m, 1, joint, 2), (m, joint, joint, 2))
-    rule = two_vs_one(arena.attack, np.concatenate([b, r], axis=3).reshape(-1, 4))
-    fast = tactics._apart(arena, cells)
-    for got, want in zip(fast, rule, strict=True):
-        assert np.array_equal(got, want.reshape(m, joint, joint))
-
-
 GEN = read_map("gen:1000").arena()  # a training-suite map
 
 
@@ -148,7 +130,7 @@ GEN = read_map("gen:1000").arena()  # a training-suite map
 def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first, data):
     # regression (issue 20): a move safe for one step could lose the next, a lone robot of
     # ours caught because the enemy was closer to a 2 vs 1 on it than we were to ours
-    from arena_cli.engine.minimax import children, races
+    from arena_cli.engine.minimax import races
 
     around = np.flatnonzero(GEN.path[first] <= 8)  # the four near each other: contact
     others = data.draw(st.lists(st.sampled_from(around.tolist()), min_size=3, max_size=3))
@@ -159,9 +141,9 @@ def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first
     assume(tactics.near(GEN, own, enemies)[0])
     plan = np.zeros((1, 2), dtype=np.int64)
     goal = GEN.goal_path[enemies[:, 0]]
-    chosen = tactics.choose(GEN, own, enemies, Team.BLUE, plan, goal)[0]
-    success, loss = tactics.outcomes(GEN, own, enemies, Team.BLUE)
-    ours, theirs = races(GEN, children(GEN, c))[:2]
+    chosen = tactics.choose(GEN, own, enemies, plan, goal)[0]
+    success, loss, kids = tactics.outcomes(GEN, own, enemies)
+    ours, theirs = races(GEN, kids)[:2]
     behind = -np.minimum(theirs - ours, 0).min(axis=2)[0]  # (25,)
     key = (~success[0].all(axis=1), loss[0].any(axis=1), loss[0].sum(axis=1))
     pick = chosen[0] * 5 + chosen[1]

@@ -190,7 +190,9 @@ def test_a_stop_whose_interrupt_a_finalizer_dropped_still_stops_the_final_write(
     monkeypatch.setattr(Tournament, "write_outputs", spy)
     out = tmp_path / "o"
     with guard.interrupt_handlers():
-        result = invoke("tournament", "stop", "random", "--pairs", "2", "--quiet", "--out", str(out))
+        result = invoke(
+            "tournament", "stop", "random", "--pairs", "2", "--quiet", "--out", str(out)
+        )
     assert result.exit_code == 130, result.output
     info = assert_consistent(out)
     assert info["status"] == "interrupted" and info["matches_done"] == 4

@@ -20,8 +20,6 @@ The rules searched, and why: docs/policies.md#search-a-game-tree-search
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from arena_cli.base.actions import split_joint
@@ -115,17 +113,7 @@ def free_fields(arena: Arena, states: np.ndarray) -> np.ndarray:
     return np.minimum(steps, UNREACHABLE).astype(np.int64)
 
 
-@dataclass(frozen=True)
-class Root:
-    """What the search knows of each of K root positions, for every position below it."""
-
-    waits: np.ndarray  # (K,) bool: the enemy does not come (`evaluate`)
-
-    def take(self, rows: np.ndarray) -> Root:
-        return Root(self.waits[rows])
-
-
-def evaluate(arena: Arena, cells: np.ndarray, root: Root) -> tuple[np.ndarray, np.ndarray]:
+def evaluate(arena: Arena, cells: np.ndarray, waits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Our value of positions (K, ..., 4), our robots first, and whether a 2 vs 1 ends the
     match there: then WIN, -WIN or DRAW; otherwise `STEP * (theirs - ours) - progress`
     (`races`), or only `-progress` in the rows where `waits` (K,): against a team that does
@@ -133,7 +121,7 @@ def evaluate(arena: Arena, cells: np.ndarray, root: Root) -> tuple[np.ndarray, n
     won, lost = two_vs_one(arena.attack, cells.reshape(-1, 4))
     won, lost = won.reshape(cells.shape[:-1]), lost.reshape(cells.shape[:-1])
     ours, theirs, progress = races(arena, cells)
-    race = np.where(root.waits.reshape((-1,) + (1,) * (cells.ndim - 2)), 0, theirs - ours)
+    race = np.where(waits.reshape((-1,) + (1,) * (cells.ndim - 2)), 0, theirs - ours)
     value = STEP * race - progress
     value = np.where(won, np.where(lost, DRAW, WIN), np.where(lost, -WIN, value))
     return value, won | lost
@@ -144,9 +132,9 @@ class _Ply:
     lead to, `values` and `over` (K, 25, 25) their values and whether the match ends there,
     `worst` (K, 25) each move's value against its worst reply."""
 
-    def __init__(self, arena: Arena, states: np.ndarray, root: Root) -> None:
+    def __init__(self, arena: Arena, states: np.ndarray, waits: np.ndarray) -> None:
         self.kids = children(arena, states)
-        self.values, self.over = evaluate(arena, self.kids, root)
+        self.values, self.over = evaluate(arena, self.kids, waits)
         self.worst = self.values.min(axis=2)
 
     def order(self) -> np.ndarray:
@@ -187,8 +175,7 @@ def best_moves(
     we walk to a 2 vs 1 it cannot answer, by moves no reply can punish, or by any move where
     `still` (K,): it has not moved at all for a while (the rules of _against_waiting).
     """
-    root = Root(waits)
-    ply = _Ply(arena, states, root)
+    ply = _Ply(arena, states, waits)
     order = ply.order()
     if waits.any():
         w = np.flatnonzero(waits)
@@ -201,7 +188,7 @@ def best_moves(
         if len(near):
             sub = ply.take(near)
             for d, w in enumerate(plan[1:], start=2):
-                _, order[near] = _deepen(arena, sub, order[near], d, w, root.take(near))
+                _, order[near] = _deepen(arena, sub, order[near], d, w, waits[near])
     return order[:, 0]
 
 
@@ -235,7 +222,7 @@ def contact_in(arena: Arena, states: np.ndarray) -> np.ndarray:
 
 
 def _deepen(
-    arena: Arena, ply: _Ply, order: np.ndarray, depth: int, width: int, root: Root
+    arena: Arena, ply: _Ply, order: np.ndarray, depth: int, width: int, waits: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """One iteration at `depth` from a ply: (K,) the best value, (K, 25) the moves re-ordered
     by it (the searched ones first, in their new order; the rest after, as they were)."""
@@ -259,7 +246,7 @@ def _deepen(
             live = np.flatnonzero(~over[rows, reply] & (now > best))
             if len(live):
                 child = ply.kids[live, move[live], reply[live]]
-                value[live] = _max_value(arena, child, depth - 1, width, root.take(live))
+                value[live] = _max_value(arena, child, depth - 1, width, waits[live])
             now = np.minimum(now, value)
         found[:, i] = now
         best = np.maximum(best, now)
@@ -268,10 +255,12 @@ def _deepen(
     return best, np.concatenate([searched, order[:, width:]], axis=1)
 
 
-def _max_value(arena: Arena, states: np.ndarray, depth: int, width: int, root: Root) -> np.ndarray:
+def _max_value(
+    arena: Arena, states: np.ndarray, depth: int, width: int, waits: np.ndarray
+) -> np.ndarray:
     """(K,) the value of positions where we move next, searched `depth` plies."""
-    ply = _Ply(arena, states, root)
+    ply = _Ply(arena, states, waits)
     if depth <= 1:
         return ply.worst.max(axis=1).astype(np.float64)
-    best, _ = _deepen(arena, ply, ply.order(), depth, width, root)
+    best, _ = _deepen(arena, ply, ply.order(), depth, width, waits)
     return best
