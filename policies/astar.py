@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 
 from arena_cli.base.errors import SpecError
+from arena_cli.engine.minimax import near
 from arena_cli.engine.policy import BasePolicy, Observation, parse_options
 from arena_cli.engine.search import EnemySearch
-from arena_cli.engine.tactics import choose, near
+from arena_cli.engine.tactics import choose
 from arena_cli.world.arena import Arena
 from arena_cli.world.goals import StagRule, choose_stag, stag_and_hare
 

@@ -50,11 +50,13 @@ class SearchPolicy(BasePolicy):
         self.past = np.full((len(rngs), PATIENCE + 1, 2), -1, dtype=np.int64)
         self.seen = np.full((len(rngs), 2), -1, dtype=np.int64)  # the enemies' cells last step
         self.still = np.zeros(len(rngs), dtype=np.int64)  # steps neither has moved
+        self.moved = np.zeros(len(rngs), dtype=bool)  # either has moved since the start
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
         self.search.reset_rows(rows)
         self.past[rows] = -1
         self.still[rows] = 0
+        self.moved[rows] = False
         self.seen[rows] = -1
 
     def describe(self) -> dict[str, Any]:
@@ -74,6 +76,17 @@ class SearchPolicy(BasePolicy):
         _, earlier, _ = races(self.arena, before)
         return known & (now >= earlier)
 
+    def believed_still(self, rows: np.ndarray, enemies: np.ndarray) -> np.ndarray:
+        """(M,) bool, told the enemies' (M, 2) cells each step: the enemy team is believed
+        to stay, neither robot having moved for TRUST steps nor ever since the match began
+        (a team that came and then stopped may be lying in wait: trusting it walked our
+        robots into its 2 vs 1)."""
+        same = (enemies == self.seen[rows]).all(axis=1)
+        self.still[rows] = np.where(same, self.still[rows] + 1, 0)
+        self.moved[rows] |= ~same & (self.seen[rows] >= 0).all(axis=1)
+        self.seen[rows] = enemies
+        return (self.still[rows] >= TRUST) & ~self.moved[rows]
+
     def act(self, obs: Observation) -> np.ndarray:
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
@@ -85,10 +98,7 @@ class SearchPolicy(BasePolicy):
         past = np.concatenate([self.past[rows, 1:], enemies[:, None]], axis=1)
         self.past[rows] = past
         waits = self.waiting(states, past[:, 0])
-        same = (enemies == self.seen[rows]).all(axis=1)
-        self.still[rows] = np.where(same, self.still[rows] + 1, 0)
-        self.seen[rows] = enemies
-        trusted = self.still[rows] >= TRUST
+        trusted = self.believed_still(rows, enemies)
         moves = best_moves(self.arena, states, self.depth, self.nodes, waits, trusted)
         actions[rows] = split_joint(moves)
         return actions

@@ -2,7 +2,7 @@
 # Remake results/ladder/, the reference ladder: a round-robin of the built-in policies (and
 # the best shipped learner) pooled over the generated test suite gen:0..49 and the shipped
 # icra2019, with Bradley-Terry ratings, intervals, per-map standings and the crosstable.
-# Nothing is tuned on these maps (docs/maps.md#the-suites). About 13 minutes on 2 cores.
+# Nothing is tuned on these maps (docs/maps.md#the-suites). About 10 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rm -rf results/ladder

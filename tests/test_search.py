@@ -122,3 +122,67 @@ def test_a_team_that_stands_still_is_waiting_however_we_move():
     nearer = closer.copy()
     nearer[0, 2:] = [ARENA.move[c, 3] for c in far[0, 2:]]  # they step left, towards us
     assert not policy.waiting(nearer, far[:, 2:])[0]
+
+
+def test_a_team_that_came_and_then_stopped_is_not_believed_to_stay():
+    # regression (issue 20): a team still for 8 steps was believed to stay, so a team lying
+    # in wait after it came drew our robots into its 2 vs 1; one that never moved (`stop`)
+    # still is
+    policy = make_policy("search")
+    policy.reset(ARENA, "blue", [np.random.default_rng(0), np.random.default_rng(1)])
+    rows = np.arange(2)
+    start = np.array([[10, 11], [10, 11]], dtype=np.int64)
+    came = np.array([[10, 11], [12, 11]], dtype=np.int64)  # the second team moves once
+    believed = [policy.believed_still(rows, start), policy.believed_still(rows, came)]
+    believed += [policy.believed_still(rows, came) for _ in range(3 * 8)]
+    assert believed[-1].tolist() == [True, False]
+
+
+def _contacts(n: int, seed: int) -> np.ndarray:
+    """(K, 4) distinct cells near each other, a 2 vs 1 possible within one step."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for cell in rng.integers(0, ARENA.n_cells, n):
+        four = [int(cell), *rng.choice(np.flatnonzero(ARENA.path[cell] <= 6), 3).tolist()]
+        if len(set(four)) == 4:
+            rows.append(four)
+    c = np.array(rows, dtype=np.int64)
+    return c[minimax.near(ARENA, c[:, :2], c[:, 2:])]
+
+
+def _lost_for_every_move(states: np.ndarray) -> np.ndarray:
+    """(K,) bool: every move of ours has a reply after which they have 2 vs 1 and we not."""
+    kids = minimax.children(ARENA, states).reshape(-1, 4)
+    ours, theirs = two_vs_one(ARENA.attack, kids)
+    return (theirs & ~ours).reshape(-1, 25, 25).any(axis=2).all(axis=1)
+
+
+def test_the_default_search_takes_a_safe_move_that_cannot_lose_the_next_step():
+    # regression (issue 20): the deeper iterations see five replies; a move safe for one step
+    # whose other replies left every move of ours losing the next step lost most of the
+    # matches `search` lost to `astar`
+    states = _contacts(3_000, 4)
+    k = len(states)
+    kids = minimax.children(ARENA, states)  # (K, 25, 25, 4)
+    ours, theirs = two_vs_one(ARENA.attack, kids.reshape(-1, 4))
+    ended = (ours | theirs).reshape(k, 25, 25)
+    safe = ~(theirs & ~ours).reshape(k, 25, 25).any(axis=2)  # (K, 25)
+
+    def sound(row: int, move: int) -> bool:  # safe now, and no reply leaves us lost
+        live = ~ended[row, move]
+        return bool(safe[row, move]) and not _lost_for_every_move(kids[row, move][live]).any()
+
+    no_wait = np.zeros(k, dtype=bool)
+    chosen = minimax.best_moves(ARENA, states, 2, 16_000, no_wait, no_wait)
+    plain = minimax._Ply(ARENA, states, no_wait).order()[:, 0]  # the one-ply choice
+    # the rows where the search changed the one-ply choice, and a sample of the others
+    rows = np.flatnonzero(chosen != plain)
+    others = np.flatnonzero(chosen == plain)
+    rows = np.concatenate([rows, np.random.default_rng(5).choice(others, 100, replace=False)])
+    mended = 0
+    for row in rows.tolist():
+        if sound(row, chosen[row]):
+            mended += not sound(row, plain[row])
+            continue
+        assert not any(sound(row, move) for move in np.flatnonzero(safe[row])), row
+    assert mended >= 2  # positions where the one-ply choice would have lost the next step

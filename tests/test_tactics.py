@@ -4,6 +4,8 @@ used to time out."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -11,6 +13,7 @@ from hypothesis import strategies as st
 
 from arena_cli.engine import tactics
 from arena_cli.engine.lockstep import Lockstep, play_batch
+from arena_cli.engine.minimax import near
 from arena_cli.engine.prepare import read_map
 from arena_cli.engine.registry import make_policy
 from tests.conftest import cells, make_arena
@@ -32,8 +35,9 @@ def test_outcomes_are_the_engines_step_for_every_move_and_reply_from_either_team
     blue, red = blue.reshape(25, 25), red.reshape(25, 25)  # [blue move, red move]
     win_b, loss_b, _ = tactics.outcomes(ICRA, c[:, :2], c[:, 2:])
     win_r, loss_r, _ = tactics.outcomes(ICRA, c[:, 2:], c[:, :2])
-    assert (win_b[0] == blue).all() and (loss_b[0] == red & ~blue).all()
-    assert (win_r[0] == red.T).all() and (loss_r[0] == (blue & ~red).T).all()
+    # a 2 vs 1 both ways is a draw: neither team's success
+    assert (win_b[0] == blue & ~red).all() and (loss_b[0] == red & ~blue).all()
+    assert (win_r[0] == (red & ~blue).T).all() and (loss_r[0] == (blue & ~red).T).all()
 
 
 @settings(max_examples=30, deadline=None)
@@ -138,7 +142,7 @@ def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first
     assume(len(set(four)) == 4)
     c = np.array([four], dtype=np.int64)
     own, enemies = c[:, :2], c[:, 2:]
-    assume(tactics.near(GEN, own, enemies)[0])
+    assume(near(GEN, own, enemies)[0])
     plan = np.zeros((1, 2), dtype=np.int64)
     goal = GEN.goal_path[enemies[:, 0]]
     chosen = tactics.choose(GEN, own, enemies, plan, goal)[0]
@@ -149,3 +153,60 @@ def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first
     pick = chosen[0] * 5 + chosen[1]
     as_safe = np.all([k == k[pick] for k in key], axis=0)
     assert behind[pick] == behind[as_safe].min()
+
+
+@functools.cache
+def _contacts(n: int, seed: int) -> np.ndarray:
+    """(K, 4) distinct cells of GEN near each other, a 2 vs 1 possible within one step."""
+    rng = np.random.default_rng(seed)
+    first = rng.integers(0, GEN.n_cells, n)
+    rows = []
+    for cell in first:
+        around = np.flatnonzero(GEN.path[cell] <= 6)
+        four = [int(cell), *rng.choice(around, 3).tolist()]
+        if len(set(four)) == 4:
+            rows.append(four)
+    c = np.array(rows, dtype=np.int64)
+    return c[near(GEN, c[:, :2], c[:, 2:])]
+
+
+def test_a_move_that_wins_against_every_reply_is_taken_over_a_sure_draw():
+    # regression (issue 20): a 2 vs 1 both ways counted as a success, so a move that could
+    # only draw ranked with one that wins whatever they do, and the plan could pick the draw
+    c = _contacts(6_000, 1)
+    own, enemies = c[:, :2], c[:, 2:]
+    from arena_cli.engine.lockstep import two_vs_one
+    from arena_cli.engine.minimax import children
+
+    ours, theirs = two_vs_one(GEN.attack, children(GEN, c).reshape(-1, 4))
+    sure = (ours & ~theirs).reshape(-1, 25, 25).all(axis=2)  # (K, 25): a win, whatever they do
+    keep = sure.any(axis=1)
+    assert keep.sum() >= 20  # enough cases to mean something
+    own, enemies, sure = own[keep], enemies[keep], sure[keep]
+    plan = np.random.default_rng(2).integers(0, 5, (len(own), 2))
+    chosen = tactics.choose(GEN, own, enemies, plan, GEN.goal_path[enemies[:, 0]])
+    assert sure[np.arange(len(own)), chosen[:, 0] * 5 + chosen[:, 1]].all()
+
+
+@pytest.mark.parametrize("still", [(True, False), (False, True), (True, True)])
+def test_among_moves_safe_against_the_believed_replies_the_least_risky_is_taken(still):
+    # regression (issue 20): a team believed to stay (its still robots' moves left out of
+    # the replies) ambushed the robot astar walked in, when a move just as safe against the
+    # believed replies was safe against more of all the replies
+    c = _contacts(1_500, 3)
+    own, enemies = c[:, :2], c[:, 2:]
+    theirs = np.stack(np.divmod(np.arange(25), 5), axis=1)
+    believe = ~(np.array(still)[None, :] & (theirs != 0)).any(axis=1)  # (25,)
+    replies = np.broadcast_to(believe, (len(c), 25))
+    plan = np.zeros((len(c), 2), dtype=np.int64)
+    chosen = tactics.choose(GEN, own, enemies, plan, GEN.goal_path[enemies[:, 0]], replies)
+    success, loss, _ = tactics.outcomes(GEN, own, enemies)
+    believed = loss & believe[None, None, :]
+    certain = (success | ~believe[None, None, :]).all(axis=2)
+    key = (~certain, believed.any(axis=2), believed.sum(axis=2))  # (K, 25) each
+    rows = np.arange(len(c))
+    pick = chosen[:, 0] * 5 + chosen[:, 1]
+    as_safe = np.all([k == k[rows, pick][:, None] for k in key], axis=0)
+    risk = loss.sum(axis=2)
+    fewest = np.where(as_safe, risk, 10**6).min(axis=1)
+    assert (risk[rows, pick] == fewest).all()

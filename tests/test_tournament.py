@@ -236,7 +236,7 @@ def test_rules10_duel_without_a_decision_at_max_pairs_exits_3(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "a,b,sprt,ranges",
-    [("scripted:focus", "random", "0,20", 1), ("astar", "astar:stag=nearest", "-10,10", 2)],
+    [("scripted:focus", "random", "0,20", 1), ("astar", "astar:stag=nearest", "-5,5", 2)],
 )
 def test_rules10_duel_decides_at_the_same_chunk_on_any_workers(tmp_path, a, b, sprt, ranges):
     outs = []

@@ -12,8 +12,10 @@ The search is iterative deepening within a budget of evaluated positions (`nodes
 and step: a count, never a clock, so a result does not depend on the machine): depth 1 is
 searched in full; each deeper iteration searches the best `width` of our moves (ordered by the
 iteration before) against the enemy's `width` most dangerous replies, with alpha-beta cut-offs:
-a move is left as soon as one reply shows it no better than the best move found. All matches
-of a batch are searched together, as numpy arrays.
+a move is left as soon as one reply shows it no better than the best move found. Past depth 1,
+the move played is one that no reply leaves without a safe move next step, where one exists
+(`_out_of_traps`: the narrow iterations see few replies). All matches of a batch are searched
+together, as numpy arrays.
 
 The rules searched, and why: docs/policies.md#search-a-game-tree-search
 """
@@ -45,6 +47,7 @@ _GRID = np.concatenate(
     ],
     axis=2,
 ).reshape(PLY, 4)  # row a * 25 + b: our move a, their reply b
+_AGAINST = _GRID.reshape(JOINT, JOINT, 4)  # [a]: our move a against each of their replies
 
 
 def children(arena: Arena, states: np.ndarray) -> np.ndarray:
@@ -73,6 +76,35 @@ def children(arena: Arena, states: np.ndarray) -> np.ndarray:
             arena.move, np.repeat(states[close], PLY, axis=0), np.tile(_GRID, (n, 1))
         )
         out[close] = after.reshape(n, JOINT, JOINT, 4)
+    return out
+
+
+def near(arena: Arena, own: np.ndarray, enemies: np.ndarray) -> np.ndarray:
+    """(M,) bool: a 2 vs 1, ours or theirs, may follow one step."""
+    a = arena.attack_in_one[own[:, :, None], enemies[:, None, :]]  # (M, our k, their l)
+    ours = (a[:, 0, :] & a[:, 1, :]).any(axis=1)
+    theirs = (a[:, :, 0] & a[:, :, 1]).any(axis=1)
+    return ours | theirs
+
+
+def trapped(arena: Arena, states: np.ndarray) -> np.ndarray:
+    """(K,) bool for (K, 4) positions, ours first: every move of ours has a reply after which
+    the enemy has its 2 vs 1 and we not ours. Our moves are tried one at a time against all
+    25 replies, each position leaving at its first move that no reply punishes (most leave
+    at once: a 625-position ply for each would cost the search most of its time)."""
+    out = near(arena, states[:, :2], states[:, 2:])  # elsewhere nothing can happen in a step
+    todo = np.flatnonzero(out)
+    for move in range(JOINT):
+        if not len(todo):
+            break
+        n = len(todo)
+        after = resolve_moves(
+            arena.move, np.repeat(states[todo], JOINT, axis=0), np.tile(_AGAINST[move], (n, 1))
+        )
+        ours, theirs = two_vs_one(arena.attack, after)
+        lost = (theirs & ~ours).reshape(n, JOINT).any(axis=1)
+        out[todo[~lost]] = False
+        todo = todo[lost]
     return out
 
 
@@ -173,7 +205,8 @@ def best_moves(
 
     `waits` (K,): the enemy has not closed in for a while; there it is taken to stay, and
     we walk to a 2 vs 1 it cannot answer, by moves no reply can punish, or by any move where
-    `still` (K,): it has not moved at all for a while (the rules of _against_waiting).
+    `still` (K,): it is believed to stay (the rules of _against_waiting). Past depth 1, a safe
+    move into a trap gives way to a safe one that is not (`_out_of_traps`).
     """
     ply = _Ply(arena, states, waits)
     order = ply.order()
@@ -184,12 +217,41 @@ def best_moves(
     if len(plan) > 1:
         # a deeper search changes nothing where no 2 vs 1 can come within its horizon
         # (both teams closing in, each step can shorten a race by two)
-        near = np.flatnonzero((contact_in(arena, states) <= 2 * len(plan)) & ~waits)
-        if len(near):
-            sub = ply.take(near)
+        close = np.flatnonzero((contact_in(arena, states) <= 2 * len(plan)) & ~waits)
+        if len(close):
+            sub = ply.take(close)
             for d, w in enumerate(plan[1:], start=2):
-                _, order[near] = _deepen(arena, sub, order[near], d, w, waits[near])
+                _, order[close] = _deepen(arena, sub, order[close], d, w, waits[close])
+    if len(plan) > 1:
+        return _out_of_traps(arena, ply, order)
     return order[:, 0]
+
+
+def _out_of_traps(arena: Arena, ply: _Ply, order: np.ndarray) -> np.ndarray:
+    """(K,) where our first move in `order` is safe for one step: the first safe move after
+    which no reply leaves us `trapped`, else the safe one after which the fewest replies do.
+    A move safe for one step can lose the next, and the narrow deeper iterations see only a
+    few replies; this looks at all of them, in order, so most positions check one move."""
+    k = len(order)
+    rows = np.arange(k)
+    best = order[:, 0].copy()
+    todo = np.flatnonzero((ply.worst[rows, best] > -WIN) & ~ply.over[rows, best].all(axis=1))
+    fewest = np.full(k, JOINT + 1)
+    for i in range(JOINT):
+        if not len(todo):
+            break
+        move = order[todo, i]
+        inside = ply.worst[todo, move] > -WIN
+        todo, move = todo[inside], move[inside]
+        if not len(todo):
+            break
+        live = ~ply.over[todo, move]  # (T, 25): replies after which the match goes on
+        states = ply.kids[todo, move].reshape(-1, 4)
+        count = (trapped(arena, states).reshape(-1, JOINT) & live).sum(axis=1)
+        better = count < fewest[todo]
+        best[todo[better]], fewest[todo[better]] = move[better], count[better]
+        todo = todo[count > 0]
+    return best
 
 
 def _against_waiting(

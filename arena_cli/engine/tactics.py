@@ -19,26 +19,18 @@ _PAIRS = split_joint(np.arange(JOINT))  # (25, 2): one team's joint actions
 _A1, _A2 = _PAIRS[:, 0], _PAIRS[:, 1]
 
 
-def near(arena: Arena, own: np.ndarray, enemies: np.ndarray) -> np.ndarray:
-    """(M,) bool: a 2 vs 1, ours or theirs, may follow one step."""
-    a = arena.attack_in_one[own[:, :, None], enemies[:, None, :]]  # (M, our k, their l)
-    ours = (a[:, 0, :] & a[:, 1, :]).any(axis=1)
-    theirs = (a[:, :, 0] & a[:, :, 1]).any(axis=1)
-    return ours | theirs
-
-
 def outcomes(
     arena: Arena, own: np.ndarray, enemies: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(success, loss, kids) after one simultaneous step: `kids` (M, 25 ours, 25 theirs, 4)
     the cells after each of our moves and each reply, ours first (`minimax.children`);
-    `success` and `loss` (M, 25, 25) bool, the engine's 2 vs 1 rule on them (a 2 vs 1 both
-    ways is a success, not a loss)."""
+    `success` and `loss` (M, 25, 25) bool, the engine's 2 vs 1 rule on them: ours alone, or
+    theirs alone (a 2 vs 1 both ways is a draw, neither)."""
     kids = children(arena, np.concatenate([own, enemies], axis=1))
     mine, theirs = two_vs_one(arena.attack, kids.reshape(-1, 4))
     shape = kids.shape[:3]
-    mine = mine.reshape(shape)
-    return mine, theirs.reshape(shape) & ~mine, kids
+    mine, theirs = mine.reshape(shape), theirs.reshape(shape)
+    return mine & ~theirs, theirs & ~mine, kids
 
 
 def choose(
@@ -61,8 +53,12 @@ def choose(
     After safety, a move whose worst reply leaves the enemy ahead in the race to the next
     2 vs 1 (`minimax.races`: a robot of ours it could catch sooner than we catch one of
     theirs) ranks below one that does not: a move safe for one step can lose the next.
+    A 2 vs 1 both ways is a draw, neither a success nor a loss. Among moves as safe against
+    the replies considered, one that fewer of all 25 replies turn into a loss ranks first:
+    a team believed to stay may yet move.
     """
     success, loss, kids = outcomes(arena, own, enemies)
+    risk = loss.sum(axis=2)  # against every reply, believed or not
     if replies is not None:
         success = success | ~replies[:, None, :]  # for "whatever they do": only these count
         loss = loss & replies[:, None, :]
@@ -87,6 +83,6 @@ def choose(
             (_A2[None, :] == stuck[:, 1:]) & (stuck[:, 1:] != 0)
         )
     # lexicographic, the first key the most important (np.lexsort takes the last as primary)
-    ranks = (~certain, ~safe, losses, behind, repeats, -wins, not_plan, progress)
+    ranks = (~certain, ~safe, losses, risk, behind, repeats, -wins, not_plan, progress)
     best = np.lexsort(ranks[::-1], axis=-1)[:, 0]
     return _PAIRS[best]

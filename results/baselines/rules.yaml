@@ -12,11 +12,11 @@ matchups:
   seed: 0
   reference:
     blue_success_rate: 1.0
-    red_success_rate: 0.03
+    red_success_rate: 0.024
     outcomes: rules.astar-vs-stop.csv
-    outcomes_sha256: 6f895663dd99855839f73ef1f7461c7b137618c14bccbe97c22d2153d658ce94
+    outcomes_sha256: 195d598e5abb1e3c3dba4c3dfb8a319a705a83149e8904f8592762f348b9f1bd
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T21:10:43+00:00'
+    recorded_utc: '2026-12-23T23:46:42+00:00'
 - name: astar vs focus
   blue: astar
   red: scripted:focus
@@ -25,12 +25,12 @@ matchups:
   matches: 100
   seed: 0
   reference:
-    blue_success_rate: 0.782
-    red_success_rate: 0.39
+    blue_success_rate: 0.78
+    red_success_rate: 0.376
     outcomes: rules.astar-vs-focus.csv
-    outcomes_sha256: 21786df8d1acf37cecb6dc409fb8e46e8e00ef4e5aa6faf4c8f66dcc4095f488
+    outcomes_sha256: f0f0d64d61511e96ea5b5677e9f3a7a2a802ec7500a791f867a7d35c433766a8
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T21:10:43+00:00'
+    recorded_utc: '2026-12-23T23:46:42+00:00'
 - name: plain astar vs astar
   blue: astar:safe=0
   red: astar
@@ -39,12 +39,12 @@ matchups:
   matches: 100
   seed: 0
   reference:
-    blue_success_rate: 0.39
+    blue_success_rate: 0.36
     red_success_rate: 0.82
     outcomes: rules.plain-astar-vs-astar.csv
-    outcomes_sha256: c6c4cfb377ba730d2531f609b13dc26fd6556939f3a5b294d8d585a2e6327f9a
+    outcomes_sha256: f0b7ae091c700ce78d65e7d86d703c84362eb66f3bf08c3e47f88e76cac6218b
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T21:10:43+00:00'
+    recorded_utc: '2026-12-23T23:46:42+00:00'
 - name: focus vs random
   blue: scripted:focus
   red: random
@@ -58,7 +58,7 @@ matchups:
     outcomes: rules.focus-vs-random.csv
     outcomes_sha256: 808d6d8333ccc136453cfb53a3b4fe29a4249af9fec8443243da6cada5d6fb52
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T21:10:43+00:00'
+    recorded_utc: '2026-12-23T23:46:42+00:00'
 - name: chase vs focus
   blue: scripted:chase
   red: scripted:focus
@@ -72,4 +72,4 @@ matchups:
     outcomes: rules.chase-vs-focus.csv
     outcomes_sha256: 300dab0c6429980ca9c3fed98cc881643474b6de7795216696f88cfe45dad5dd
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T21:10:43+00:00'
+    recorded_utc: '2026-12-23T23:46:42+00:00'
