@@ -76,15 +76,21 @@ class SearchPolicy(BasePolicy):
         _, earlier, _ = races(self.arena, before)
         return known & (now >= earlier)
 
-    def believed_still(self, rows: np.ndarray, enemies: np.ndarray) -> np.ndarray:
+    def believed_still(
+        self, rows: np.ndarray, enemies: np.ndarray, observed: np.ndarray | None = None
+    ) -> np.ndarray:
         """(M,) bool, told the enemies' (M, 2) cells each step: the enemy team is believed
         to stay, neither robot having moved for TRUST steps nor ever since the match began
         (a team that came and then stopped may be lying in wait: trusting it walked our
-        robots into its 2 vs 1)."""
-        same = (enemies == self.seen[rows]).all(axis=1)
-        self.still[rows] = np.where(same, self.still[rows] + 1, 0)
-        self.moved[rows] |= ~same & (self.seen[rows] >= 0).all(axis=1)
-        self.seen[rows] = enemies
+        robots into its 2 vs 1). `observed` (M,): both enemies are seen this step (default
+        all); a guessed or last-seen cell is no evidence that a robot moved or stood still,
+        so such a step breaks a still spell and moves nothing."""
+        observed = np.ones(len(rows), dtype=bool) if observed is None else observed
+        before = self.seen[rows]
+        same = (enemies == before).all(axis=1)
+        self.moved[rows] |= observed & ~same & (before >= 0).all(axis=1)
+        self.still[rows] = np.where(observed & same, self.still[rows] + 1, 0)
+        self.seen[rows] = np.where(observed[:, None], enemies, before)
         return (self.still[rows] >= TRUST) & ~self.moved[rows]
 
     def act(self, obs: Observation) -> np.ndarray:
@@ -98,7 +104,10 @@ class SearchPolicy(BasePolicy):
         past = np.concatenate([self.past[rows, 1:], enemies[:, None]], axis=1)
         self.past[rows] = past
         waits = self.waiting(states, past[:, 0])
-        trusted = self.believed_still(rows, enemies)
+        observed = None  # every enemy cell is a fact under full observability
+        if obs.known is not None:
+            observed = (obs.enemy_known[rows] & obs.enemy_visible[rows]).all(axis=1)
+        trusted = self.believed_still(rows, enemies, observed)
         moves = best_moves(self.arena, states, self.depth, self.nodes, waits, trusted)
         actions[rows] = split_joint(moves)
         return actions

@@ -127,15 +127,36 @@ def test_a_team_that_stands_still_is_waiting_however_we_move():
 def test_a_team_that_came_and_then_stopped_is_not_believed_to_stay():
     # regression (issue 20): a team still for 8 steps was believed to stay, so a team lying
     # in wait after it came drew our robots into its 2 vs 1; one that never moved (`stop`)
-    # still is
+    # still is, from its TRUST-th step without a move
+    from policies.search import TRUST
+
     policy = make_policy("search")
     policy.reset(ARENA, "blue", [np.random.default_rng(0), np.random.default_rng(1)])
     rows = np.arange(2)
     start = np.array([[10, 11], [10, 11]], dtype=np.int64)
     came = np.array([[10, 11], [12, 11]], dtype=np.int64)  # the second team moves once
     believed = [policy.believed_still(rows, start), policy.believed_still(rows, came)]
-    believed += [policy.believed_still(rows, came) for _ in range(3 * 8)]
+    believed += [policy.believed_still(rows, came) for _ in range(3 * TRUST)]
+    assert believed[TRUST - 1].tolist() == [False, False]
+    assert believed[TRUST].tolist() == [True, False]
     assert believed[-1].tolist() == [True, False]
+
+
+def test_an_unseen_enemy_neither_moves_nor_stands_still_for_the_trust_rule():
+    # a guessed cell (an enemy not seen this step) changes as the search for it spreads:
+    # it must not mark a team that never moved as one that came, nor count as standing still
+    from policies.search import TRUST
+
+    policy = make_policy("search")
+    policy.reset(ARENA, "blue", [np.random.default_rng(0)])
+    rows = np.arange(1)
+    real, guess = np.array([[10, 11]]), np.array([[40, 41]])
+    seen, unseen = np.array([True]), np.array([False])
+    policy.believed_still(rows, real, seen)
+    for _ in range(2 * TRUST):
+        assert not policy.believed_still(rows, guess, unseen)[0]  # no evidence either way
+    trusted = [policy.believed_still(rows, real, seen)[0] for _ in range(TRUST)]
+    assert trusted == [False] * (TRUST - 1) + [True]  # it never moved: trusted once seen still
 
 
 def _contacts(n: int, seed: int) -> np.ndarray:

@@ -198,6 +198,47 @@ def test_a_stop_whose_interrupt_a_finalizer_dropped_still_stops_the_final_write(
     assert info["status"] == "interrupted" and info["matches_done"] == 4
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_stop_whose_interrupt_a_finalizer_dropped_while_playing_stops_after_that_chunk(
+    tmp_path, monkeypatch
+):
+    # the same dropped stop between two chunks: the job must not play the rest
+    from arena_cli.engine import guard
+    from arena_cli.jobs.rundir import RunDir
+
+    class StopInFinalizer:
+        def __del__(self) -> None:
+            guard._on_stop_signal(signal.SIGTERM, None)
+
+    save, saved = RunDir.save, []
+
+    def spy(self, outcome, fingerprint):
+        save(self, outcome, fingerprint)
+        saved.append(outcome.chunk.size)
+        if len(saved) == 1:
+            StopInFinalizer()
+
+    monkeypatch.setattr(RunDir, "save", spy)
+    out = tmp_path / "o"
+    with guard.interrupt_handlers():
+        result = invoke(
+            "tournament",
+            "stop",
+            "random",
+            "--pairs",
+            "200",
+            "--workers",
+            "2",
+            "--quiet",
+            "--out",
+            str(out),
+        )
+    assert result.exit_code == 130, result.output
+    info = assert_consistent(out)
+    assert info["status"] == "interrupted" and info["matches_done"] == saved[0] < 400
+    assert len(saved) == 1
+
+
 def test_the_info_file_says_running_while_the_outputs_are_rewritten(tmp_path, plugins, monkeypatch):
     from arena_cli.jobs.tournament import Tournament
 

@@ -223,19 +223,23 @@ def best_moves(
             for d, w in enumerate(plan[1:], start=2):
                 _, order[close] = _deepen(arena, sub, order[close], d, w, waits[close])
     if len(plan) > 1:
-        return _out_of_traps(arena, ply, order)
+        # not where the enemy is believed to stay: there any move will do (_against_waiting)
+        return _out_of_traps(arena, ply, order, ~(waits & still))
     return order[:, 0]
 
 
-def _out_of_traps(arena: Arena, ply: _Ply, order: np.ndarray) -> np.ndarray:
-    """(K,) where our first move in `order` is safe for one step: the first safe move after
-    which no reply leaves us `trapped`, else the safe one after which the fewest replies do.
+def _out_of_traps(arena: Arena, ply: _Ply, order: np.ndarray, check: np.ndarray) -> np.ndarray:
+    """(K,) where `check` (K,) and our first move in `order` is safe for one step: the first
+    safe move after which no reply leaves us `trapped`, else the safe one after which the
+    fewest replies do (safe moves come first in `order` there); elsewhere the first move.
     A move safe for one step can lose the next, and the narrow deeper iterations see only a
     few replies; this looks at all of them, in order, so most positions check one move."""
     k = len(order)
     rows = np.arange(k)
     best = order[:, 0].copy()
-    todo = np.flatnonzero((ply.worst[rows, best] > -WIN) & ~ply.over[rows, best].all(axis=1))
+    todo = np.flatnonzero(
+        check & (ply.worst[rows, best] > -WIN) & ~ply.over[rows, best].all(axis=1)
+    )
     fewest = np.full(k, JOINT + 1)
     for i in range(JOINT):
         if not len(todo):
