@@ -167,6 +167,16 @@ def test_a_sigterm_during_a_resumed_final_write_never_leaves_the_last_status(tmp
     assert info["status"] == "interrupted" and info["matches_done"] == 120
 
 
+class _StopInFinalizer:
+    """Runs arena's stop handler inside a finalizer, where Python prints and drops the
+    KeyboardInterrupt it raises (as a signal handled in an import's module-lock callback)."""
+
+    def __del__(self) -> None:
+        from arena_cli.engine import guard
+
+        guard._on_stop_signal(signal.SIGTERM, None)
+
+
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_a_stop_whose_interrupt_a_finalizer_dropped_still_stops_the_final_write(
     tmp_path, monkeypatch
@@ -177,14 +187,10 @@ def test_a_stop_whose_interrupt_a_finalizer_dropped_still_stops_the_final_write(
     from arena_cli.engine import guard
     from arena_cli.jobs.tournament import Tournament
 
-    class StopInFinalizer:
-        def __del__(self) -> None:
-            guard._on_stop_signal(signal.SIGTERM, None)
-
     write = Tournament.write_outputs
 
     def spy(self, finished):
-        StopInFinalizer()  # collected at once: the handler runs inside its __del__
+        _StopInFinalizer()  # collected at once: the handler runs inside its __del__
         return write(self, finished)
 
     monkeypatch.setattr(Tournament, "write_outputs", spy)
@@ -206,17 +212,13 @@ def test_a_stop_whose_interrupt_a_finalizer_dropped_while_playing_stops_after_th
     from arena_cli.engine import guard
     from arena_cli.jobs.rundir import RunDir
 
-    class StopInFinalizer:
-        def __del__(self) -> None:
-            guard._on_stop_signal(signal.SIGTERM, None)
-
     save, saved = RunDir.save, []
 
     def spy(self, outcome, fingerprint):
         save(self, outcome, fingerprint)
         saved.append(outcome.chunk.size)
         if len(saved) == 1:
-            StopInFinalizer()
+            _StopInFinalizer()
 
     monkeypatch.setattr(RunDir, "save", spy)
     out = tmp_path / "o"
