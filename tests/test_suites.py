@@ -475,6 +475,22 @@ def test_a_run_json_whose_settings_and_records_of_the_maps_disagree_is_refused(t
     assert "changed since the run" not in line and not (tmp_path / "x.gif").exists()
 
 
+@pytest.mark.parametrize("name", ["../../escaped", "Gen-2", "x" * 65, 7])
+def test_a_run_json_whose_map_name_is_not_a_map_name_is_refused(tmp_path, name):
+    # the recorded name becomes a label, matches.csv's map and a replay's default file name:
+    # run.json is read back, so a name no map file could have is refused, not written to
+    out = tmp_path / "r"
+    small = ("--red", "random", "--map", "gen:1..2", "--rounds", "1", "--matches", "2")
+    assert invoke("run", "--blue", "stop", *small, "--out", str(out), "--quiet").exit_code == 0
+    info = json.loads((out / "run.json").read_text())
+    info["maps"][0]["name"] = name
+    (out / "run.json").write_text(json.dumps(info))
+    result = invoke("replay", str(out), "--match", "gen-2:0:1", "--out", str(tmp_path / "x.gif"))
+    assert result.exit_code == 2, result.output
+    assert "no record of the maps it was played on" in one_error_line(result)
+    assert not (tmp_path / "x.gif").exists()
+
+
 def test_a_suite_runs_json_and_csv_print_every_row_of_its_summary(tmp_path):
     small = ("--red", "random", "--map", "gen:0..1", "--rounds", "2", "--matches", "1")
     out = tmp_path / "j"

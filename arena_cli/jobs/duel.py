@@ -22,7 +22,7 @@ from arena_cli.jobs.chunks import Chunk
 from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.runner import POOLED, chunk_fingerprint
 from arena_cli.jobs.settings import DuelSettings, Execution
-from arena_cli.jobs.standings import PairingTally
+from arena_cli.jobs.standings import OUTCOME_COLUMNS, PairingTally
 from arena_cli.jobs.tournament import MATCH_COLUMNS, Tournament
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
@@ -135,23 +135,8 @@ class Duel(Tournament):
 
 
 DUEL_BY_MAP = "by-map.csv"  # a duel over several maps: each map's row, then the pooled one
-DUEL_BY_MAP_COLUMNS = (
-    "map",
-    "pairs",
-    "matches",
-    "a_score",
-    "b_score",
-    "draws",
-    "timeouts",
-    "pairs_0",
-    "pairs_0.5",
-    "pairs_1",
-    "pairs_1.5",
-    "pairs_2",
-    "elo",
-    "elo_low",
-    "elo_high",
-)
+DUEL_BY_MAP_COLUMNS = ("map", "pairs", "matches", "a_score", "b_score", *OUTCOME_COLUMNS)
+DUEL_BY_MAP_COLUMNS += ("elo", "elo_low", "elo_high")
 
 
 def write_by_map(path: Path, tallies: list[PairingTally], pooled: Look) -> None:
@@ -162,9 +147,11 @@ def write_by_map(path: Path, tallies: list[PairingTally], pooled: Look) -> None:
 
     rows = []
     for t in tallies:
-        e = elo_estimate(t.pentanomial())
-        rows.append(_row(t.map, t.pentanomial(), t.a_points, t.matches, t.draws, t.timeouts,
-                         (e.elo, e.low, e.high)))  # fmt: skip
+        pent = t.pentanomial()
+        e = elo_estimate(pent)
+        rows.append(
+            _row(t.map, pent, t.a_points, t.matches, t.draws, t.timeouts, (e.elo, e.low, e.high))
+        )
     draws, timeouts = sum(t.draws for t in tallies), sum(t.timeouts for t in tallies)
     elo = (pooled.elo, *pooled.elo_ci)
     rows.append(

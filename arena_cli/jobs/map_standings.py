@@ -51,11 +51,18 @@ def map_standings(
 ) -> list[MapStanding]:
     """Each map's standings, map by map in play order: the pooled fit's code run on one map's
     tallies, so a map's ratings, intervals and bounds follow the pooled rules."""
-    rows = []
-    for label in several_maps(tallies):
-        table, _ = standings(settings, [t for t in tallies if t.map == label], intervals)
-        rows.extend(MapStanding(label, s) for s in table)
-    return rows
+    fits = _fits(settings, tallies, intervals)
+    return [MapStanding(label, s) for label, table, _ in fits for s in table]
+
+
+def _fits(
+    settings: TournamentSettings, tallies: list[PairingTally], intervals: bool
+) -> list[tuple[str, list[Standing], np.ndarray]]:
+    """(map, its standings, its score shares) for each map in play order, each fitted once."""
+    return [
+        (label, *standings(settings, [t for t in tallies if t.map == label], intervals))
+        for label in several_maps(tallies)
+    ]
 
 
 def write_map_tables(
@@ -68,16 +75,17 @@ def write_map_tables(
 ) -> tuple[list[MapStanding], list[str]]:
     """standings-by-map.csv and, given a `heat_map` and `full`, crosstables/<map>.png; (the
     rows, the files written, relative to `out`). Nothing for a tournament on one map."""
-    if not several_maps(tallies):
+    fits = _fits(settings, tallies, full)
+    if not fits:
         return [], []
-    rows = map_standings(settings, tallies, full)
+    rows = [MapStanding(label, s) for label, table, _ in fits for s in table]
     atomic.write_csv(
         out / STANDINGS_BY_MAP,
         STANDINGS_BY_MAP_COLUMNS,
         ([r.map, *standing_row(r.standing)] for r in rows),
     )
     written = [STANDINGS_BY_MAP]
-    pngs = [Path(CROSSTABLES) / f"{label}.png" for label in several_maps(tallies)]
+    pngs = [Path(CROSSTABLES) / f"{label}.png" for label, _, _ in fits]
     if not full or heat_map is None:
         for png in pngs:  # an earlier attempt's: out of date
             (out / png).unlink(missing_ok=True)
@@ -90,8 +98,7 @@ def write_map_tables(
     # every map's picture in the pooled standings' order, so that one policy keeps its row
     # from map to map
     order = [settings.specs.index(s.policy) for s in pooled]
-    for label, png in zip(several_maps(tallies), pngs, strict=True):
-        _, shares = standings(settings, [t for t in tallies if t.map == label], False)
+    for (_, _, shares), png in zip(fits, pngs, strict=True):
         score = [[_share(shares[i, j]) for j in order] for i in order]
         atomic.write_bytes(out / png, heat_map([settings.specs[i] for i in order], score))
         written.append(png.as_posix())

@@ -10,6 +10,7 @@ policy that is not deterministic, or a checkpoint that changed, is caught instea
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,12 +20,15 @@ from arena_cli import __version__
 from arena_cli.base.errors import ArenaError, RunDirError
 from arena_cli.jobs.results import MatchRecord, outcome_words, read_matches, read_trace
 from arena_cli.jobs.rundir import checked_folder, not_a_folder, read_info_json
+from arena_cli.world.mapfile import valid_name
 
 if TYPE_CHECKING:
     import numpy as np
 
     from arena_cli.jobs.settings import RunSettings
     from arena_cli.world.arena import Arena
+
+SHA256_RE = re.compile(r"[0-9a-f]{64}")  # a map record's layout hash
 
 
 class ReplayMismatch(ArenaError):
@@ -173,7 +177,8 @@ class RunFolder:
         if not ok or not all(
             isinstance(m, dict)
             and isinstance(m.get("sha256"), str)
-            and isinstance(m.get("name"), str)
+            and SHA256_RE.fullmatch(m["sha256"])
+            and valid_name(m.get("name"))  # it names files: a replay's, the figures'
             for m in recorded  # type: ignore[union-attr]
         ):
             maps = "maps" if self.several else "map"

@@ -20,6 +20,9 @@ from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.stats import sprt
 
+# how a pairing's matches ended, as pairings.csv and a duel's by-map.csv both write it: draws,
+# timeouts, then the spawn pairs that scored 0, 0.5, 1, 1.5 and 2 points (the pentanomial)
+OUTCOME_COLUMNS = ("draws", "timeouts", "pairs_0", "pairs_0.5", "pairs_1", "pairs_1.5", "pairs_2")
 PAIRING_COLUMNS = (
     "map",
     "a",
@@ -30,13 +33,7 @@ PAIRING_COLUMNS = (
     "b_score",
     "a_2v1_rate",
     "b_2v1_rate",
-    "draws",
-    "timeouts",
-    "pairs_0",
-    "pairs_0.5",
-    "pairs_1",
-    "pairs_1.5",
-    "pairs_2",
+    *OUTCOME_COLUMNS,
 )
 STANDING_COLUMNS = (
     "rank",

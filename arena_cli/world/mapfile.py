@@ -44,6 +44,14 @@ KNOWN_KEYS = (
     "layout",
 )
 NAME_RE = re.compile(r"[a-z0-9_-]+")
+
+
+def valid_name(name: object) -> bool:
+    """A map name as a map file may give it: [a-z0-9_-]+, at most 64 characters (it names
+    files: a replay's, a suite's per-map figures)."""
+    return isinstance(name, str) and bool(NAME_RE.fullmatch(name)) and len(name) <= 64
+
+
 LAYOUT_CHARS = ".#br"
 
 
@@ -232,7 +240,7 @@ class _Document:
 
     def check_name(self) -> str:
         name = self.data["name"]
-        if not isinstance(name, str) or not NAME_RE.fullmatch(name) or len(name) > 64:
+        if not valid_name(name):
             raise MapError(
                 f"{self.key_at('name')}: name {_short(name)} must match "
                 "[a-z0-9_-]+ (at most 64 characters)"

@@ -1,0 +1,82 @@
+"""How policy A loses to policy B over a range of generated maps: the shape of each loss.
+
+    python scripts/loss_shapes.py astar search:depth=1 --maps 1000..1019 --pairs 10
+
+For every match A lost (B made its 2 vs 1), each of A's last three positions is classed by
+whether A had a *safe* joint move there (one that no reply of B's turns into B's 2 vs 1), and
+how long each robot of B had stood still before the last step. A loss with no safe move one
+step before but one two steps before is a trap a one-step lookahead cannot see; a loss with a
+safe move one step before, after B stood still a long time, is an ambush of a belief that a
+still team stays. Use it on the training suite (gen:1000..1999) only: the figures it gives are
+for tuning, not for publishing (docs/maps.md#the-suites).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+import numpy as np
+
+from arena_cli.base.codes import Outcome
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.prepare import read_map
+from arena_cli.engine.registry import make_policy
+from arena_cli.engine.tactics import outcomes
+
+
+def has_safe_move(arena, cells: np.ndarray) -> bool:
+    """Whether our side (cells' first two) has a joint move no reply turns into a loss."""
+    _, loss, _ = outcomes(arena, cells[None, :2], cells[None, 2:])
+    return bool((~loss[0].any(axis=1)).any())
+
+
+def still_for(view, end: int, robot: int) -> int:
+    """Steps robot `robot` (of 4, A's first) had not moved before step `end`."""
+    t = end
+    while t > 0 and view(t - 1)[robot] == view(end)[robot]:
+        t -= 1
+    return end - t
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("a")
+    parser.add_argument("b")
+    parser.add_argument("--maps", default="1000..1019", help="generated map seeds, A..B")
+    parser.add_argument("--pairs", type=int, default=10, help="spawn seeds a map and colour")
+    args = parser.parse_args()
+    first, last = (int(x) for x in args.maps.split(".."))
+    shapes: Counter[str] = Counter()
+    for g in range(first, last + 1):
+        arena = read_map(f"gen:{g}").arena()
+        for a_blue in (True, False):
+            blue, red = (args.a, args.b) if a_blue else (args.b, args.a)
+            seeds = list(range(args.pairs))
+            r = play_batch(arena, make_policy(blue), make_policy(red), seeds, trace=True)
+            for row, code in enumerate(r.outcome.tolist()):
+                if Outcome(code) is not (Outcome.RED if a_blue else Outcome.BLUE):
+                    continue
+                end = int(r.steps[row])
+
+                def view(t: int, row: int = row, r=r, a_blue: bool = a_blue) -> np.ndarray:
+                    c = r.trace[t, row]  # A's robots first
+                    return c if a_blue else np.concatenate([c[2:], c[:2]])
+
+                safe = [has_safe_move(arena, view(end - k)) for k in (1, 2, 3) if end - k >= 0]
+                if safe[:2] == [False, True]:
+                    shapes["trap: no safe move 1 step before, one 2 steps before"] += 1
+                elif safe and safe[0]:
+                    still = min(still_for(view, end - 1, robot) for robot in (2, 3))
+                    kind = "after B stood still 8+ steps" if still >= 8 else "B was moving"
+                    shapes[f"safe move 1 step before, {kind}"] += 1
+                else:
+                    shapes["no safe move 2 steps before"] += 1
+    total = sum(shapes.values())
+    print(f"{args.a} lost {total} matches to {args.b} on gen:{args.maps} x {args.pairs} pairs")
+    for shape, n in shapes.most_common():
+        print(f"  {n:4d}  {shape}")
+
+
+if __name__ == "__main__":
+    main()
