@@ -4,12 +4,12 @@
     python examples/train_ppo.py --steps 500000 --out ppo.zip
     arena run --blue sb3:ppo.zip --red stop
 
-The learner plays the blue team: both robots, `MultiDiscrete([5, 5])`, from the 16-number team
-view; the episode ends on a 2 vs 1 (either team's) or at the map's max_steps. `VecMonitor`
-records every episode, so SB3's log shows `rollout/ep_rew_mean` and `ep_len_mean`; at the end
-the model plays `--eval-episodes` fresh episodes deterministically and the script prints
-their mean episode reward and the success rate (blue's 2 vs 1 at the final step, a draw
-included, as `arena run` counts it).
+The learner plays the blue team: both robots, `MultiDiscrete([5, 5])`, from the team view
+`--observation` names (the 16-number `positions` by default); the episode ends on a 2 vs 1
+(either team's) or at the map's max_steps. `VecMonitor` records every episode, so SB3's log
+shows `rollout/ep_rew_mean` and `ep_len_mean`; at the end the model plays `--eval-episodes`
+fresh episodes deterministically and the script prints their mean episode reward and the
+success rate (blue's 2 vs 1 at the final step, a draw included, as `arena run` counts it).
 """
 
 import argparse
@@ -28,6 +28,9 @@ parser.add_argument("--envs", type=int, default=64, help="episodes played in loc
 parser.add_argument("--opponent", default="stop", help="the red team's policy spec")
 parser.add_argument("--reward", default="win", help="win, r1, r2, r2-printed or sparse")
 parser.add_argument("--max-steps", type=int, default=None, help="[default: the map's]")
+parser.add_argument(
+    "--observation", default="positions", help="positions, tactical or grid[:K] (docs/rules.md)"
+)
 parser.add_argument("--eval-episodes", type=int, default=100, help="episodes of evaluation")
 parser.add_argument("--seed", type=int, default=0)
 parser.add_argument("--out", default="ppo.zip")
@@ -42,6 +45,7 @@ def make_env(seed: int) -> VecMonitor:
         reward=args.reward,
         max_steps=args.max_steps,
         seed=seed,
+        observation=args.observation,
     )
     return VecMonitor(env)
 

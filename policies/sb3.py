@@ -21,6 +21,14 @@ from arena_cli.base.actions import split_joint
 from arena_cli.base.errors import CheckpointError, SpecError
 from arena_cli.base.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
 from arena_cli.engine.policy import Observation
+from arena_cli.learn.views import (
+    GRID_CHANNELS,
+    POSITIONS,
+    TACTICAL_SIZE,
+    View,
+    ViewKind,
+    robot_views,
+)
 
 MAX_MODEL_BYTES = 512 * MAX_FILE_BYTES
 MAX_DATA_BYTES = 16 * MAX_FILE_BYTES
@@ -59,8 +67,9 @@ def resolve_model(arg: str) -> Path:
     raise CheckpointError(f"model {arg} not found (shipped models: {names})")
 
 
-def load_model(path: Path) -> tuple[Any, bool]:
-    """(the SB3 policy, in eval mode; True if it acts with the joint Discrete(25))."""
+def load_model(path: Path) -> tuple[Any, bool, View]:
+    """(the SB3 policy, in eval mode; True if it acts with the joint Discrete(25); the view
+    it was trained on, read from its observation space)."""
     where = f"sb3 model {path}"
     try:
         if path.stat().st_size > MAX_MODEL_BYTES:
@@ -85,7 +94,7 @@ def load_model(path: Path) -> tuple[Any, bool]:
         ) from None
     if not isinstance(data, dict):
         raise CheckpointError(f"{where} is not a Stable-Baselines3 model")
-    joint = _check_spaces(data, where)
+    joint, view = _check_spaces(data, where)
     policy_class = _policy_class(data, where)
     kwargs = data.get("policy_kwargs") or {}
     if not isinstance(kwargs, dict) or ":serialized:" in json.dumps(kwargs):
@@ -101,8 +110,9 @@ def load_model(path: Path) -> tuple[Any, bool]:
 
     torch.set_num_threads(1)
     state = load_weights(weights, f"{where}: its policy.pth")
-    _check_arch_fits(kwargs.get("net_arch"), arch, stored_shapes(state, where), where)
-    obs_space = spaces.Box(0.0, 1.0, (16,), np.float32)
+    width = math.prod(view.team_shape)
+    _check_arch_fits(kwargs.get("net_arch"), arch, stored_shapes(state, where), width, where)
+    obs_space = spaces.Box(0.0, 1.0, view.team_shape, np.float32)
     act_space = spaces.Discrete(25) if joint else spaces.MultiDiscrete([5, 5])
     module = __import__(POLICIES[policy_class], fromlist=[policy_class])
     try:
@@ -112,7 +122,7 @@ def load_model(path: Path) -> tuple[Any, bool]:
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise CheckpointError(f"{where}: its weights do not fit its policy ({reason})") from None
     policy.set_training_mode(False)
-    return policy, joint
+    return policy, joint, view
 
 
 def _net_arch(kwargs: dict[str, Any], policy_class: str, where: str) -> list[list[int]]:
@@ -142,11 +152,11 @@ def _layers_within_limits(layers: Any) -> bool:
 
 
 def _check_arch_fits(
-    arch: Any, lists: list[list[int]], shapes: dict[str, tuple[int, ...]], where: str
+    arch: Any, lists: list[list[int]], shapes: dict[str, tuple[int, ...]], width: int, where: str
 ) -> None:
     """The weights `net_arch`'s layers need (a lower bound whatever SB3's version adds) are
     stored in the zip: a small zip that claims a huge network is refused unbuilt."""
-    need = max((sum(a * b for a, b in itertools.pairwise([16, *x])) for x in lists), default=0)
+    need = max((sum(a * b for a, b in itertools.pairwise([width, *x])) for x in lists), default=0)
     have = sum(math.prod(shape) for shape in shapes.values())
     if need > have:
         raise CheckpointError(
@@ -155,26 +165,42 @@ def _check_arch_fits(
         )
 
 
-def _check_spaces(data: dict[str, Any], where: str) -> bool:
+def _view_of_shape(shape: Any) -> View | None:
+    """The view whose team observation has this shape (each view's is its own)."""
+    if shape == [2 * TACTICAL_SIZE]:
+        return View(ViewKind.TACTICAL)
+    grid = isinstance(shape, list) and len(shape) == 3 and shape[0] == 2 * GRID_CHANNELS
+    if grid and shape[1] == shape[2] and type(shape[1]) is int:
+        try:
+            return View.parse(f"grid:{shape[1]}")
+        except ValueError:
+            return None
+    return POSITIONS if shape == [16] else None
+
+
+def _check_spaces(data: dict[str, Any], where: str) -> tuple[bool, View]:
     obs, act = data.get("observation_space"), data.get("action_space")
     if not isinstance(obs, dict) or not isinstance(act, dict):
         raise CheckpointError(f"{where} is not a Stable-Baselines3 model (no spaces)")
+    view = _view_of_shape(obs.get("_shape"))
     box = (
-        "spaces.box.Box" in str(obs.get(":type:"))
-        and obs.get("_shape") == [16]
+        view is not None
+        and "spaces.box.Box" in str(obs.get(":type:"))
         and obs.get("dtype") == "float32"
-        and _numbers(obs.get("low")) == [0.0] * 16
-        and _numbers(obs.get("high")) == [1.0] * 16
+        and _bounds(obs.get("low")) == {0.0}
+        and _bounds(obs.get("high")) == {1.0}
     )
-    if not box:
+    if not box or view is None:
         raise CheckpointError(
-            f"{where} expects another observation than arena's team view, Box(0, 1, (16,), float32)"
+            f"{where} expects another observation than arena's team views, "
+            "Box(0, 1, float32) of shape (16,) (positions), (52,) (tactical) or (6, K, K) "
+            "(grid:K)"
         )
     kind = str(act.get(":type:"))
     if "multi_discrete.MultiDiscrete" in kind and _numbers(act.get("nvec")) == [5.0, 5.0]:
-        return False
+        return False, view
     if "discrete.Discrete" in kind and "Multi" not in kind and act.get("n") in (25, "25"):
-        return True
+        return True, view
     raise CheckpointError(
         f"{where} expects another action space than arena's team actions, "
         "MultiDiscrete([5, 5]) or the joint Discrete(25)"
@@ -192,6 +218,15 @@ def _policy_class(data: dict[str, Any], where: str) -> str:
             "ActorCriticPolicy, DQN's DQNPolicy)"
         )
     return name
+
+
+def _bounds(text: Any) -> set[float] | None:
+    """The distinct values of a space's printed bound, numpy's elided form ("[0. 0. ... 0.]"
+    for a large one) read too."""
+    if isinstance(text, str):
+        text = text.replace("...", " ").replace("[", " ").replace("]", " ")
+    numbers = _numbers(text)
+    return set(numbers) if numbers else None
 
 
 def _numbers(text: Any) -> list[float] | None:
@@ -219,7 +254,7 @@ class SB3Policy:
         except ImportError:
             raise SpecError("policy sb3 needs the rl extra: pip install 'arena-cli[rl]'") from None
         self.path = resolve_model(arg)
-        self.model, self.joint = load_model(self.path)
+        self.model, self.joint, self.view = load_model(self.path)
 
     def reset(self, arena: Any, team: str, rngs: Sequence[np.random.Generator]) -> None:
         self.arena = arena
@@ -230,16 +265,22 @@ class SB3Policy:
     def act(self, obs: Observation) -> np.ndarray:
         import torch
 
-        from arena_cli.learn.dqn.features import observe
-
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
         if not len(rows):
             return actions
-        x = observe(self.arena, obs.own_cells[rows], obs.enemy_cells[rows], "model1")
+        tactical = self.view.kind is ViewKind.TACTICAL
+        x = robot_views(
+            self.view,
+            self.arena,
+            obs.own_cells[rows],
+            obs.enemy_cells[rows],
+            obs.enemy_known[rows],
+            obs.enemy_visible[rows] if tactical else None,
+        )
         with torch.inference_mode():
             chosen = self.model._predict(
-                torch.from_numpy(x.reshape(len(rows), 16)), deterministic=True
+                torch.from_numpy(x.reshape(len(rows), *self.view.team_shape)), deterministic=True
             ).numpy()
         if self.joint:
             actions[rows] = split_joint(chosen)
@@ -253,4 +294,5 @@ class SB3Policy:
         return {
             "model": str(self.path.resolve()),
             "sha256": hashlib.sha256(self.path.read_bytes()).hexdigest(),
+            "observation": str(self.view),
         }

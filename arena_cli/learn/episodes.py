@@ -16,6 +16,7 @@ from arena_cli.engine.lockstep import Lockstep, StepResult
 from arena_cli.engine.opponent import BatchedOpponent
 from arena_cli.learn.dqn import Payoff, Reward
 from arena_cli.learn.dqn.rewards import reward as shaped_reward
+from arena_cli.learn.views import POSITIONS, View, ViewKind, robot_views
 from arena_cli.world.arena import Arena
 from arena_cli.world.goals import choose_stag, stag_and_hare
 
@@ -37,6 +38,18 @@ def features(batch: Lockstep, team: Team) -> np.ndarray:
         enemies = batch.known_enemies(team)[0]
         views = np.concatenate([batch.cells[:, team.robots], enemies], axis=1)[:, _VIEWS]
     return batch.arena.unit_cells[views].reshape(len(views), 2, 2 * 4)
+
+
+def views(batch: Lockstep, team: Team, view: View = POSITIONS) -> np.ndarray:
+    """(B, 2, *view.robot_shape) float32: each robot's view (`arena_cli.learn.views`) of
+    what the team knows now; the positions view in one gather (`features`)."""
+    if view.kind is ViewKind.POSITIONS:
+        return features(batch, team)
+    own = batch.cells[:, team.robots]
+    if batch.observers[team].exact:
+        return robot_views(view, batch.arena, own, batch.cells[:, team.other.robots])
+    enemies, visible, known = batch.known_enemies(team)
+    return robot_views(view, batch.arena, own, enemies, known, visible)
 
 
 def goals(arena: Arena, cells: np.ndarray, team: Team) -> tuple[np.ndarray, np.ndarray]:
@@ -111,8 +124,9 @@ class Episodes:
         kind: Reward | str,
         payoff: Payoff | str = Payoff.EVERY_STEP,
         timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+        view: View = POSITIONS,
     ) -> None:
-        self.n, self.arena, self.team = n, arena, Team(team)
+        self.n, self.arena, self.team, self.view = n, arena, Team(team), view
         self.opponent_spec, self.max_steps, self.timeout = opponent, max_steps, timeout
         self.observability, self.kind = Observability(observability), Reward(kind)
         self.payoff = Payoff(payoff)
@@ -150,9 +164,9 @@ class Episodes:
         )
 
     def features(self) -> np.ndarray:
-        """(N, 2, 8) float32: each of the team's robots' view (see `features`)."""
+        """(N, 2, *view.robot_shape) float32: each of the team's robots' view (`views`)."""
         assert self.batch is not None
-        return features(self.batch, self.team)
+        return views(self.batch, self.team, self.view)
 
     def step(self, actions: np.ndarray) -> Step:
         """One joint move: the team's (N, 2) actions, valid ones (the callers check them)."""

@@ -22,7 +22,9 @@ from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
 from arena_cli.base.limits import GIB, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS, gib
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, MODELS
+from arena_cli.learn.dqn.features import obs_dim
 from arena_cli.learn.dqn.network import QNetwork, parameter_shapes
+from arena_cli.learn.views import POSITIONS, View
 
 FORMAT = "arena-dqn"
 FORMAT_VERSION = 1
@@ -121,13 +123,14 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, 
         raise CheckpointError(f"checkpoint {path} lacks metadata: {', '.join(missing)}")
     if meta["model"] not in MODELS or meta["n_actions"] != ACTIONS_PER_MODEL.get(meta["model"]):
         raise CheckpointError(f"checkpoint {path}: unknown model {str(meta['model'])[:40]!r}")
-    hidden = _hidden(meta, where)
+    width = obs_dim(meta["model"], view_of(meta, where))
+    hidden = _hidden(meta, width, where)
     state = data.get("state_dict")
     stored = stored_shapes(state, where)
-    claimed = parameter_shapes(8, int(meta["n_actions"]), hidden, bool(meta["dueling"]))
+    claimed = parameter_shapes(width, int(meta["n_actions"]), hidden, bool(meta["dueling"]))
     _check_fits(claimed, stored, hidden, where)
     try:  # every size is now the stored tensors' own: building costs what the file holds
-        network = QNetwork(8, int(meta["n_actions"]), hidden, bool(meta["dueling"]))
+        network = QNetwork(width, int(meta["n_actions"]), hidden, bool(meta["dueling"]))
         network.load_state_dict(state)
     except Exception as exc:
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
@@ -192,20 +195,30 @@ def stored_shapes(state: Any, where: str) -> dict[str, tuple[int, ...]]:
     return shapes
 
 
-def _hidden(meta: dict[str, Any], where: str) -> tuple[int, ...]:
+def view_of(meta: dict[str, Any], where: str = "checkpoint") -> View:
+    """The view a checkpoint's network was trained on (`observation`; positions before the
+    option existed)."""
+    try:
+        return View.parse(meta.get("observation", str(POSITIONS)))
+    except ValueError as exc:
+        raise CheckpointError(f"{where}: its metadata's {exc}") from None
+
+
+def _hidden(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
     try:
         hidden = tuple(int(h) for h in meta["hidden"])
-        obs_dim = int(meta["obs_dim"])
+        claimed = int(meta["obs_dim"])
     except (TypeError, ValueError, OverflowError):
-        hidden, obs_dim = (), 0
+        hidden, claimed = (), 0
     if (
-        obs_dim != 8
+        claimed != width
         or not 1 <= len(hidden) <= MAX_HIDDEN_LAYERS
         or not all(1 <= h <= MAX_LAYER_UNITS for h in hidden)
     ):
         raise CheckpointError(
             f"{where}: its metadata's hidden layers must be 1 to {MAX_HIDDEN_LAYERS} sizes of "
-            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim 8): a damaged checkpoint"
+            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim {width}, its observation's): "
+            "a damaged checkpoint"
         )
     return hidden
 

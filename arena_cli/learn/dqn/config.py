@@ -22,6 +22,8 @@ from arena_cli.base.limits import (
 )
 from arena_cli.jobs.settings import DEFAULT_MAP, canonical_lidar, check_lidar
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, DEFAULT_REWARD, Model, Payoff, Reward
+from arena_cli.learn.dqn.features import obs_dim
+from arena_cli.learn.views import View
 
 
 def param(default: Any, help: str, low: float | None = None, high: float | None = None) -> Any:
@@ -57,6 +59,11 @@ class TrainConfig:
     )
     lidar: str = param(
         "", "Lidar settings over the map's, NAME=VALUE pairs (e.g. beams=400,dropout=0.05)."
+    )
+    observation: str = param(
+        "positions",
+        "What each robot's network sees: positions (8 numbers, the paper's), tactical (its "
+        "moves' distances and attacks, map-free) or grid[:K] (a K x K window, K odd).",
     )
     steps: int = param(
         1_200_000, "Environment steps to train for (in total, with --resume).", 1, MAX_TRAIN_STEPS
@@ -98,6 +105,10 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
+        try:
+            object.__setattr__(self, "observation", str(View.parse(self.observation)))
+        except ValueError as exc:
+            raise UsageError(f"--{exc}") from None
         for name, kind in (
             ("model", Model),
             ("observability", Observability),
@@ -109,6 +120,13 @@ class TrainConfig:
 
     def hidden_sizes(self) -> tuple[int, ...]:
         return tuple(int(h) for h in self.hidden.split(",") if h.strip())
+
+    def view(self) -> View:
+        return View.parse(self.observation)
+
+    def obs_dim(self) -> int:
+        """The network's input: one robot's view (model 2: the team's)."""
+        return obs_dim(self.model, self.view())
 
     def resolved_reward(self) -> Reward:
         return self.reward or DEFAULT_REWARD[self.model]
@@ -155,10 +173,11 @@ class TrainConfig:
     def memory_bytes(self) -> int:
         """float32 weights with their gradients, Adam's two moments and the target network;
         the replay buffer's arrays and its sum-tree; the batch of environments."""
-        widths = (8, *self.hidden_sizes(), ACTIONS_PER_MODEL[self.model])
+        d = self.obs_dim()
+        widths = (d, *self.hidden_sizes(), ACTIONS_PER_MODEL[self.model])
         params = sum(a * b + b for a, b in zip(widths, widths[1:], strict=False))
         network = 4 * params * 5
-        replay = self.buffer_size * (2 * 8 * 4 + 8 + 4 + 4) + 2 * 8 * 2 * self.buffer_size
+        replay = self.buffer_size * (2 * d * 4 + 8 + 4 + 4) + 2 * 8 * 2 * self.buffer_size
         return network + replay + self.envs * 512
 
 

@@ -19,7 +19,9 @@ from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.engine.registry import make_policy
 from arena_cli.learn.dqn import Model
+from arena_cli.learn.dqn.checkpoint import view_of
 from arena_cli.learn.dqn.features import observe
+from arena_cli.learn.views import ViewKind
 from arena_cli.world.arena import Arena
 
 EVAL_BASE_SEED = 1_000_003  # fixed evaluation spawns, apart from any run's seeds
@@ -33,7 +35,7 @@ def decode(choice: np.ndarray, model: Model | str) -> np.ndarray:
 
 
 def greedy_choice(network: torch.nn.Module, features: np.ndarray) -> np.ndarray:
-    """(M, agents) argmax actions of the network for (M, agents, 8) features."""
+    """(M, agents) argmax actions of the network for (M, agents, obs_dim) features."""
     with torch.inference_mode():
         q = network(torch.from_numpy(features.reshape(-1, features.shape[-1])))
     return q.argmax(dim=1).numpy().reshape(features.shape[0], features.shape[1])
@@ -46,6 +48,7 @@ class GreedyNetwork(BasePolicy):
         super().__init__(None)
         self.network, self.meta = network, meta
         self.model = Model(meta["model"])
+        self.view = view_of(meta)
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
         pass  # it keeps nothing between steps
@@ -54,7 +57,15 @@ class GreedyNetwork(BasePolicy):
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
         if len(rows):
-            x = observe(self.arena, obs.own_cells[rows], obs.enemy_cells[rows], self.model)
+            x = observe(
+                self.arena,
+                obs.own_cells[rows],
+                obs.enemy_cells[rows],
+                self.model,
+                self.view,
+                obs.enemy_known[rows],
+                obs.enemy_visible[rows] if self.view.kind is ViewKind.TACTICAL else None,
+            )
             actions[rows] = decode(greedy_choice(self.network, x), self.model)
         return actions
 

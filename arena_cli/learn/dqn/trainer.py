@@ -30,11 +30,13 @@ from arena_cli.engine.opponent import BatchedOpponent, OpponentFailure
 from arena_cli.engine.prepare import read_map
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, OBS_LAYOUT, Model, Payoff, checkpoint
 from arena_cli.learn.dqn.config import TrainConfig
+from arena_cli.learn.dqn.features import agents
 from arena_cli.learn.dqn.greedy import decode, evaluate, greedy_choice
 from arena_cli.learn.dqn.log import LOG_COLUMNS, rows_up_to
 from arena_cli.learn.dqn.memory import PrioritizedReplay
 from arena_cli.learn.dqn.network import QNetwork
 from arena_cli.learn.episodes import Episodes, Starts
+from arena_cli.learn.views import POSITIONS, layout
 from arena_cli.world.arena import Arena
 from arena_cli.world.mapfile import MapSpec
 
@@ -72,6 +74,7 @@ class TrainingEnv:
             self.kind,
             cfg.payoff,
             timeout,
+            cfg.view(),
         )
         # the first draw is in this order (spawns, the opponent's generators, the lidar's
         # seeds) and a restart's in another: as trainings always drew, so a seed trains as before
@@ -103,12 +106,9 @@ class TrainingEnv:
         return [np.random.default_rng(int(s)) for s in self.rng.integers(0, 2**63, size=n)]
 
     def observe(self) -> np.ndarray:
-        """The learner's (N, agents, 8) features: its robots and the enemies as it knows
-        them (model 2: one agent, robot 1's view, which holds the whole team's)."""
-        views = self.episodes.features()
-        if self.cfg.model is Model.MODEL2:
-            return np.ascontiguousarray(views[:, :1])
-        return views
+        """The learner's (N, agents, obs_dim) features: its robots' views of the enemies as
+        it knows them (`arena_cli.learn.dqn.features.agents`)."""
+        return agents(self.episodes.features(), self.cfg.model, self.cfg.view())
 
     def step(self, blue: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance every episode; (next features, rewards, terminal, done); restart the done."""
@@ -180,7 +180,7 @@ class Trainer:
         self.arena = read_map(cfg.map, cfg.lidar).arena()
         self.spec = self.arena.spec
         self.arena.goal_path  # noqa: B018 - the stag rule's table, built before the clock starts
-        self.n_actions, self.obs_dim = ACTIONS_PER_MODEL[cfg.model], 8
+        self.n_actions, self.obs_dim = ACTIONS_PER_MODEL[cfg.model], cfg.obs_dim()
         self.agents = 1 if cfg.model is Model.MODEL2 else 2
         self.network = QNetwork(self.obs_dim, self.n_actions, cfg.hidden_sizes(), cfg.dueling)
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=cfg.lr, fused=True)
@@ -220,12 +220,14 @@ class Trainer:
             "payoff": meta.get("payoff", Payoff.EVERY_STEP.value),
             "observability": meta.get("observability", Observability.FULL.value),
             "lidar": config.get("lidar", ""),
+            "observation": meta.get("observation", str(POSITIONS)),
         }
         now = {
             "reward": str(self.cfg.resolved_reward()),
             "payoff": str(self.cfg.payoff),
             "observability": str(self.cfg.observability),
             "lidar": self.cfg.lidar,
+            "observation": self.cfg.observation,
         }
         for name, value in trained.items():
             if value is not None and str(value) != now[name]:
@@ -484,7 +486,7 @@ def _meta(
                 "model": cfg.model,
                 "obs_dim": obs_dim,
                 "n_actions": n_actions,
-                "obs_layout": OBS_LAYOUT,
+                "obs_layout": OBS_LAYOUT if cfg.view() == POSITIONS else layout(cfg.view()),
                 "hidden": list(cfg.hidden_sizes()),
                 "dueling": cfg.dueling,
                 "double": cfg.double,
@@ -501,6 +503,7 @@ def _meta(
                 "config": asdict(cfg),
                 "arena_version": __version__,
                 "observability": cfg.observability,
+                "observation": cfg.observation,
             }
         )
     )

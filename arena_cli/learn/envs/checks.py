@@ -15,6 +15,7 @@ from arena_cli.base.limits import (
     MIN_POLICY_TIMEOUT_S,
 )
 from arena_cli.learn.dqn import Reward
+from arena_cli.learn.views import View
 
 RENDER_MODES = ("human", "rgb_array", "ansi")
 
@@ -85,3 +86,10 @@ def team_side(team: object, actions: object) -> tuple[Team, str]:
     """What the team environments take besides: the learner's team and its action space."""
     side = Team(choice("team", team, (t.value for t in Team)))
     return side, choice("actions", actions, ("pair", "joint"))
+
+
+def observation(value: object) -> View:
+    """The view a learner is given: `positions`, `tactical`, `grid` or `grid:K`."""
+    if not isinstance(value, str | View):
+        raise ValueError(f"observation must be a string such as 'tactical', got {value!r}")
+    return View.parse(value)

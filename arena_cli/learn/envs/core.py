@@ -16,6 +16,7 @@ from arena_cli.engine.lockstep import match_spawn
 from arena_cli.engine.registry import make_policy
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.episodes import OBS_SIZE, Episodes, Starts, features
+from arena_cli.learn.views import POSITIONS, View
 from arena_cli.world.arena import Arena
 
 __all__ = ["OBS_SIZE", "TeamEpisodes", "checked_actions", "features", "positions"]
@@ -56,7 +57,8 @@ class TeamEpisodes(Episodes):
     """The environments' episodes: `start(rows, match_seeds)` begins the match of that seed in
     each row: the spawn of `arena run`'s match with that seed, and the opponent's generator
     from that seed's SeedSequence (its SeedChild.BLUE or RED), so an episode equals the
-    arena match. The learner sees (N, 16) observations, its robots' views side by side.
+    arena match. The learner sees its robots' views side by side: (N, *view.team_shape),
+    (N, 16) for the positions view.
     """
 
     def __init__(
@@ -69,8 +71,11 @@ class TeamEpisodes(Episodes):
         observability: Observability | str,
         kind: Reward | str,
         timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+        view: View = POSITIONS,
     ) -> None:
-        super().__init__(n, arena, team, opponent, max_steps, observability, kind, timeout=timeout)
+        super().__init__(
+            n, arena, team, opponent, max_steps, observability, kind, timeout=timeout, view=view
+        )
         self.seeds = np.zeros(n, dtype=np.int64)
         make_policy(opponent, timeout)  # an unknown or broken spec fails here, not at reset
 
@@ -83,5 +88,5 @@ class TeamEpisodes(Episodes):
         self.restart(rows, Starts(spawns, self.seeds[rows].astype(np.uint64), rngs))
 
     def observe(self) -> np.ndarray:
-        """(N, 16) float32: the two robots' 8-number views, concatenated."""
-        return self.features().reshape(self.n, 2 * OBS_SIZE)
+        """(N, *view.team_shape) float32: the two robots' views, robot 1's first."""
+        return self.features().reshape(self.n, *self.view.team_shape)

@@ -20,7 +20,7 @@ from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
 from arena_cli.learn.envs.core import checked_actions, positions
 from arena_cli.learn.envs.render import ansi_frame, print_frame, rgb_frame
-from arena_cli.learn.episodes import OBS_SIZE, features, goals, rewards
+from arena_cli.learn.episodes import goals, rewards, views
 
 AGENTS = ("blue_0", "blue_1", "red_0", "red_1")
 
@@ -28,9 +28,11 @@ AGENTS = ("blue_0", "blue_1", "red_0", "red_1")
 class ArenaParallelEnv(ParallelEnv):
     """Agents `blue_0, blue_1, red_0, red_1` (blue1, blue2, red1, red2). Each acts with
     `Discrete(5)`, the rules' actions (0 stop, 1 up, 2 down, 3 left, 4 right), and observes
+    its own view of the kind `observation` names (`arena_cli.learn.views`), the enemies as
+    its team knows them under the observability. `positions`, the default, is
     `Box(0, 1, (8,), float32)`: the (x, y) of itself, its ally, enemy 1 and enemy 2, scaled by
-    x / (W - 1) and y / (H - 1), the enemies as its team knows them under the observability
-    (an enemy never located is given at the map's centre cell). Rewards per robot come from
+    x / (W - 1) and y / (H - 1) (an enemy never located is given at the map's centre cell);
+    `tactical` is (26,), `grid:K` (3, K, K). Rewards per robot come from
     arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's
     2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1 of either team and is
     truncated at `max_steps`. `infos[agent]["positions"]` holds the four robots' cells
@@ -60,15 +62,17 @@ class ArenaParallelEnv(ParallelEnv):
         reward: str = "r2",
         render_mode: str | None = None,
         max_cycles: int | None = None,
+        observation: str = "positions",
     ) -> None:
         self.render_mode = checks.render_mode(render_mode)
+        self.view = checks.observation(observation)
         self.observability, self.kind = checks.game(observability, reward)
         steps = _steps(max_steps, max_cycles)
         self.arena = read_map(map).arena()
         self.max_steps = checks.max_steps(steps, self.arena.spec.max_steps)
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        box = spaces.Box(0.0, 1.0, (OBS_SIZE,), np.float32)
+        box = spaces.Box(0.0, 1.0, self.view.robot_shape, np.float32)
         self.observation_spaces = {a: box for a in AGENTS}
         self.action_spaces = {a: spaces.Discrete(5) for a in AGENTS}
         self.state_space = spaces.Box(0.0, 1.0, (2 * len(AGENTS),), np.float32)
@@ -108,9 +112,9 @@ class ArenaParallelEnv(ParallelEnv):
         assert self.batch is not None
         out = {}
         for team in Team:
-            views = features(self.batch, team)[0]
+            seen = views(self.batch, team, self.view)[0]
             names = [a for a in AGENTS if a.startswith(team.value)]
-            out.update({name: views[k] for k, name in enumerate(names)})
+            out.update({name: seen[k] for k, name in enumerate(names)})
         return out
 
     def arena_observation(self, team: str) -> Observation:
@@ -194,9 +198,12 @@ def parallel_env(
     reward: str = "r2",
     render_mode: str | None = None,
     max_cycles: int | None = None,
+    observation: str = "positions",
 ) -> ArenaParallelEnv:
     """The PettingZoo ParallelEnv of arena (see `ArenaParallelEnv`)."""
-    return ArenaParallelEnv(map, max_steps, observability, reward, render_mode, max_cycles)
+    return ArenaParallelEnv(
+        map, max_steps, observability, reward, render_mode, max_cycles, observation
+    )
 
 
 def env(**kwargs: Any) -> AECEnv:

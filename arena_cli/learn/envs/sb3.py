@@ -37,13 +37,15 @@ class SB3VecEnv(VecEnv):
         actions: str = "pair",
         seed: int | None = None,
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+        observation: str = "positions",
     ) -> None:
         n = checks.num_envs(num_envs)
+        view = checks.observation(observation)
         seen, kind = checks.game(observability, reward)
         side, actions = checks.team_side(team, actions)
         timeout = checks.policy_timeout(policy_timeout)
         arena = read_map(map).arena()
-        obs_space, act_space = spaces_of(actions)
+        obs_space, act_space = spaces_of(actions, view)
         self.render_mode = None
         super().__init__(n, obs_space, act_space)
         self.joint = actions == "joint"
@@ -56,6 +58,7 @@ class SB3VecEnv(VecEnv):
             seen,
             kind,
             timeout,
+            view,
         )
         self.rngs = [
             seeded(seed + i) if seed is not None else np.random.default_rng() for i in range(n)

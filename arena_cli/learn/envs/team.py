@@ -17,16 +17,18 @@ from arena_cli.engine.policy import Observation
 from arena_cli.engine.prepare import read_map
 from arena_cli.jobs.settings import DEFAULT_MAP
 from arena_cli.learn.envs import checks
-from arena_cli.learn.envs.core import OBS_SIZE, TeamEpisodes, checked_actions, positions
+from arena_cli.learn.envs.core import TeamEpisodes, checked_actions, positions
 from arena_cli.learn.envs.render import ansi_frame, print_frame, rgb_frame
+from arena_cli.learn.views import POSITIONS, View
 
 
-def spaces_of(actions: str = "pair") -> tuple[spaces.Box, spaces.Space]:
-    """The team view, and `MultiDiscrete([5, 5])` ("pair") or the joint `Discrete(25)`
-    ("joint", `a1 * 5 + a2`, for learners such as SB3's DQN that need one discrete action)."""
+def spaces_of(actions: str = "pair", view: View = POSITIONS) -> tuple[spaces.Box, spaces.Space]:
+    """The team view (`Box(0, 1, view.team_shape)`), and `MultiDiscrete([5, 5])` ("pair") or
+    the joint `Discrete(25)` ("joint", `a1 * 5 + a2`, for learners such as SB3's DQN that
+    need one discrete action)."""
     checks.choice("actions", actions, ("pair", "joint"))
     act = spaces.Discrete(N_JOINT) if actions == "joint" else spaces.MultiDiscrete([5, 5])
-    return spaces.Box(0.0, 1.0, (2 * OBS_SIZE,), np.float32), act
+    return spaces.Box(0.0, 1.0, view.team_shape, np.float32), act
 
 
 def decode(action: Any, joint: bool, n: int) -> np.ndarray:
@@ -42,8 +44,10 @@ def next_match_seed(rng: np.random.Generator) -> int:
 
 class TeamEnv(gym.Env):
     """The agent plays `team` ("blue" or "red"): both robots at once, `MultiDiscrete([5, 5])`
-    (the rules' actions of robot 1 and robot 2). It observes `Box(0, 1, (16,), float32)`:
-    robot 1's 8-number view then robot 2's (see `arena_cli.learn.envs.parallel`). The enemies
+    (the rules' actions of robot 1 and robot 2). It observes robot 1's view then robot 2's,
+    of the kind `observation` names (`arena_cli.learn.views`): `positions`, the default,
+    `Box(0, 1, (16,), float32)`, each robot's 8 numbers; `tactical` (52,); `grid:K`
+    (6, K, K), robot 1's 3 channels then robot 2's. The enemies
     play `opponent`, any arena policy spec (`stop`, `astar`, `dqn:model1.pt`, a plugin). With
     `actions="joint"` it acts with one `Discrete(25)`, `a1 * 5 + a2` (for SB3's DQN, say). The
     reward is the team's summed per-robot reward. An episode terminates on a 2 vs 1 of either
@@ -66,13 +70,15 @@ class TeamEnv(gym.Env):
         render_mode: str | None = None,
         actions: str = "pair",
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+        observation: str = "positions",
     ) -> None:
         self.render_mode = checks.render_mode(render_mode)
+        view = checks.observation(observation)
         seen, kind = checks.game(observability, reward)
         self.team, actions = checks.team_side(team, actions)
         timeout = checks.policy_timeout(policy_timeout)
         self.arena = read_map(map).arena()
-        self.observation_space, self.action_space = spaces_of(actions)
+        self.observation_space, self.action_space = spaces_of(actions, view)
         self.joint = actions == "joint"
         self.episodes = TeamEpisodes(
             1,
@@ -83,6 +89,7 @@ class TeamEnv(gym.Env):
             seen,
             kind,
             timeout,
+            view,
         )
 
     def reset(

@@ -49,14 +49,16 @@ class TeamVectorEnv(VectorEnv):
         actions: str = "pair",
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         max_episode_steps: int | None = None,
+        observation: str = "positions",
     ) -> None:
         self.num_envs = checks.num_envs(num_envs)
+        view = checks.observation(observation)
         self.render_mode = checks.render_mode(render_mode)
         seen, kind = checks.game(observability, reward)
         self.team, actions = checks.team_side(team, actions)
         timeout = checks.policy_timeout(policy_timeout)
         self.arena = read_map(map).arena()
-        self.single_observation_space, self.single_action_space = spaces_of(actions)
+        self.single_observation_space, self.single_action_space = spaces_of(actions, view)
         self.joint = actions == "joint"
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -70,6 +72,7 @@ class TeamVectorEnv(VectorEnv):
             seen,
             kind,
             timeout,
+            view,
         )
         self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self.autoreset = np.zeros(self.num_envs, dtype=bool)

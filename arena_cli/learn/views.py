@@ -1,0 +1,197 @@
+"""What a learner observes of a match: one of three views, each robot's computed from what
+its team knows (its cells, the enemies' known cells, which are known and which seen).
+
+- `positions`: 8 numbers, the (x, y) of itself, its ally, enemy 1 and enemy 2 scaled to
+  [0, 1] by the map's size (the paper's Model 1 view): the same numbers mean other places
+  on another map, so it cannot carry over.
+- `tactical`: the planner's tactics as features, map-free: for each of its 5 moves, the
+  path distance to each enemy after it and whether it brings the robot into each enemy's
+  attack range; whether the ally attacks each enemy now; each enemy's known and seen flags.
+- `grid:K`: an egocentric K x K window (K odd) of walls, its ally and the enemies, for
+  convolutional policies.
+
+The rules of each, and their layout: docs/rules.md#what-a-learner-observes
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from arena_cli.world.arena import Arena
+
+
+class ViewKind(StrEnum):
+    POSITIONS = "positions"
+    TACTICAL = "tactical"
+    GRID = "grid"
+
+
+DEFAULT_GRID = 11  # a window reaching 5 cells each way: past a 2019 arena's attack range
+MAX_GRID = 63
+HORIZON = 64  # path steps at which a tactical distance reaches 1 (farther reads as far)
+MOVES = 5
+TACTICAL_SIZE = MOVES * 4 + 6  # per move 2 distances and 2 flags; ally's 2, known 2, seen 2
+GRID_CHANNELS = 3  # walls (and off the map), the ally, the enemies
+
+
+@dataclass(frozen=True)
+class View:
+    """A view kind and, for `grid`, its window's side (odd)."""
+
+    kind: ViewKind = ViewKind.POSITIONS
+    size: int = 0
+
+    @classmethod
+    def parse(cls, text: object) -> View:
+        """`positions`, `tactical`, `grid` or `grid:K`; ValueError with one line otherwise."""
+        if isinstance(text, View):
+            return text
+        name, _, arg = str(text).partition(":")
+        kinds = ", ".join(k.value for k in ViewKind)
+        try:
+            kind = ViewKind(name)
+        except ValueError:
+            raise ValueError(
+                f"observation must be one of {kinds} (or grid:K), got {str(text)[:40]!r}"
+            ) from None
+        if kind is not ViewKind.GRID:
+            if arg:
+                raise ValueError(f"observation {kind.value} takes no option, got {text!r}")
+            return cls(kind)
+        size = DEFAULT_GRID
+        if arg:
+            if not arg.isdigit() or int(arg) % 2 == 0 or not 3 <= int(arg) <= MAX_GRID:
+                raise ValueError(
+                    f"observation grid:K needs an odd K from 3 to {MAX_GRID}, got {arg[:20]!r}"
+                )
+            size = int(arg)
+        return cls(kind, size)
+
+    def __str__(self) -> str:
+        return f"grid:{self.size}" if self.kind is ViewKind.GRID else self.kind.value
+
+    @property
+    def robot_shape(self) -> tuple[int, ...]:
+        """One robot's view."""
+        if self.kind is ViewKind.POSITIONS:
+            return (8,)
+        if self.kind is ViewKind.TACTICAL:
+            return (TACTICAL_SIZE,)
+        return (GRID_CHANNELS, self.size, self.size)
+
+    @property
+    def robot_size(self) -> int:
+        return math.prod(self.robot_shape)
+
+    @property
+    def team_shape(self) -> tuple[int, ...]:
+        """Both robots' views, robot 1's first: one vector, or a grid's 2 x 3 channels."""
+        shape = self.robot_shape
+        return (2 * shape[0], *shape[1:])
+
+
+POSITIONS = View()
+
+
+def layout(view: View) -> str:
+    """One line on what each number of a robot's view means (stored in checkpoints)."""
+    if view.kind is ViewKind.POSITIONS:
+        return "x, y of: this robot, its ally, enemy 1, enemy 2; x / (W - 1), y / (H - 1)"
+    if view.kind is ViewKind.TACTICAL:
+        return (
+            f"for each move (stop, up, down, left, right): path steps to enemy 1, enemy 2 "
+            f"after it / {HORIZON} (1: as far or farther, or never located), it attacks "
+            "enemy 1, enemy 2; then the ally attacks enemy 1, enemy 2; enemy 1, 2 located; "
+            "enemy 1, 2 seen now"
+        )
+    return (
+        f"{GRID_CHANNELS} channels (walls and off the map, the ally, the located enemies) "
+        f"of a {view.size} x {view.size} window: row i, column j is the cell "
+        f"(x - {view.size // 2} + j, y - {view.size // 2} + i) of a robot at (x, y)"
+    )
+
+
+def robot_views(
+    view: View,
+    arena: Arena,
+    own: np.ndarray,
+    enemies: np.ndarray,
+    known: np.ndarray | None = None,
+    visible: np.ndarray | None = None,
+) -> np.ndarray:
+    """(B, 2, *view.robot_shape) float32 in [0, 1]: each of our robots' view, robot 1's
+    first, for (B, 2) own cells and (B, 2) enemy cells as known. `known` (B, 2): the enemy
+    has been located (default: all); `visible` (B, 2): seen now (default: in either robot's
+    vision, as `Observation.enemy_visible`). An enemy never located is at no distance and in
+    no window: its distances read 1 and its flags 0."""
+    own, enemies = np.asarray(own), np.asarray(enemies)
+    if known is None:
+        known = np.ones(enemies.shape, dtype=bool)
+    if view.kind is ViewKind.POSITIONS:
+        # each robot: itself, its ally, enemy 1, enemy 2
+        cells = np.stack(
+            [np.concatenate([own, enemies], 1), np.concatenate([own[:, ::-1], enemies], 1)], 1
+        )
+        return arena.unit_cells[cells].reshape(len(own), 2, 8)
+    if view.kind is ViewKind.TACTICAL:
+        if visible is None:
+            visible = arena.vision[own[:, :, None], enemies[:, None, :]].any(axis=1)
+        return _tactical(arena, own, enemies, known, visible)
+    return _grid(arena, own, enemies, known, view.size)
+
+
+def _tactical(
+    arena: Arena, own: np.ndarray, enemies: np.ndarray, known: np.ndarray, visible: np.ndarray
+) -> np.ndarray:
+    b = len(own)
+    after = arena.move[own]  # (B, 2 robots, 5 moves): the cell each move leads to (walls)
+    theirs = enemies[:, None, None, :]  # (B, 1, 1, 2 enemies)
+    located = known[:, None, None, :]
+    steps = arena.path[after[..., None], theirs]
+    distance = np.where(located, np.minimum(steps, HORIZON) / HORIZON, 1.0)
+    attacks = arena.attack[after[..., None], theirs] & located
+    per_move = np.concatenate([distance, attacks], axis=3).reshape(b, 2, MOVES * 4)
+    ally = own[:, ::-1]
+    ally_attacks = arena.attack[ally[:, :, None], enemies[:, None, :]] & known[:, None, :]
+    flags = np.broadcast_to(np.concatenate([known, visible], axis=1)[:, None, :], (b, 2, 4))
+    return np.concatenate([per_move, ally_attacks, flags], axis=2).astype(np.float32)
+
+
+def _grid(
+    arena: Arena, own: np.ndarray, enemies: np.ndarray, known: np.ndarray, size: int
+) -> np.ndarray:
+    b, r = len(own), size // 2
+    walls = _padded_walls(arena, r)
+    xy = arena.cells[own]  # (B, 2, 2)
+    span = np.arange(size)
+    # window row i, column j of a robot at (x, y) is the map's (x - r + j, y - r + i)
+    rows = xy[:, :, 1, None, None] + span[:, None]
+    cols = xy[:, :, 0, None, None] + span[None, :]
+    out = np.zeros((b, 2, GRID_CHANNELS, size, size), dtype=np.float32)
+    out[:, :, 0] = walls[rows, cols]
+    _mark(out, 1, xy, arena.cells[own[:, ::-1]], np.ones((b, 2), dtype=bool), r)
+    for e in range(2):
+        where = np.broadcast_to(arena.cells[enemies[:, e]][:, None, :], (b, 2, 2))
+        _mark(out, 2, xy, where, np.repeat(known[:, e : e + 1], 2, axis=1), r)
+    return out
+
+
+def _mark(
+    out: np.ndarray, channel: int, centre: np.ndarray, xy: np.ndarray, show: np.ndarray, r: int
+) -> None:
+    """Set `channel` where (B, 2, 2) cells `xy` fall inside each robot's window, if `show`."""
+    dx = xy[..., 0] - centre[..., 0] + r
+    dy = xy[..., 1] - centre[..., 1] + r
+    size = out.shape[-1]
+    inside = show & (dx >= 0) & (dx < size) & (dy >= 0) & (dy < size)
+    batch, robot = np.nonzero(inside)
+    out[batch, robot, channel, dy[inside], dx[inside]] = 1.0
+
+
+def _padded_walls(arena: Arena, r: int) -> np.ndarray:
+    """The map's walls with `r` rings of wall around (off the map reads as wall)."""
+    return np.pad(arena.spec.walls, r, constant_values=True)
