@@ -284,6 +284,61 @@ def training_throughput(steps: int, repeats: int) -> tuple[Measure, Measure]:
     )
 
 
+PPO_POOL = "stop:1,scripted:focus:1,self:1"
+
+
+def ppo_training_throughput(steps: int, repeats: int) -> tuple[Measure, Measure]:
+    """A short PPO training at its defaults (2 x 64 MLP, tactical view, 256 rows in 4
+    groups) on 10 training maps against stop, scripted:focus and itself: env steps/s, and
+    the share of its time spent stepping the episodes (the rest is learning)."""
+    import tempfile
+    from pathlib import Path
+
+    from arena_cli.learn.ppo.config import PPOConfig
+    from arena_cli.learn.ppo.trainer import PPOTrainer, train_to_end
+
+    rates, shares = [], []
+    for r in range(repeats):
+        cfg = PPOConfig(
+            map="gen:1000..1009",
+            opponents=PPO_POOL,
+            steps=steps,
+            seed=r,
+            eval_every=10 * steps,
+            eval_maps="gen:1990..1991",
+            eval_matches=2,
+            log_every=steps,
+        )
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "m.pt"
+            trainer = PPOTrainer(cfg, Path(tmp) / "m.csv", out)
+            trainer.started = time.perf_counter()  # maps, tables and the first draw excluded
+            meta = train_to_end(trainer)
+        rates.append((meta["steps_trained"]) / (meta["step_s"] + meta["learn_s"]))
+        shares.append(100 * meta["step_s"] / (meta["step_s"] + meta["learn_s"]))
+    rate = statistics.median(rates)
+    return (
+        Measure(
+            f"ppo training, 2 x 64 MLP, tactical, vs {PPO_POOL}, {steps:,} steps",
+            rate,
+            "env steps/s",
+            repeats,
+            target=">= 30000",
+            met=rate >= 30_000,
+            note="stepping and learning; the evaluation and snapshots left out",
+            samples=rates,
+        ),
+        Measure(
+            "ppo training, time stepping episodes",
+            statistics.median(shares),
+            "%",
+            repeats,
+            note="the rest is learning (GAE and the PPO epochs)",
+            samples=shares,
+        ),
+    )
+
+
 def tournament_overhead(specs: list[str], pairs: int, repeats: int) -> Measure:
     """A tournament's wall time (ratings, files and heat map included) over the time its
     matches take played plainly with play_batch, minus one; in one process, interleaved."""
@@ -616,4 +671,7 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
     env_rate, update_rate = training_throughput(60_000 if quick else 200_000, 1 if quick else 3)
     add(env_rate)
     add(update_rate)
+    ppo_rate, ppo_share = ppo_training_throughput(100_000 if quick else 400_000, 1 if quick else 3)
+    add(ppo_rate)
+    add(ppo_share)
     return done

@@ -27,7 +27,7 @@ def shipped_checkpoints() -> dict[str, Path]:
     return {e.name: Path(str(e)) for e in root.iterdir() if e.name.endswith(".pt")}
 
 
-def resolve_checkpoint(arg: str) -> Path:
+def resolve_checkpoint(arg: str, door: str = "dqn") -> Path:
     """A shipped checkpoint's name (`model1.pt` or `model1`) or a path to a checkpoint file.
 
     A shipped name always means the shipped file, even when a file of that name lies in the
@@ -38,7 +38,7 @@ def resolve_checkpoint(arg: str) -> Path:
     if name is not None:
         if Path(arg).exists():
             warnings.warn(
-                f"dqn:{arg}: using the shipped checkpoint {name}; write ./{arg} for "
+                f"{door}:{arg}: using the shipped checkpoint {name}; write ./{arg} for "
                 "the file in this folder",
                 ArenaWarning,
                 stacklevel=2,

@@ -598,12 +598,16 @@ def test_train_has_one_option_per_config_field_with_its_default_and_help():
     from dataclasses import fields
 
     from arena_cli.cli.commands.train import train_command
+    from arena_cli.learn.ppo.config import PPOConfig
 
     params = inspect.signature(train_command).parameters
-    names = [f.name for f in fields(TrainConfig)]
-    extra = {"ctx", "preset", "out", "resume", "log", "quiet", "overwrite", "policy_timeout"}
-    assert sorted(set(params) - extra) == sorted(names)
-    for f in fields(TrainConfig):
-        assert params[f.name].default == f.default, f.name
+    dqn = {f.name: f for f in fields(TrainConfig)}
+    ppo = {f.name: f for f in fields(PPOConfig)}
+    extra = {"ctx", "algo", "tensorboard", "preset", "out", "resume", "log", "quiet"}
+    extra |= {"overwrite", "policy_timeout"}
+    assert sorted(set(params) - extra) == sorted(set(dqn) | set(ppo))
+    for name, f in {**ppo, **dqn}.items():  # a shared field shows DQN's default
+        assert params[name].default == f.default, name
     help_text = runner.invoke(app, ["train", "--help"]).output
     assert "--eps-fraction" in help_text and "--no-double" in help_text
+    assert "[ppo: 0.99]" in help_text and "(ppo) The opponent pool" in help_text

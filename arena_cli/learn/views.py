@@ -16,6 +16,7 @@ The rules of each, and their layout: docs/rules.md#what-a-learner-observes
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -144,17 +145,34 @@ def robot_views(
     return _grid(arena, own, enemies, known, view.size)
 
 
+_ATTACKS = 128  # the flag bit of a `_moves_table` code, beside its steps (at most HORIZON)
+_STEPS_OF = (np.arange(256) % _ATTACKS).clip(max=HORIZON).astype(np.float32) / HORIZON
+_ATTACK_OF = (np.arange(256) >= _ATTACKS).astype(np.float32)
+_TABLES: weakref.WeakKeyDictionary[Arena, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+def _moves_table(arena: Arena) -> np.ndarray:
+    """(N, N, 5) uint8: [c, e, m] = the path steps (capped at HORIZON) from where move m
+    leads from c to e, plus _ATTACKS if that cell attacks e: the tactical view's 20 numbers
+    in one gather (made once an arena)."""
+    table = _TABLES.get(arena)
+    if table is None:
+        after = arena.move  # (N, 5)
+        steps = np.minimum(arena.path[after], HORIZON).astype(np.uint8)  # (N, 5, N)
+        code = steps | (arena.attack[after].astype(np.uint8) * _ATTACKS)
+        table = np.ascontiguousarray(code.transpose(0, 2, 1))
+        _TABLES[arena] = table
+    return table
+
+
 def _tactical(
     arena: Arena, own: np.ndarray, enemies: np.ndarray, known: np.ndarray, visible: np.ndarray
 ) -> np.ndarray:
     b = len(own)
-    after = arena.move[own]  # (B, 2 robots, 5 moves): the cell each move leads to (walls)
-    theirs = enemies[:, None, None, :]  # (B, 1, 1, 2 enemies)
-    located = known[:, None, None, :]
-    steps = arena.path[after[..., None], theirs]
-    distance = np.where(located, np.minimum(steps, HORIZON) / HORIZON, 1.0)
-    attacks = arena.attack[after[..., None], theirs] & located
-    per_move = np.concatenate([distance, attacks], axis=3).reshape(b, 2, MOVES * 4)
+    code = _moves_table(arena)[own[:, :, None], enemies[:, None, :]]  # (B, 2 robots, 2 e, 5)
+    code = np.where(known[:, None, :, None], code, HORIZON)  # never located: far, unattacked
+    code = code.transpose(0, 1, 3, 2)  # (B, 2 robots, 5 moves, 2 enemies)
+    per_move = np.concatenate([_STEPS_OF[code], _ATTACK_OF[code]], axis=3).reshape(b, 2, MOVES * 4)
     ally = own[:, ::-1]
     ally_attacks = arena.attack[ally[:, :, None], enemies[:, None, :]] & known[:, None, :]
     flags = np.broadcast_to(np.concatenate([known, visible], axis=1)[:, None, :], (b, 2, 4))

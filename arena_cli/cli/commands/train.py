@@ -1,11 +1,14 @@
 """`arena train` and `arena plot-training`.
 
 Every hyperparameter is an option whose default, help and limits come from its TrainConfig
-field; only the options a user typed override the preset (typer's parameter source says).
+(DQN) or PPOConfig (PPO) field; a field both have is one option, shown with DQN's default
+and PPO's in its help. Only the options a user typed override the defaults (and the DQN
+preset): typer's parameter source says which.
 """
 
 from dataclasses import fields
 from datetime import UTC, datetime
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -21,6 +24,7 @@ from arena_cli.cli.commands.options import (
 from arena_cli.jobs.settings import Execution
 from arena_cli.learn.dqn import Model, Payoff, Reward
 from arena_cli.learn.dqn.config import Preset, TrainConfig
+from arena_cli.learn.ppo.config import PPOConfig, SelfPlay
 
 
 def register(app: typer.Typer) -> None:
@@ -30,18 +34,52 @@ def register(app: typer.Typer) -> None:
     app.command("plot-training")(handled(plot_training_command))
 
 
+_DQN = {f.name: f for f in fields(TrainConfig)}
+_PPO = {f.name: f for f in fields(PPOConfig)}
+
+
 def _opt(name: str, *decls: str) -> Any:
-    meta = next(f.metadata for f in fields(TrainConfig) if f.name == name)
+    """The option of a field: DQN's help and limits where DQN has it (with PPO's default
+    where PPO's differs), else PPO's."""
+    own = _DQN.get(name) or _PPO[name]
+    meta = own.metadata
+    help_text = meta["help"] if name in _DQN else f"(ppo) {meta['help']}"
+    if name in _DQN and name in _PPO:
+        theirs = _PPO[name].default
+        if theirs != _DQN[name].default:
+            help_text += f" [ppo: {getattr(theirs, 'value', theirs)}]"
+    elif name in _DQN:
+        help_text = f"(dqn) {help_text}"
     limits = {k: meta[k] for k in ("min", "max") if meta[k] is not None}
-    return typer.Option(*decls, help=meta["help"], **limits)
+    if name in _PPO and name in _DQN:  # one option, either algorithm's limits
+        other = _PPO[name].metadata
+        if other["min"] is not None and "min" in limits:
+            limits["min"] = min(limits["min"], other["min"])
+            limits["max"] = max(limits["max"], other["max"])
+    return typer.Option(*decls, help=help_text, **limits)
 
 
 def _d(name: str) -> Any:
-    return default(TrainConfig, name)
+    return default(TrainConfig if name in _DQN else PPOConfig, name)
+
+
+class Algo(StrEnum):
+    DQN = "dqn"
+    PPO = "ppo"
 
 
 def train_command(
     ctx: typer.Context,
+    algo: Annotated[
+        Algo, typer.Option(help="dqn (the paper's Models 1-3) or ppo (an actor-critic).")
+    ] = Algo.DQN,
+    tensorboard: Annotated[
+        bool,
+        typer.Option(
+            "--tensorboard/--no-tensorboard",
+            help="(ppo) TensorBoard logs beside the checkpoint, in MODEL-tb/.",
+        ),
+    ] = True,
     preset: Annotated[
         Preset, typer.Option(help="paper: the paper's settings; fast: tuned on 2 cores.")
     ] = Preset.FAST,
@@ -95,8 +133,25 @@ def train_command(
     threads: Annotated[int, _opt("threads")] = _d("threads"),
     log_every: Annotated[int, _opt("log_every")] = _d("log_every"),
     eval_matches: Annotated[int, _opt("eval_matches")] = _d("eval_matches"),
+    opponents: Annotated[str, _opt("opponents")] = _d("opponents"),
+    self_play: Annotated[SelfPlay, _opt("self_play")] = _d("self_play"),
+    shaping: Annotated[float, _opt("shaping")] = _d("shaping"),
+    snapshot_every: Annotated[int, _opt("snapshot_every")] = _d("snapshot_every"),
+    groups: Annotated[int, _opt("groups")] = _d("groups"),
+    rollout: Annotated[int, _opt("rollout")] = _d("rollout"),
+    switch_every: Annotated[int, _opt("switch_every")] = _d("switch_every"),
+    gae_lambda: Annotated[float, _opt("gae_lambda")] = _d("gae_lambda"),
+    epochs: Annotated[int, _opt("epochs")] = _d("epochs"),
+    minibatches: Annotated[int, _opt("minibatches")] = _d("minibatches"),
+    clip: Annotated[float, _opt("clip")] = _d("clip"),
+    ent_coef: Annotated[float, _opt("ent_coef")] = _d("ent_coef"),
+    vf_coef: Annotated[float, _opt("vf_coef")] = _d("vf_coef"),
+    max_grad_norm: Annotated[float, _opt("max_grad_norm")] = _d("max_grad_norm"),
+    eval_every: Annotated[int, _opt("eval_every")] = _d("eval_every"),
+    eval_maps: Annotated[str, _opt("eval_maps")] = _d("eval_maps"),
 ) -> None:
-    """Train a DQN (the paper's Model 1, 2 or 3) and save a checkpoint with its CSV log."""
+    """Train a DQN (the paper's Model 1, 2 or 3) or, with --algo ppo, a PPO actor-critic on
+    a suite of maps against a pool of opponents; save a checkpoint with its CSV log."""
     from arena_cli.base.console import say, tell
     from arena_cli.base.errors import UsageError
     from arena_cli.cli.outputs import check_outputs, map_files, spec_files
@@ -104,6 +159,12 @@ def train_command(
     from arena_cli.learn.dqn.log import is_training_log
 
     values = dict(locals())
+    if algo is Algo.PPO:
+        _train_ppo(ctx, values)
+        return
+    wrong = given_on_command_line(ctx, [n for n in _PPO if n not in _DQN] + ["tensorboard"])
+    if wrong:
+        raise UsageError(f"{wrong[0]} is a PPO option: give it with --algo ppo")
     names = [f.name for f in fields(TrainConfig)]
     given = {n: values[n] for n in names if given_on_command_line(ctx, [n])}
     cfg = with_preset(preset, given)
@@ -128,7 +189,7 @@ def train_command(
     from arena_cli.learn.dqn.trainer import Trainer, TrainingInterrupted, train_to_end
 
     trainer = Trainer(cfg, log, resume, policy_timeout)  # checks map and opponent first
-    with _training_bar(cfg, quiet) as progress:
+    with _training_bar(cfg, quiet, cfg.model, cfg.resolved_reward(), "eps") as progress:
         try:
             meta = train_to_end(trainer, out, progress)
         except TrainingInterrupted as stop:
@@ -146,6 +207,60 @@ def train_command(
     say(f"wrote {out} and {log}")
 
 
+def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
+    """`arena train --algo ppo`: the options PPO has, checked, then the training."""
+    from arena_cli.base.console import say, tell
+    from arena_cli.base.errors import UsageError
+    from arena_cli.cli.outputs import check_outputs, map_files
+
+    wrong = given_on_command_line(ctx, [n for n in _DQN if n not in _PPO] + ["preset"])
+    if wrong:
+        raise UsageError(f"{wrong[0]} is a DQN option: --algo ppo does not take it")
+    given = {n: values[n] for n in _PPO if given_on_command_line(ctx, [n])}
+    if "reward" in given and given["reward"] is None:
+        given.pop("reward")
+    cfg = PPOConfig(**given)
+    cfg.check()
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    out = values["out"] or Path("results") / "train" / f"ppo__{cfg.seed}__{stamp}" / "model.pt"
+    if out.suffix != ".pt":
+        raise UsageError(f"--out {out}: a checkpoint file is named something.pt")
+    resume = values["resume"]
+    if resume is not None and not resume.is_file():
+        raise UsageError(f"--resume {resume}: no such checkpoint")
+    log = values["log"] or out.with_suffix(".csv")
+    own = [("--out", resume), ("--log", log)] if resume is not None else []
+    check_outputs(
+        [("--out", out), ("--log", log)],
+        [*map_files([cfg.map]), *([resume] if resume else [])],
+        overwrite=values["overwrite"],
+        own=own,
+    )
+    from arena_cli.learn.dqn.trainer import TrainingInterrupted
+    from arena_cli.learn.ppo.trainer import PPOTrainer, train_to_end
+
+    board = out.with_name(out.stem + "-tb") if values["tensorboard"] else None
+    trainer = PPOTrainer(cfg, log, out, resume, values["policy_timeout"], board)
+    with _training_bar(cfg, values["quiet"], "ppo", cfg.reward, "ent") as progress:
+        try:
+            meta = train_to_end(trainer, progress)
+        except TrainingInterrupted as stop:
+            tell(
+                f"error: interrupted after {stop.steps:,} steps; saved {stop.out}; continue "
+                f"with arena train --algo ppo --resume {stop.out} (and the same options)"
+            )
+            raise typer.Exit(130) from None
+    scores = ", ".join(
+        f"{k} {points / max(matches, 1):.1%}" for k, (points, matches, _) in meta["eval"].items()
+    )
+    say(
+        f"ppo ({cfg.reward}, {cfg.observation}) on {meta['maps']} maps: "
+        f"{meta['steps_trained']:,} steps in {meta['wall_time_s']:.1f} s "
+        f"({meta['env_steps_per_s']:,.0f} env steps/s); held-out points: {scores or 'none'}"
+    )
+    say(f"wrote {out} and {log}" + (f" (TensorBoard: {board})" if board else ""))
+
+
 def default_checkpoint(cfg: TrainConfig) -> Path:
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     name = Path(cfg.map).stem
@@ -155,8 +270,9 @@ def default_checkpoint(cfg: TrainConfig) -> Path:
 class _training_bar:  # used as a context manager, like open()
     """The training progress bar: steps, steps/s, mean episode reward, epsilon, 2 vs 1 rate."""
 
-    def __init__(self, cfg: TrainConfig, quiet: bool) -> None:
+    def __init__(self, cfg: Any, quiet: bool, what: str, reward: str, third: str) -> None:
         self.cfg, self.quiet = cfg, quiet
+        self.name, self.third = f"{what} {reward}", third
 
     def __enter__(self) -> Any:
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -166,7 +282,7 @@ class _training_bar:  # used as a context manager, like open()
 
         self.plain = None
         if not self.quiet and not stderr_is_terminal():  # a log: plain lines, never silent
-            self.plain = PlainLines(f"{self.cfg.model} {self.cfg.resolved_reward()}", "steps")
+            self.plain = PlainLines(self.name, "steps")
             return self.update
 
         columns = (
@@ -175,7 +291,7 @@ class _training_bar:  # used as a context manager, like open()
             TextColumn("{task.completed:,.0f}/{task.total:,.0f} steps"),
             TextColumn("{task.fields[rate]:>7,.0f}/s"),
             TextColumn("reward {task.fields[reward]}"),
-            TextColumn("eps {task.fields[eps]:.2f}"),
+            TextColumn(f"{self.third} {{task.fields[eps]}}"),
             TextColumn("2v1 {task.fields[eval]}"),
             TimeRemainingColumn(),
         )
@@ -183,12 +299,7 @@ class _training_bar:  # used as a context manager, like open()
         self.bar.__enter__()
         cfg = self.cfg
         self.task = self.bar.add_task(
-            f"{cfg.model} {cfg.resolved_reward()}",
-            total=cfg.steps,
-            rate=0,
-            reward="-",
-            eps=cfg.eps_start,
-            eval="-",
+            self.name, total=cfg.steps, rate=0, reward="-", eps="-", eval="-"
         )
         return self.update
 
@@ -196,7 +307,7 @@ class _training_bar:  # used as a context manager, like open()
         reward = "-" if p.mean_reward != p.mean_reward else f"{p.mean_reward:.2f}"
         if self.plain is not None:
             rate = "-" if p.eval_rate is None else f"{p.eval_rate:.0%}"
-            extra = f"reward {reward}, eps {p.epsilon:.2f}, 2v1 {rate}"
+            extra = f"reward {reward}, {self.third} {_two(p.epsilon)}, 2v1 {rate}"
             self.plain.update(p.steps, self.cfg.steps, extra)
             return
         elapsed = self.bar.tasks[self.task].elapsed or 0.0
@@ -205,13 +316,17 @@ class _training_bar:  # used as a context manager, like open()
             completed=p.steps,
             rate=p.steps / elapsed if elapsed else 0,
             reward=reward,
-            eps=p.epsilon,
+            eps=_two(p.epsilon),
             eval="-" if p.eval_rate is None else f"{p.eval_rate:.0%}",
         )
 
     def __exit__(self, *exc: object) -> None:
         if self.plain is None:
             self.bar.__exit__(*exc)  # type: ignore[arg-type]
+
+
+def _two(x: float) -> str:
+    return "-" if x != x else f"{x:.2f}"
 
 
 def plot_training_command(

@@ -115,6 +115,8 @@ def _read(path: Path) -> bytes:
 def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
     where = f"checkpoint {path}"
     data = load_weights(raw, where)
+    if isinstance(data, dict) and data.get("format") == "arena-ppo":
+        raise CheckpointError(f"checkpoint {path} is a PPO checkpoint: play it as ppo:{path}")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not an arena DQN checkpoint")
     meta = data.get("meta")

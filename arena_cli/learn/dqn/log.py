@@ -23,8 +23,9 @@ LOG_COLUMNS = (
 )
 
 
-def is_training_log(path: Path) -> bool:
-    """Whether `path` is a regular file that starts as arena's training log does."""
+def is_training_log(path: Path, columns: tuple[str, ...] = LOG_COLUMNS) -> bool:
+    """Whether `path` is a regular file that starts as arena's training log does (a DQN's,
+    or one with these `columns`)."""
     try:
         if not stat.S_ISREG(os.stat(path).st_mode):
             return False
@@ -32,13 +33,13 @@ def is_training_log(path: Path) -> bool:
             first = handle.readline(4096)
     except OSError:
         return False
-    return first.decode("utf-8", "replace").strip() == ",".join(LOG_COLUMNS)
+    return first.decode("utf-8", "replace").strip() == ",".join(columns)
 
 
-def rows_up_to(path: Path, steps: int) -> list[list[str]]:
+def rows_up_to(path: Path, steps: int, columns: tuple[str, ...] = LOG_COLUMNS) -> list[list[str]]:
     """The rows of a training log with at most `steps` steps (what a resumed checkpoint had
     trained when it was saved); none if it is not a training log."""
-    if not is_training_log(path):
+    if not is_training_log(path, columns):
         return []
     with open(path, "rb") as handle:
         raw = handle.read(MAX_LOG_BYTES + 1)
@@ -47,7 +48,7 @@ def rows_up_to(path: Path, steps: int) -> list[list[str]]:
     rows = list(csv.reader(io.StringIO(raw.decode("utf-8", "replace"))))[1:]
     kept = []
     for row in rows:
-        if len(row) != len(LOG_COLUMNS) or not row[0].isdigit() or int(row[0]) > steps:
+        if len(row) != len(columns) or not row[0].isdigit() or int(row[0]) > steps:
             continue
         kept.append(row)
     return kept

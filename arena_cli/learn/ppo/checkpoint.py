@@ -1,0 +1,129 @@
+"""PPO checkpoints: one torch file with the actor-critic's weights and what rebuilds and checks
+it, loaded as DQN checkpoints are (`torch.load(weights_only=True)`, its zip and tensors checked
+before memory is spent: arena_cli.learn.dqn.checkpoint)."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from arena_cli.base import atomic
+from arena_cli.base.errors import CheckpointError
+from arena_cli.base.limits import MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
+from arena_cli.learn.dqn.checkpoint import MAX_CHECKPOINT_BYTES, load_weights, stored_shapes
+from arena_cli.learn.ppo.network import ActorCritic, parameter_shapes
+from arena_cli.learn.views import View
+
+FORMAT = "arena-ppo"
+FORMAT_VERSION = 1
+REQUIRED = ("observation", "obs_dim", "hidden", "steps_trained", "seed", "arena_version")
+
+
+def save(path: Path, meta: dict[str, Any], network: ActorCritic, extra: dict | None = None) -> str:
+    """Write the checkpoint atomically (with `extra`: the optimizer and what resumes a
+    training) and return its sha256."""
+    data = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "meta": meta,
+        "state_dict": network.state_dict(),
+        **(extra or {}),
+    }
+    buffer = io.BytesIO()
+    torch.save(data, buffer)
+    raw = buffer.getvalue()
+    atomic.write_bytes(Path(path), raw)
+    return hashlib.sha256(raw).hexdigest()
+
+
+def load(path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any], str]:
+    """(meta, network in eval mode, the raw data, sha256), or CheckpointError with one line."""
+    path = Path(path)
+    raw = _read(path)
+    meta, network, data = _parse(raw, path)
+    return meta, network, data, hashlib.sha256(raw).hexdigest()
+
+
+def _read(path: Path) -> bytes:
+    try:
+        size = path.stat().st_size
+        if size > MAX_CHECKPOINT_BYTES:
+            raise CheckpointError(f"checkpoint {path} is over {MAX_CHECKPOINT_BYTES:,} bytes")
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise CheckpointError(f"checkpoint {path} not found") from None
+    except OSError as exc:
+        raise CheckpointError(f"checkpoint {path} cannot be read ({exc.strerror})") from None
+
+
+def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any]]:
+    where = f"checkpoint {path}"
+    data = load_weights(raw, where)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CheckpointError(f"{where} is not an arena PPO checkpoint (arena train --algo ppo)")
+    meta = data.get("meta")
+    if not isinstance(meta, dict) or any(k not in meta for k in REQUIRED):
+        missing = [k for k in REQUIRED if not isinstance(meta, dict) or k not in meta]
+        raise CheckpointError(f"{where} lacks metadata: {', '.join(missing)}")
+    try:
+        view = View.parse(meta["observation"])
+    except ValueError as exc:
+        raise CheckpointError(f"{where}: its metadata's {exc}") from None
+    width = view.robot_size * 2
+    hidden = _hidden(meta, width, where)
+    stored = stored_shapes(data.get("state_dict"), where)
+    claimed = parameter_shapes(width, hidden)
+    if claimed != stored:
+        wrong = next(n for n in [*claimed, *stored] if claimed.get(n) != stored.get(n))
+        raise CheckpointError(
+            f"{where}: its metadata (observation {view}, hidden {','.join(map(str, hidden))}) "
+            f"does not match its stored weights ({wrong[:60]})"
+        )
+    try:
+        network = ActorCritic(width, hidden)
+        network.load_state_dict(data["state_dict"])
+    except Exception as exc:
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise CheckpointError(f"{where}: weights do not fit its metadata ({reason})") from None
+    network.eval()
+    return meta, network, data
+
+
+def _hidden(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
+    try:
+        hidden = tuple(int(h) for h in meta["hidden"])
+        claimed = int(meta["obs_dim"])
+    except (TypeError, ValueError, OverflowError):
+        hidden, claimed = (), 0
+    if (
+        claimed != width
+        or not 1 <= len(hidden) <= MAX_HIDDEN_LAYERS
+        or not all(1 <= h <= MAX_LAYER_UNITS for h in hidden)
+    ):
+        raise CheckpointError(
+            f"{where}: its metadata's hidden layers must be 1 to {MAX_HIDDEN_LAYERS} sizes of "
+            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim {width}, its observation's): "
+            "a damaged checkpoint"
+        )
+    return hidden
+
+
+_LOADED: dict[str, tuple[dict[str, Any], ActorCritic]] = {}
+
+
+def load_cached(path: Path) -> tuple[dict[str, Any], ActorCritic, str]:
+    """(meta, network, sha256), loaded once per process and file content: many groups of a
+    training play the same snapshot, and playing never changes it."""
+    raw = _read(Path(path))
+    sha = hashlib.sha256(raw).hexdigest()
+    if sha not in _LOADED:
+        meta, network, _ = _parse(raw, Path(path))
+        if len(_LOADED) > 256:
+            _LOADED.clear()
+        _LOADED[sha] = (meta, network)
+    meta, network = _LOADED[sha]
+    return meta, network, sha

@@ -1,0 +1,175 @@
+"""PPO's training configuration: its fields are the only source of its defaults, help and
+limits (`arena train --algo ppo` has one option per field; fields DQN shares keep one
+option, each algorithm its own default)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from enum import StrEnum
+from typing import Any
+
+from arena_cli.base.codes import Observability
+from arena_cli.base.errors import UsageError
+from arena_cli.base.limits import MAX_ENVS, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS, MAX_TRAIN_STEPS
+from arena_cli.jobs.settings import canonical_lidar, check_lidar
+from arena_cli.learn.dqn import Reward
+from arena_cli.learn.dqn.config import param
+from arena_cli.learn.views import View, ViewKind
+
+
+class SelfPlay(StrEnum):
+    """Which frozen past learner a `self` entry of the pool plays: any, equally likely
+    (fictitious self-play), or the ones that beat the learner more often, more often
+    (prioritized, as AlphaStar's league: weight (1 - the learner's score)^2)."""
+
+    UNIFORM = "uniform"
+    PFSP = "pfsp"
+
+
+# the training suite's first 200 maps to learn on, and 20 more of it, never learnt on, for
+# the periodic evaluation: the test suite (gen:0..49) is for published figures only
+TRAIN_MAPS = "gen:1000..1199"
+EVAL_MAPS = "gen:1980..1999"
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    map: str = param(TRAIN_MAPS, "Maps to learn on: a map, gen:A..B, a folder or a glob.")
+    opponents: str = param(
+        "stop:1,scripted:focus:2,astar:2,self:2",
+        "The opponent pool: SPEC:WEIGHT entries, comma-separated; `self` plays frozen past "
+        "learners (see --self-play).",
+    )
+    self_play: SelfPlay = param(
+        SelfPlay.PFSP,
+        "Which past learner `self` plays: uniform (fictitious self-play) or pfsp (those that "
+        "beat the learner, more often).",
+    )
+    snapshot_every: int = param(
+        100_000, "Environment steps between frozen copies of the learner.", 1, MAX_TRAIN_STEPS
+    )
+    observation: str = param(
+        "tactical", "What the learner sees: positions, tactical or grid[:K] (docs/rules.md)."
+    )
+    observability: Observability = param(
+        Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
+    )
+    lidar: str = param("", "Lidar settings over the map's, NAME=VALUE pairs.")
+    reward: Reward = param(
+        Reward.WIN, "win (+1 on the team's 2 vs 1, -1 on the enemy's), r1, r2 or sparse."
+    )
+    shaping: float = param(
+        1.0,
+        "Weight of the race shaping: phi(after) - phi(before) added to each step's reward, "
+        "phi = -(steps to the team's 2 vs 1, capped at 64) / 64; 0: none.",
+        0,
+        100,
+    )
+    steps: int = param(2_000_000, "Environment steps to train for.", 1, MAX_TRAIN_STEPS)
+    seed: int = param(0, "Seed of maps, opponents, spawns, sampling and weights.", 0, 2**63 - 1)
+    envs: int = param(256, "Episodes played in lockstep.", 1, MAX_ENVS)
+    groups: int = param(
+        4, "Groups of episodes, each on one map against one opponent at a time.", 1, 4096
+    )
+    rollout: int = param(16, "Steps of every episode row per update.", 1, 100_000)
+    switch_every: int = param(
+        2,
+        "A group draws its next map, opponent and side after this many matches' length "
+        "of steps (the map's max_steps).",
+        1,
+        1_000_000,
+    )
+    max_steps: int = param(0, "Steps before an episode is cut [default 0: the map's].", 0, 100_000)
+    gamma: float = param(0.99, "Discount factor.", 0, 1)
+    gae_lambda: float = param(0.95, "GAE's lambda.", 0, 1)
+    lr: float = param(3e-4, "Adam learning rate (falls linearly to 0).", 0, 10)
+    epochs: int = param(4, "Passes over each rollout.", 1, 1000)
+    minibatches: int = param(4, "Minibatches a pass.", 1, 1_000_000)
+    clip: float = param(0.2, "PPO's ratio clip.", 0, 10)
+    ent_coef: float = param(0.01, "Entropy bonus.", 0, 100)
+    vf_coef: float = param(0.5, "Value loss weight.", 0, 100)
+    max_grad_norm: float = param(0.5, "Gradient norm clip.", 0, 1e9)
+    hidden: str = param("64,64", "Hidden layer sizes of the actor and of the critic (tanh).")
+    threads: int = param(2, "torch threads.", 1, 256)
+    log_every: int = param(50_000, "Environment steps between log rows.", 1, MAX_TRAIN_STEPS)
+    eval_every: int = param(
+        500_000, "Environment steps between evaluations on held-out maps.", 1, MAX_TRAIN_STEPS
+    )
+    eval_maps: str = param(EVAL_MAPS, "Held-out maps of the evaluations (never learnt on).")
+    eval_matches: int = param(
+        40, "Matches against each named opponent per evaluation (colour-swapped pairs).", 2, 10**6
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
+        try:
+            object.__setattr__(self, "observation", str(View.parse(self.observation)))
+        except ValueError as exc:
+            raise UsageError(f"--{exc}") from None
+        for name, kind in (
+            ("observability", Observability),
+            ("self_play", SelfPlay),
+            ("reward", Reward),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                try:
+                    object.__setattr__(self, name, kind(value))
+                except ValueError:
+                    choices = ", ".join(str(c.value) for c in kind)  # type: ignore[attr-defined]
+                    flag = name.replace("_", "-")
+                    raise UsageError(f"--{flag} must be one of {choices}, got {value!r}") from None
+
+    def view(self) -> View:
+        return View.parse(self.observation)
+
+    def hidden_sizes(self) -> tuple[int, ...]:
+        return tuple(int(h) for h in self.hidden.split(",") if h.strip())
+
+    def batch(self) -> int:
+        return self.envs * self.rollout
+
+    def check(self) -> None:
+        """Every field within its limits (one line naming the option otherwise)."""
+        for f in fields(self):
+            low, high = f.metadata["min"], f.metadata["max"]
+            value = getattr(self, f.name)
+            option = "--" + f.name.replace("_", "-")
+            if low is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise UsageError(f"{option} must be a number, got {value!r}")
+            if not low <= value <= high:
+                raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
+        check_lidar(self.lidar, self.observability)
+        if self.reward is Reward.R2_PRINTED:
+            raise UsageError("--reward r2-printed is the paper's printed typo, for DQN only")
+        if self.view().kind is ViewKind.GRID and self.view().size > 31:
+            raise UsageError("--observation grid:K for PPO needs K of at most 31")
+        if not self.lr > 0:
+            raise UsageError("--lr must be positive")
+        if self.groups > self.envs:
+            raise UsageError(f"--groups {self.groups} is more than --envs {self.envs}")
+        if self.batch() < self.minibatches:
+            raise UsageError(
+                f"--minibatches {self.minibatches} is more than the rollout's "
+                f"{self.batch():,} samples (--envs x --rollout)"
+            )
+        try:
+            sizes = self.hidden_sizes()
+        except ValueError:
+            sizes = ()
+        if (
+            not sizes
+            or min(sizes) < 1
+            or max(sizes) > MAX_LAYER_UNITS
+            or len(sizes) > MAX_HIDDEN_LAYERS
+        ):
+            raise UsageError(
+                f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
+                f"units such as 64,64, got {self.hidden!r}"
+            )
+
+
+def ppo_fields() -> dict[str, Any]:
+    return {f.name: f for f in fields(PPOConfig)}

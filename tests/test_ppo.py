@@ -1,0 +1,286 @@
+"""`arena train --algo ppo`: the opponent pool, the sampling and GAE, and trainings through the
+real CLI (checkpoint, logs, evaluation, snapshots, resume, Ctrl-C, determinism, bad input)."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from arena_cli.base.errors import CheckpointError, UsageError
+from arena_cli.jobs.conformance import check_policy
+from arena_cli.learn.ppo import checkpoint
+from arena_cli.learn.ppo.config import SelfPlay
+from arena_cli.learn.ppo.network import sample
+from arena_cli.learn.ppo.pool import Entry, Pool, Snapshot, parse_pool
+from arena_cli.learn.ppo.trainer import gae
+from tests.helpers import ARENA, invoke, one_error_line
+
+TIMINGS = ("env_steps_per_s", "step_s", "learn_s", "elapsed_s")
+ARENA_CHECKPOINTS = Path(__file__).parent.parent / "policies" / "checkpoints"
+
+
+@pytest.mark.parametrize(
+    "text,entries",
+    [
+        ("stop", [("stop", 1.0)]),
+        (
+            "stop:1,scripted:focus:2,astar:2,self:2",
+            [("stop", 1), ("scripted:focus", 2), ("astar", 2), ("self", 2)],
+        ),
+        ("search:depth=1,nodes=5000:3,stop:0.5", [("search:depth=1,nodes=5000", 3), ("stop", 0.5)]),
+    ],
+)
+def test_a_pool_is_read_entry_by_entry(text, entries):
+    assert parse_pool(text) == tuple(Entry(s, float(w)) for s, w in entries)
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("stop:1,astar", "has no weight"),
+        ("stop:0", "above 0"),
+        ("stop:1,stop:2", "named twice"),
+        ("", "has no weight"),
+    ],
+)
+def test_a_bad_pool_is_one_line(text, needle):
+    with pytest.raises(UsageError, match=needle):
+        parse_pool(text)
+
+
+def test_prioritized_self_play_draws_the_snapshots_that_beat_the_learner_more_often():
+    pool = Pool(parse_pool("self:1"), SelfPlay.PFSP)
+    pool.snapshots = [Snapshot("weak.pt", 0, 9.0, 10), Snapshot("strong.pt", 1, 1.0, 10)]
+    rng = np.random.default_rng(0)
+    drawn = [pool.draw(rng)[1] for _ in range(2000)]
+    strong = drawn.count("ppo:strong.pt") / len(drawn)
+    assert 0.95 < strong < 1.0  # weights (1 - 0.1)^2 against (1 - 0.9)^2: 81 to 1
+    pool.self_play = SelfPlay.UNIFORM
+    drawn = [pool.draw(rng)[1] for _ in range(2000)]
+    assert 0.45 < drawn.count("ppo:strong.pt") / len(drawn) < 0.55
+    pool.record("ppo:weak.pt", 0.5, 1)
+    assert pool.snapshots[0].games == 11 and pool.snapshots[0].points == 9.5
+
+
+def test_self_waits_for_its_first_snapshot():
+    pool = Pool(parse_pool("stop:1,self:5"), SelfPlay.PFSP)
+    rng = np.random.default_rng(1)
+    assert {pool.draw(rng)[0] for _ in range(50)} == {"stop"}
+
+
+def test_actions_are_drawn_from_the_policy_with_its_generator():
+    logits = torch.log(torch.tensor([[[0.1, 0.2, 0.3, 0.4, 0.0]] * 2] * 20000))
+    a1, logp1 = sample(logits, torch.Generator().manual_seed(3))
+    a2, _ = sample(logits, torch.Generator().manual_seed(3))
+    assert torch.equal(a1, a2)  # the same seed draws the same
+    freq = torch.bincount(a1.flatten(), minlength=5).float() / a1.numel()
+    assert torch.allclose(freq, torch.tensor([0.1, 0.2, 0.3, 0.4, 0.0]), atol=0.01)
+    expect = torch.log(torch.tensor([0.1, 0.2, 0.3, 0.4, 1.0]))[a1].sum(dim=1)
+    assert torch.allclose(logp1, expect, atol=1e-5)
+
+
+def test_gae_stops_at_an_episode_end_and_bootstraps_the_rollout_end():
+    rewards = torch.tensor([[0.0], [1.0], [0.0]])
+    values = torch.tensor([[0.5], [0.4], [0.2]])
+    ends = torch.tensor([[0.0], [1.0], [0.0]])
+    next_value = torch.tensor([0.3])
+    g, lam = 0.9, 0.8
+    out = gae(rewards, values, ends, next_value, g, lam)
+    a2 = 0.0 + g * 0.3 - 0.2  # the rollout's end: the critic's value of the next view
+    a1 = 1.0 - 0.4  # the episode ended here: nothing after it counts
+    a0 = (0.0 + g * 0.4 - 0.5) + g * lam * a1
+    assert torch.allclose(out[:, 0], torch.tensor([a0, a1, a2]))
+
+
+SHORT = [
+    "train",
+    "--algo",
+    "ppo",
+    "--envs",
+    "16",
+    "--groups",
+    "2",
+    "--rollout",
+    "32",
+    "--map",
+    "gen:1000..1002",
+    "--eval-maps",
+    "gen:1990",
+    "--eval-matches",
+    "4",
+    "--eval-every",
+    "1024",
+    "--log-every",
+    "512",
+    "--snapshot-every",
+    "1024",
+    "--opponents",
+    "stop:1,scripted:chase:1,self:1",
+    "--hidden",
+    "16",
+    "--threads",
+    "1",
+    "--quiet",
+]
+
+
+def _rows(path):
+    with open(path) as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_a_ppo_training_writes_its_checkpoint_logs_snapshots_and_plays_back(tmp_path):
+    out = tmp_path / "m.pt"
+    done = invoke(*SHORT, "--steps", "2048", "--out", str(out))
+    assert done.exit_code == 0, done.output
+    assert "held-out points: stop" in done.output
+    meta, network, data, _ = checkpoint.load(out)
+    assert meta["observation"] == "tactical" and meta["steps_trained"] == 2048
+    assert set(meta["eval"]) == {"stop", "scripted:chase"}
+    assert "optimizer" in data and len(data["pool"]) == 3  # at steps 0, 1024 and 2048
+    rows = _rows(tmp_path / "m.csv")
+    assert [int(r["steps"]) for r in rows] == [512, 1024, 1536, 2048]
+    assert rows[-1]["eval:stop"] and rows[-1]["entropy"] and "2v1:self" in rows[0]
+    assert list((tmp_path / "m-tb").iterdir())  # TensorBoard's event file
+    assert len(list((tmp_path / "m-pool").glob("step-*.pt"))) == 3
+    run = tmp_path / "run"
+    played = invoke(
+        "run",
+        "--map",
+        "gen:1990",
+        "--blue",
+        f"ppo:{out}",
+        "--red",
+        "stop",
+        "--rounds",
+        "1",
+        "--matches",
+        "6",
+        "--out",
+        str(run),
+        "--quiet",
+    )
+    assert played.exit_code == 0, played.output
+    report = check_policy(f"ppo:{out}", matches=8)  # arena's conformance checks
+    assert report.ok, report.problems
+    # the same seed trains the same weights and writes the same log (but its timings)
+    again = invoke(*SHORT, "--steps", "2048", "--out", str(tmp_path / "n.pt"), "--no-tensorboard")
+    assert again.exit_code == 0, again.output
+    _, twin, _, _ = checkpoint.load(tmp_path / "n.pt")
+    assert all(
+        torch.equal(a, b)
+        for a, b in zip(network.state_dict().values(), twin.state_dict().values(), strict=True)
+    )
+    strip = [{k: v for k, v in r.items() if k not in TIMINGS} for r in rows]
+    assert strip == [
+        {k: v for k, v in r.items() if k not in TIMINGS} for r in _rows(tmp_path / "n.csv")
+    ]
+    assert not (tmp_path / "n-tb").exists()
+
+
+def test_a_ppo_training_resumes_to_its_total_and_refuses_other_settings(tmp_path):
+    out = tmp_path / "m.pt"
+    assert invoke(*SHORT, "--steps", "1024", "--out", str(out), "--no-tensorboard").exit_code == 0
+    more = invoke(
+        *SHORT,
+        "--steps",
+        "2048",
+        "--resume",
+        str(out),
+        "--out",
+        str(tmp_path / "b.pt"),
+        "--log",
+        str(tmp_path / "m.csv"),
+        "--no-tensorboard",
+    )
+    assert more.exit_code == 0, more.output
+    meta, _, data, _ = checkpoint.load(tmp_path / "b.pt")
+    assert meta["steps_trained"] == 2048 and meta["resumed_from"] == 1024
+    assert [int(r["steps"]) for r in _rows(tmp_path / "m.csv")] == [512, 1024, 1536, 2048]
+    other = invoke(
+        *SHORT,
+        "--observation",
+        "grid:5",
+        "--steps",
+        "4096",
+        "--resume",
+        str(out),
+        "--out",
+        str(tmp_path / "c.pt"),
+    )
+    assert "trained with --observation tactical" in one_error_line(other)
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--buffer-size", "10"], "--buffer-size is a DQN option"),
+        (["--opponents", "nope:1"], "nope"),
+        (["--eval-maps", "gen:1001"], "--eval-maps must be maps the learner never trains on"),
+        (["--observation", "grid:4"], "odd K"),
+        (["--groups", "32"], "--groups 32 is more than --envs 16"),
+        (["--opponents", "stop:1,astar"], "has no weight"),
+    ],
+)
+def test_bad_ppo_options_are_one_line(tmp_path, args, needle):
+    result = invoke(*SHORT, "--steps", "512", "--out", str(tmp_path / "m.pt"), *args)
+    assert result.exit_code != 0
+    assert needle in one_error_line(result)
+
+
+def test_a_dqn_only_option_is_refused_and_ppo_options_need_algo_ppo(tmp_path):
+    result = invoke("train", "--clip", "0.1", "--out", str(tmp_path / "m.pt"))
+    assert "--clip is a PPO option" in one_error_line(result)
+
+
+def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_path):
+    from arena_cli.learn.dqn import checkpoint as dqn_checkpoint
+
+    with pytest.raises(CheckpointError, match="is not an arena PPO checkpoint"):
+        checkpoint.load(ARENA_CHECKPOINTS / "model1.pt")
+    out = tmp_path / "m.pt"
+    assert invoke(*SHORT, "--steps", "512", "--out", str(out), "--no-tensorboard").exit_code == 0
+    with pytest.raises(CheckpointError, match="is a PPO checkpoint: play it as ppo:"):
+        dqn_checkpoint.load(out)
+    data = torch.load(out, weights_only=True)
+    data["meta"]["obs_dim"] = 16
+    torch.save(data, tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match="obs_dim 52"):
+        checkpoint.load(tmp_path / "bad.pt")
+
+
+def test_ctrl_c_during_a_ppo_training_saves_a_checkpoint_that_resumes(tmp_path):
+    out, log = tmp_path / "m.pt", tmp_path / "m.csv"
+    cmd = [*ARENA, *SHORT, "--no-tensorboard", "--eval-every", "100000000"]
+    proc = subprocess.Popen(
+        [*cmd, "--steps", "100000000", "--out", str(out), "--log", str(log)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ),
+    )
+    deadline = time.monotonic() + 60
+    while not log.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr and "Traceback" not in stderr
+    meta, _, _, _ = checkpoint.load(out)
+    assert meta["interrupted"] is True and meta["steps_trained"] >= 512
+    more = meta["steps_trained"] + 512
+    done = subprocess.run(
+        [*cmd, "--steps", str(more), "--resume", str(out), "--out", str(tmp_path / "m2.pt")],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more
