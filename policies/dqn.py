@@ -33,7 +33,10 @@ def resolve_checkpoint(arg: str, door: str = "dqn") -> Path:
     A shipped name always means the shipped file, even when a file of that name lies in the
     working directory (a warning says how to choose the file: `./NAME`).
     """
-    shipped = shipped_checkpoints()
+    # a door finds its own shipped files only: ppo- names are PPO checkpoints
+    shipped = {
+        k: v for k, v in shipped_checkpoints().items() if k.startswith("ppo-") == (door == "ppo")
+    }
     name = arg if arg in shipped else f"{arg}.pt" if f"{arg}.pt" in shipped else None
     if name is not None:
         if Path(arg).exists():

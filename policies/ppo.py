@@ -1,7 +1,7 @@
 """`ppo:PATH`: plays an actor-critic trained by `arena train --algo ppo`, on the view its
 checkpoint records: each robot's move drawn from the actor's probabilities with the match's
-own generator (arena_cli.learn.ppo.actor), so a match replays the same. PATH is a checkpoint file or
-the name of a shipped one (`ppo:ppo-league.pt`). Loading lives in
+own generator (arena_cli.learn.ppo.actor), so a match replays the same. PATH is a checkpoint
+file, or the name of a shipped one (policies/checkpoints/ppo-*.pt). Loading lives in
 `arena_cli.learn.ppo.checkpoint` (imported on first use: listing policies imports no torch).
 """
 
@@ -35,7 +35,8 @@ class PPOPolicy:
         self.arg = arg
         self.path = resolve_checkpoint(arg, door="ppo")
         self.meta, network, self.sha256 = load_cached(self.path)
-        self.player = Actor(network, View.parse(self.meta["observation"]))
+        frames = int(self.meta.get("frames", 1))
+        self.player = Actor(network, View.parse(self.meta["observation"]), frames)
 
     def reset(self, arena: Any, team: str, rngs: Sequence[np.random.Generator]) -> None:
         self.player.reset(arena, team, rngs)
@@ -47,7 +48,7 @@ class PPOPolicy:
         return self.player.act(obs)
 
     def describe(self) -> dict[str, Any]:
-        keys = ("observation", "map", "opponents", "steps_trained", "seed")
+        keys = ("observation", "frames", "map", "opponents", "steps_trained", "seed")
         return {
             "checkpoint": str(self.path.resolve()),
             "sha256": self.sha256,

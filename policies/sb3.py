@@ -232,7 +232,8 @@ def _bounds(text: Any) -> set[float] | None:
 def _numbers(text: Any) -> list[float] | None:
     """A numpy array's printed form ("[0. 0. 1.]") as floats, read without eval."""
     if isinstance(text, list):
-        return [float(x) for x in text]
+        ok = all(isinstance(x, int | float) and not isinstance(x, bool) for x in text)
+        return [float(x) for x in text] if ok else None
     if not isinstance(text, str):
         return None
     try:

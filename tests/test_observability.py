@@ -326,3 +326,30 @@ def test_a_baseline_matchup_takes_lidar_settings_as_a_map_file_writes_them(tmp_p
     base.write_text(f"matchups:\n- {matchup}, lidar: {{beams: 4}}}}\n")
     result = runner.invoke(app, ["check", str(base)])
     assert result.exit_code == 2 and "lidar beams must be an integer, at least 8" in result.output
+
+
+def test_rules5_a_lidar_match_is_sensed_once_a_step_when_another_row_restarts():
+    """A regression test: looking again at the same step after a restart sensed every match
+    a second time (its tracks aged twice), so the environments' views differed from play."""
+    from arena_cli.engine.lockstep import Lockstep, match_spawn
+    from arena_cli.engine.prepare import read_map
+
+    arena = read_map("gen:1000").arena()
+    seeds = np.arange(1, 4, dtype=np.uint64)
+    spawns = np.stack([match_spawn(arena, int(s)) for s in seeds])
+
+    def run(look_twice: bool):
+        batch = Lockstep(arena, spawns, max_steps=50, observability="lidar", seeds=seeds)
+        rng = np.random.default_rng(0)
+        for t in range(12):
+            batch.step(rng.integers(0, 5, (3, 4)))
+            if t == 9:
+                if look_twice:
+                    batch.known_enemies("blue")
+                batch.restart(np.array([0]), spawns[:1], seeds[:1])
+            cells, _, known = batch.known_enemies("blue")
+        return cells[1:], known[1:], batch.observers["blue"].shared.sensing.state.age.copy()
+
+    once, twice = run(False), run(True)
+    assert np.array_equal(once[0], twice[0]) and np.array_equal(once[1], twice[1])
+    assert np.array_equal(once[2][2:], twice[2][2:])  # the other matches' tracks' ages

@@ -244,7 +244,7 @@ def test_a_dqn_only_option_is_refused_and_ppo_options_need_algo_ppo(tmp_path):
 def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_path):
     from arena_cli.learn.dqn import checkpoint as dqn_checkpoint
 
-    with pytest.raises(CheckpointError, match="is not an arena PPO checkpoint"):
+    with pytest.raises(CheckpointError, match="is a DQN checkpoint: play it as dqn:"):
         checkpoint.load(ARENA_CHECKPOINTS / "model1.pt")
     out = tmp_path / "m.pt"
     assert invoke(*SHORT, "--steps", "512", "--out", str(out), "--no-tensorboard").exit_code == 0
@@ -253,7 +253,7 @@ def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_p
     data = torch.load(out, weights_only=True)
     data["meta"]["obs_dim"] = 16
     torch.save(data, tmp_path / "bad.pt")
-    with pytest.raises(CheckpointError, match="obs_dim 52"):
+    with pytest.raises(CheckpointError, match="obs_dim 104"):  # 2 frames of 52
         checkpoint.load(tmp_path / "bad.pt")
 
 
@@ -284,3 +284,66 @@ def test_ctrl_c_during_a_ppo_training_saves_a_checkpoint_that_resumes(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more
+
+
+def test_the_actor_sees_the_views_before_as_the_training_kept_them(monkeypatch):
+    from arena_cli.engine.lockstep import Lockstep
+    from arena_cli.learn.ppo import actor
+    from arena_cli.learn.ppo.network import ActorCritic
+    from arena_cli.learn.views import View, ViewKind, robot_views
+    from tests.test_views import ICRA, four_cells
+
+    view = View(ViewKind.TACTICAL)
+    seen = []
+    monkeypatch.setattr(
+        actor, "drawn", lambda net, x, u: (seen.append(x), np.zeros((len(x), 2), int))[1]
+    )
+    player = actor.Actor(ActorCritic(3 * 52, (8,)), view, frames=3)
+    batch = Lockstep(ICRA, np.stack([four_cells(ICRA, s) for s in range(4)]), max_steps=20)
+    player.reset(ICRA, "blue", [np.random.default_rng(i) for i in range(4)])
+    views = []
+    for _ in range(3):
+        obs = batch.observe("blue")
+        views.append(robot_views(view, ICRA, obs.own_cells, obs.enemy_cells).reshape(4, -1))
+        player.act(obs)
+        batch.step(np.random.default_rng(len(views)).integers(0, 5, (4, 4)))
+    zero = np.zeros_like(views[0])
+    assert np.array_equal(seen[0], np.concatenate([zero, zero, views[0]], 1))
+    assert np.array_equal(seen[2], np.concatenate(views, 1))
+    player.reset_rows(np.array([1]), [np.random.default_rng(9)])
+    obs = batch.observe("blue")
+    player.act(obs)
+    assert not seen[3][1, : 2 * 52].any() and seen[3][0, :52].any()
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--minibatches", "300"], "fewer than 2"),  # 16 x 32 samples: minibatches of 1
+        (["--eval-maps", "gen:5..3"], "--eval-maps gen:5..3: a range"),
+        (["--envs", "100000", "--rollout", "10000"], "over the 8.0 GiB limit"),
+    ],
+)
+def test_ppo_settings_that_would_fail_later_are_refused_first(tmp_path, args, needle):
+    result = invoke(*SHORT, "--steps", "512", "--out", str(tmp_path / "m.pt"), *args)
+    assert needle in one_error_line(result)
+
+
+def test_a_resumed_training_replaces_no_file_that_is_not_its_log(tmp_path):
+    out = tmp_path / "m.pt"
+    assert invoke(*SHORT, "--steps", "512", "--out", str(out), "--no-tensorboard").exit_code == 0
+    other = tmp_path / "notes.csv"
+    other.write_text("mine\n")
+    result = invoke(
+        *SHORT,
+        "--steps",
+        "1024",
+        "--resume",
+        str(out),
+        "--log",
+        str(other),
+        "--out",
+        str(tmp_path / "b.pt"),
+        "--no-tensorboard",
+    )
+    assert "--log" in one_error_line(result) and other.read_text() == "mine\n"

@@ -13,6 +13,8 @@ last estimated) cell.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from arena_cli.base.codes import Observability, Team
@@ -151,8 +153,9 @@ class LidarSensing:
         self.arena = arena
         self.keys = np.array([match_noise_key(int(s)) for s in seeds], dtype=np.uint64)
         self.sensing = MatchSensing(_detector(arena, Detector, lidar_tables), self.keys)
-        self._at: tuple[bytes, bytes] | None = None
-        self._estimates: dict[Team, object] = {}
+        self._at: tuple[np.ndarray, np.ndarray] | None = None  # the cells and clocks sensed
+        self._estimates: dict[Team, Any] = {}
+        self._fresh = np.zeros(len(seeds), dtype=bool)  # restarted since the last sensing
 
     def restart(self, rows: np.ndarray, seeds: np.ndarray) -> None:
         from arena_cli.world.sensing import match_noise_key
@@ -160,23 +163,61 @@ class LidarSensing:
         self.keys[rows] = [match_noise_key(int(s)) for s in seeds]
         self.sensing.match_keys = self.keys
         self.sensing.restart(rows)
-        self._at = None
+        self._fresh[rows] = True
 
     def estimates(self, cells: np.ndarray, t: np.ndarray, active: np.ndarray) -> dict:
-        at = (cells.tobytes(), t.tobytes())
-        if at != self._at:
-            blue, red, _ = self.sensing.step(cells, t, active)
-            self._estimates, self._at = {Team.BLUE: blue, Team.RED: red}, at
+        """Both teams' estimates at these cells and clocks, each match sensed once a step:
+        asked again at the same step after some matches restarted, only those are sensed
+        (sensing a match twice at one step would age its tracks twice)."""
+        if self._at is not None:
+            same = (cells == self._at[0]).all(axis=1) & (t == self._at[1])
+            if same.all() and not self._fresh.any():
+                return self._estimates
+            if (same | self._fresh).all():  # only restarted matches are new
+                rows = self._fresh & active
+                blue, red, _ = self.sensing.step(cells, t, rows)
+                self._estimates = {
+                    Team.BLUE: _merged(self._estimates[Team.BLUE], blue, rows),
+                    Team.RED: _merged(self._estimates[Team.RED], red, rows),
+                }
+                self._at, self._fresh[:] = (cells.copy(), t.copy()), False
+                return self._estimates
+        blue, red, _ = self.sensing.step(cells, t, active)
+        self._estimates = {Team.BLUE: blue, Team.RED: red}
+        self._at, self._fresh[:] = (cells.copy(), t.copy()), False
         return self._estimates
 
 
+def _merged(old: Any, new: Any, rows: np.ndarray) -> Any:
+    """A team estimate: `new`'s in the (B,) `rows`, `old`'s elsewhere (candidates padded
+    with NaN to the wider of the two)."""
+    width = max(old.candidates.shape[1], new.candidates.shape[1])
+
+    def padded(c: np.ndarray) -> np.ndarray:
+        out = np.full((len(c), width, 2), np.nan)
+        out[:, : c.shape[1]] = c
+        return out
+
+    pick = rows[:, None]
+    return type(old)(
+        np.where(pick[..., None], new.xy, old.xy),
+        np.where(pick, new.cells, old.cells),
+        np.where(pick, new.known, old.known),
+        np.where(pick, new.seen, old.seen),
+        np.where(pick[..., None], padded(new.candidates), padded(old.candidates)),
+    )
+
+
 _DETECTORS: dict[tuple, object] = {}
+_MAX_DETECTORS = 16  # about 15 MB each on a 32 x 20 map
 
 
 def _detector(arena: Arena, detector_class, tables):
     """The map's detector, built once per process (its tables take about a second)."""
     key = (arena.spec.sha256, arena.spec.lidar)
     if key not in _DETECTORS:
+        if len(_DETECTORS) >= _MAX_DETECTORS:  # a training over a suite meets many maps
+            _DETECTORS.pop(next(iter(_DETECTORS)))
         _DETECTORS[key] = detector_class(tables(arena))
     return _DETECTORS[key]
 

@@ -16,7 +16,6 @@ The rules of each, and their layout: docs/rules.md#what-a-learner-observes
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -51,7 +50,7 @@ class View:
         """`positions`, `tactical`, `grid` or `grid:K`; ValueError with one line otherwise."""
         if isinstance(text, View):
             return text
-        name, _, arg = str(text).partition(":")
+        name, colon, arg = str(text).partition(":")
         kinds = ", ".join(k.value for k in ViewKind)
         try:
             kind = ViewKind(name)
@@ -60,12 +59,13 @@ class View:
                 f"observation must be one of {kinds} (or grid:K), got {str(text)[:40]!r}"
             ) from None
         if kind is not ViewKind.GRID:
-            if arg:
+            if colon:
                 raise ValueError(f"observation {kind.value} takes no option, got {text!r}")
             return cls(kind)
         size = DEFAULT_GRID
-        if arg:
-            if not arg.isdigit() or int(arg) % 2 == 0 or not 3 <= int(arg) <= MAX_GRID:
+        if colon:
+            good = arg.isascii() and arg.isdigit()
+            if not good or int(arg) % 2 == 0 or not 3 <= int(arg) <= MAX_GRID:
                 raise ValueError(
                     f"observation grid:K needs an odd K from 3 to {MAX_GRID}, got {arg[:20]!r}"
                 )
@@ -148,20 +148,24 @@ def robot_views(
 _ATTACKS = 128  # the flag bit of a `_moves_table` code, beside its steps (at most HORIZON)
 _STEPS_OF = (np.arange(256) % _ATTACKS).clip(max=HORIZON).astype(np.float32) / HORIZON
 _ATTACK_OF = (np.arange(256) >= _ATTACKS).astype(np.float32)
-_TABLES: weakref.WeakKeyDictionary[Arena, np.ndarray] = weakref.WeakKeyDictionary()
+_TABLES: dict[tuple[str, str], np.ndarray] = {}  # by map: every view of an arena shares it
+_MAX_TABLES = 64
 
 
 def _moves_table(arena: Arena) -> np.ndarray:
     """(N, N, 5) uint8: [c, e, m] = the path steps (capped at HORIZON) from where move m
     leads from c to e, plus _ATTACKS if that cell attacks e: the tactical view's 20 numbers
     in one gather (made once an arena)."""
-    table = _TABLES.get(arena)
+    key = (arena.spec.sha256, repr(arena.spec.lidar))
+    table = _TABLES.get(key)
     if table is None:
         after = arena.move  # (N, 5)
         steps = np.minimum(arena.path[after], HORIZON).astype(np.uint8)  # (N, 5, N)
         code = steps | (arena.attack[after].astype(np.uint8) * _ATTACKS)
         table = np.ascontiguousarray(code.transpose(0, 2, 1))
-        _TABLES[arena] = table
+        if len(_TABLES) >= _MAX_TABLES:
+            _TABLES.pop(next(iter(_TABLES)))
+        _TABLES[key] = table
     return table
 
 

@@ -86,14 +86,15 @@ def train_command(
     out: Annotated[
         Path | None,
         typer.Option(
-            help="Checkpoint to write [default: results/train/MAP__MODEL__SEED__TIME/model.pt]."
+            help="Checkpoint to write [default: results/train/MAP__MODEL__SEED__TIME/model.pt; "
+            "ppo: results/train/ppo__SEED__TIME/model.pt]."
         ),
     ] = None,
     resume: Annotated[
         Path | None,
         typer.Option(
-            help="Continue training this checkpoint (weights and optimizer; the replay "
-            "buffer starts empty)."
+            help="Continue training this checkpoint (weights and optimizer; DQN's replay "
+            "buffer starts empty, PPO's pool and generators go on)."
         ),
     ] = None,
     log: Annotated[
@@ -136,6 +137,7 @@ def train_command(
     opponents: Annotated[str, _opt("opponents")] = _d("opponents"),
     self_play: Annotated[SelfPlay, _opt("self_play")] = _d("self_play"),
     shaping: Annotated[float, _opt("shaping")] = _d("shaping"),
+    frames: Annotated[int, _opt("frames")] = _d("frames"),
     snapshot_every: Annotated[int, _opt("snapshot_every")] = _d("snapshot_every"),
     groups: Annotated[int, _opt("groups")] = _d("groups"),
     rollout: Annotated[int, _opt("rollout")] = _d("rollout"),
@@ -211,7 +213,10 @@ def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
     """`arena train --algo ppo`: the options PPO has, checked, then the training."""
     from arena_cli.base.console import say, tell
     from arena_cli.base.errors import UsageError
-    from arena_cli.cli.outputs import check_outputs, map_files
+    from arena_cli.cli.outputs import check_outputs, map_files, spec_files
+    from arena_cli.learn.dqn.log import is_training_log
+    from arena_cli.learn.ppo.pool import SELF, Pool, parse_pool
+    from arena_cli.learn.ppo.trainer import log_columns
 
     wrong = given_on_command_line(ctx, [n for n in _DQN if n not in _PPO] + ["preset"])
     if wrong:
@@ -229,10 +234,20 @@ def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
     log = values["log"] or out.with_suffix(".csv")
-    own = [("--out", resume), ("--log", log)] if resume is not None else []
+    pool = parse_pool(cfg.opponents)
+    own = []  # a resumed training goes on in its checkpoint, and in its log if that is one
+    if resume is not None:
+        own.append(("--out", resume))
+        if is_training_log(log, log_columns(Pool(pool, cfg.self_play))):
+            own.append(("--log", log))
+    named = [e.spec for e in pool if e.spec != SELF]
     check_outputs(
         [("--out", out), ("--log", log)],
-        [*map_files([cfg.map]), *([resume] if resume else [])],
+        [
+            *map_files([cfg.map, cfg.eval_maps]),
+            *spec_files(named),
+            *([resume] if resume else []),
+        ],
         overwrite=values["overwrite"],
         own=own,
     )

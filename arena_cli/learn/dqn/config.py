@@ -69,7 +69,10 @@ class TrainConfig:
         1_200_000, "Environment steps to train for (in total, with --resume).", 1, MAX_TRAIN_STEPS
     )
     seed: int = param(
-        0, "Seed of spawns, exploration, replay and the network's weights.", 0, 2**63 - 1
+        0,
+        "Seed of all the training draws: spawns, exploration or sampling, replay, weights.",
+        0,
+        2**63 - 1,
     )
     envs: int = param(128, "Episodes played in lockstep.", 1, MAX_ENVS)
     max_steps: int = param(0, "Steps before an episode is cut [default 0: the map's].", 0, 100_000)
@@ -93,15 +96,27 @@ class TrainConfig:
     eps_fraction: float = param(
         0.25, "Fraction of the steps over which epsilon falls linearly.", 0, 1
     )
-    hidden: str = param("128,128,128", "Hidden layer sizes (fully connected, ReLU).")
+    hidden: str = param(
+        "128,128,128",
+        "Hidden layer sizes, fully connected (DQN: ReLU; PPO: tanh, the actor's and the critic's).",
+    )
     double: bool = param(True, "Double DQN targets.")
     dueling: bool = param(False, "Dueling value/advantage head.")
     grad_clip: float = param(10.0, "Gradient norm clip.", 0, 1e9)
     threads: int = param(1, "torch threads (1 is fastest for these small nets on 2 cores).", 1, 256)
     log_every: int = param(
-        100_000, "Environment steps between CSV log rows and evaluations.", 1, MAX_TRAIN_STEPS
+        100_000,
+        "Environment steps between CSV log rows (DQN: and evaluations).",
+        1,
+        MAX_TRAIN_STEPS,
     )
-    eval_matches: int = param(200, "Matches of the greedy evaluation on fixed seeds.", 1, 1_000_000)
+    eval_matches: int = param(
+        200,
+        "Matches of each evaluation, on fixed seeds (DQN: greedy; PPO: against each named "
+        "opponent, in colour-swapped pairs, an odd one left out).",
+        1,
+        1_000_000,
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lidar", canonical_lidar(self.lidar))

@@ -16,6 +16,7 @@ from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.engine.registry import make_policy
+from arena_cli.learn.ppo.league import stack
 from arena_cli.learn.ppo.network import ActorCritic, drawn
 from arena_cli.learn.views import View, ViewKind, robot_views
 from arena_cli.world.arena import Arena
@@ -30,20 +31,23 @@ class Actor(BasePolicy):
     """A network in hand, played on what the team observes, in `view`: each robot's move
     drawn from its probabilities (inverse CDF of one uniform from the match's generator)."""
 
-    def __init__(self, network: ActorCritic, view: View) -> None:
+    def __init__(self, network: ActorCritic, view: View, frames: int = 1) -> None:
         super().__init__(None)
-        self.network, self.view = network, view
+        self.network, self.view, self.frames = network, view, frames
 
     def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
         self.rngs = list(rngs)
         self._turn = np.zeros(len(rngs), dtype=np.int64)
         self._block = np.zeros((len(rngs), _BLOCK, 2))
+        size = 2 * self.view.robot_size
+        self._history = np.zeros((len(rngs), self.frames - 1, size), dtype=np.float32)
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
         for row, rng in zip(rows.tolist(), rngs, strict=True):
             self.rngs[row] = rng
         self._turn[rows] = 0
+        self._history[rows] = 0.0
 
     def _uniforms(self, rows: np.ndarray) -> np.ndarray:
         """(len(rows), 2): each row's next two uniforms, its own generator's sequence."""
@@ -66,7 +70,13 @@ class Actor(BasePolicy):
                 obs.enemy_known[rows],
                 obs.enemy_visible[rows] if tactical else None,
             )
-            actions[rows] = drawn(self.network, x.reshape(len(rows), -1), self._uniforms(rows))
+            now = x.reshape(len(rows), -1)
+            seen = stack(self._history[rows], now)
+            if self.frames > 1:  # the views before, oldest first (as the training kept them)
+                self._history[rows] = np.concatenate(
+                    [self._history[rows, 1:], now[:, None]], axis=1
+                )
+            actions[rows] = drawn(self.network, seen, self._uniforms(rows))
         return actions
 
 
@@ -99,6 +109,7 @@ def evaluate(
     arenas: Sequence[Arena],
     network: ActorCritic,
     view: View,
+    frames: int,
     opponent: str,
     matches: int,
     max_steps: int | None = None,
@@ -117,7 +128,7 @@ def evaluate(
             if not seeds:
                 continue
             for learner_blue in (True, False):
-                me, them = Actor(network, view), make_policy(opponent, timeout)
+                me, them = Actor(network, view, frames), make_policy(opponent, timeout)
                 blue, red = (me, them) if learner_blue else (them, me)
                 result = play_batch(
                     arena,

@@ -15,11 +15,13 @@ from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
 from arena_cli.base.limits import MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
 from arena_cli.learn.dqn.checkpoint import MAX_CHECKPOINT_BYTES, load_weights, stored_shapes
+from arena_cli.learn.ppo.config import obs_dim
 from arena_cli.learn.ppo.network import ActorCritic, parameter_shapes
 from arena_cli.learn.views import View
 
 FORMAT = "arena-ppo"
 FORMAT_VERSION = 1
+MAX_FRAMES = 8
 REQUIRED = ("observation", "obs_dim", "hidden", "steps_trained", "seed", "arena_version")
 
 
@@ -63,6 +65,8 @@ def _read(path: Path) -> bytes:
 def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any]]:
     where = f"checkpoint {path}"
     data = load_weights(raw, where)
+    if isinstance(data, dict) and data.get("format") == "arena-dqn":
+        raise CheckpointError(f"{where} is a DQN checkpoint: play it as dqn:{path}")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{where} is not an arena PPO checkpoint (arena train --algo ppo)")
     meta = data.get("meta")
@@ -73,14 +77,18 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
         view = View.parse(meta["observation"])
     except ValueError as exc:
         raise CheckpointError(f"{where}: its metadata's {exc}") from None
-    width = view.robot_size * 2
+    frames = meta.get("frames", 1)
+    if type(frames) is not int or not 1 <= frames <= MAX_FRAMES:
+        raise CheckpointError(f"{where}: its metadata's frames must be 1 to {MAX_FRAMES}")
+    width = obs_dim(view, frames)
     hidden = _hidden(meta, width, where)
     stored = stored_shapes(data.get("state_dict"), where)
     claimed = parameter_shapes(width, hidden)
     if claimed != stored:
         wrong = next(n for n in [*claimed, *stored] if claimed.get(n) != stored.get(n))
         raise CheckpointError(
-            f"{where}: its metadata (observation {view}, hidden {','.join(map(str, hidden))}) "
+            f"{where}: its metadata (observation {view} x {frames}, hidden "
+            f"{','.join(map(str, hidden))}) "
             f"does not match its stored weights ({wrong[:60]})"
         )
     try:
@@ -106,7 +114,8 @@ def _hidden(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
     ):
         raise CheckpointError(
             f"{where}: its metadata's hidden layers must be 1 to {MAX_HIDDEN_LAYERS} sizes of "
-            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim {width}, its observation's): "
+            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim {width}, its observation's and "
+            "frames'): "
             "a damaged checkpoint"
         )
     return hidden

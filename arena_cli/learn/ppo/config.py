@@ -10,7 +10,14 @@ from typing import Any
 
 from arena_cli.base.codes import Observability
 from arena_cli.base.errors import UsageError
-from arena_cli.base.limits import MAX_ENVS, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS, MAX_TRAIN_STEPS
+from arena_cli.base.limits import (
+    MAX_ENVS,
+    MAX_HIDDEN_LAYERS,
+    MAX_LAYER_UNITS,
+    MAX_TRAIN_BYTES,
+    MAX_TRAIN_STEPS,
+    gib,
+)
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.dqn.config import param
@@ -50,6 +57,13 @@ class PPOConfig:
     )
     observation: str = param(
         "tactical", "What the learner sees: positions, tactical or grid[:K] (docs/rules.md)."
+    )
+    frames: int = param(
+        2,
+        "Views the learner sees each step: this step's, then the ones before it (zeros before "
+        "the match began); 2 lets it tell a team that stands from one that comes.",
+        1,
+        8,
     )
     observability: Observability = param(
         Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
@@ -123,6 +137,15 @@ class PPOConfig:
     def view(self) -> View:
         return View.parse(self.observation)
 
+    def obs_dim(self) -> int:
+        """The network's input: `frames` team views, flat."""
+        return obs_dim(self.view(), self.frames)
+
+    def memory_bytes(self) -> int:
+        """The rollout's float32 views, kept twice (the buffer and its minibatch copies),
+        and its actions, probabilities, values and rewards."""
+        return self.batch() * (2 * 4 * self.obs_dim() + 64)
+
     def hidden_sizes(self) -> tuple[int, ...]:
         return tuple(int(h) for h in self.hidden.split(",") if h.strip())
 
@@ -150,10 +173,16 @@ class PPOConfig:
             raise UsageError("--lr must be positive")
         if self.groups > self.envs:
             raise UsageError(f"--groups {self.groups} is more than --envs {self.envs}")
-        if self.batch() < self.minibatches:
+        if self.batch() < 2 * self.minibatches:
             raise UsageError(
-                f"--minibatches {self.minibatches} is more than the rollout's "
-                f"{self.batch():,} samples (--envs x --rollout)"
+                f"--minibatches {self.minibatches} leaves fewer than 2 of the rollout's "
+                f"{self.batch():,} samples (--envs x --rollout) in a minibatch"
+            )
+        need = self.memory_bytes()
+        if need > MAX_TRAIN_BYTES:
+            raise UsageError(
+                f"this training's rollout needs about {gib(need)}, over the "
+                f"{gib(MAX_TRAIN_BYTES)} limit: lower --envs, --rollout or --frames"
             )
         try:
             sizes = self.hidden_sizes()
@@ -169,6 +198,10 @@ class PPOConfig:
                 f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
                 f"units such as 64,64, got {self.hidden!r}"
             )
+
+
+def obs_dim(view: View, frames: int) -> int:
+    return frames * 2 * view.robot_size
 
 
 def ppo_fields() -> dict[str, Any]:

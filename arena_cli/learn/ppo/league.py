@@ -67,6 +67,10 @@ class Group:
             view=cfg.view(),
         )
         self.returns = np.zeros(self.n, dtype=np.float64)
+        # the views of the steps before (oldest first), zeros before a match began
+        self.frames = cfg.frames
+        self.history = np.zeros((self.n, cfg.frames - 1, cfg.obs_dim() // cfg.frames), np.float32)
+        self.shown: np.ndarray | None = None  # the view the learner last acted on
 
     def restart(self, rows: np.ndarray, rng: np.random.Generator) -> None:
         spawns = np.stack([spawn(self.arena, rng) for _ in range(len(rows))])
@@ -74,9 +78,18 @@ class Group:
         seeds = rng.integers(0, 2**63, size=len(rows)).astype(np.uint64)
         self.episodes.restart(rows, Starts(spawns, seeds, rngs))
         self.returns[rows] = 0.0
+        self.history[rows] = 0.0
 
     def observe(self) -> np.ndarray:
-        return self.episodes.features().reshape(self.n, -1)
+        """(n, frames x view) float32: the views before, oldest first, then this step's."""
+        now = self.episodes.features().reshape(self.n, -1)
+        self.shown = now
+        return stack(self.history, now)
+
+    def remember(self) -> None:
+        """The view last shown goes into the history (before a step moves the robots)."""
+        if self.frames > 1 and self.shown is not None:
+            self.history = np.concatenate([self.history[:, 1:], self.shown[:, None]], axis=1)
 
     def potential(self) -> np.ndarray:
         """(n,) phi of each row's position: minus the steps the team's slower robot needs to
@@ -85,6 +98,13 @@ class Group:
         order = [*self.team.members, *self.team.other.members]
         ours, _, _ = races(self.arena, cells[:, order])
         return -np.minimum(ours, RACE_HORIZON) / RACE_HORIZON
+
+
+def stack(history: np.ndarray, now: np.ndarray) -> np.ndarray:
+    """(n, frames x view): (n, frames - 1, view) views before, then (n, view) this step's."""
+    if history.shape[1] == 0:
+        return now
+    return np.concatenate([history.reshape(len(now), -1), now], axis=1)
 
 
 class League:
@@ -157,13 +177,17 @@ class League:
         shaping = self.cfg.shaping
         for g in self.groups:
             before = g.potential() if shaping else None
+            g.remember()
             step = g.episodes.step(actions[g.rows])
             result = step.result
             r = step.rewards.mean(axis=1)  # the team's reward, a robot's scale
             if before is not None:
                 # phi(after) - phi(before), undiscounted: discounted, a negative potential
                 # pays (1 - gamma) |phi| a step to a team that only keeps its distance
-                r = (r + shaping * (g.potential() - before)).astype(np.float32)
+                # a match that ends is worth 0 to the shaping: over any finished episode it
+                # sums to -phi(start), so it cannot change which way of ending is best
+                after = np.where(result.ended, 0.0, g.potential())
+                r = (r + shaping * (after - before)).astype(np.float32)
             g.returns += r
             rewards[g.rows], ended[g.rows] = r, result.ended
             cut[g.rows] = result.timed_out & ~result.ended
@@ -189,7 +213,7 @@ class League:
         for g, over in self._last:
             rows = over[cut[g.rows][over]]
             if len(rows):
-                parts.append(g.observe()[rows])
+                parts.append(g.observe()[rows])  # its history holds the view before
         if not parts:
             return np.zeros((0, 0), dtype=np.float32)
         return np.concatenate(parts, axis=0)

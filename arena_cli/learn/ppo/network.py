@@ -66,7 +66,8 @@ def sample(logits: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tens
     log-probabilities: one uniform draw a robot (inverse CDF), so a seed draws the same."""
     logp = torch.log_softmax(logits, dim=-1)
     cdf = logp.exp().cumsum(dim=-1)
-    u = torch.rand(cdf.shape[:-1], generator=generator, dtype=cdf.dtype)[..., None]
+    # in (0, 1]: a move of probability 0 is never drawn
+    u = 1.0 - torch.rand(cdf.shape[:-1], generator=generator, dtype=cdf.dtype)[..., None]
     actions = (cdf < u * cdf[..., -1:]).sum(dim=-1).clamp_(max=MOVES - 1)
     return actions, logp.gather(2, actions[..., None]).squeeze(-1).sum(dim=1)
 
@@ -77,5 +78,6 @@ def drawn(network: ActorCritic, obs: np.ndarray, uniforms: np.ndarray) -> np.nda
     with torch.inference_mode():
         p = torch.softmax(network.logits(torch.from_numpy(obs)), dim=-1).numpy()
     cdf = p.astype(np.float64).cumsum(axis=-1)
-    chosen = (cdf < uniforms[..., None] * cdf[..., -1:]).sum(axis=-1)
+    u = 1.0 - uniforms[..., None]  # in (0, 1]: a move of probability 0 is never drawn
+    chosen = (cdf < u * cdf[..., -1:]).sum(axis=-1)
     return np.minimum(chosen, MOVES - 1).astype(np.int64)

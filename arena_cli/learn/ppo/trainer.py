@@ -25,7 +25,7 @@ from torch import nn
 
 from arena_cli import __version__
 from arena_cli.base import atomic
-from arena_cli.base.errors import PolicyFailure, UsageError
+from arena_cli.base.errors import ArenaError, PolicyFailure, UsageError
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.engine import guard
 from arena_cli.engine.lockstep import PolicyCrash
@@ -104,7 +104,10 @@ class PPOTrainer:
         self.cfg, self.log, self.out, self.timeout = cfg, log, out, timeout
         self.view = cfg.view()
         self.maps = expand_suites([cfg.map])
-        self.eval_maps = expand_suites([cfg.eval_maps])
+        self.eval_maps = _suite(cfg.eval_maps, "--eval-maps")
+        for name in self.eval_maps:  # a bad one fails here, not at the first evaluation
+            _read(name, cfg.lidar, "--eval-maps")
+        _read(self.maps[0], cfg.lidar, "--map")
         overlap = sorted(set(self.maps) & set(self.eval_maps))
         if overlap:
             raise UsageError(
@@ -118,7 +121,7 @@ class PPOTrainer:
         torch.set_num_threads(cfg.threads)
         self.rng = np.random.default_rng(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        self.obs_dim = 2 * self.view.robot_size
+        self.obs_dim = cfg.obs_dim()
         self.network = ActorCritic(self.obs_dim, cfg.hidden_sizes())
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=cfg.lr, eps=1e-5)
         self.steps = self.episodes = self.updates = 0
@@ -133,8 +136,13 @@ class PPOTrainer:
         self.columns = log_columns(self.pool)
         self.writer = None
         if tensorboard is not None:
-            from torch.utils.tensorboard import SummaryWriter
-
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+            except ImportError:
+                raise UsageError(
+                    "TensorBoard logs need the rl extra (pip install 'arena-cli[rl]'); "
+                    "or train with --no-tensorboard"
+                ) from None
             self.writer = SummaryWriter(str(tensorboard))
         if self.pool.plays_self and not self.pool.snapshots:
             self._snapshot()
@@ -156,6 +164,7 @@ class PPOTrainer:
                     "observation": cfg.observation,
                     "obs_layout": layout(self.view),
                     "obs_dim": self.obs_dim,
+                    "frames": cfg.frames,
                     "hidden": list(cfg.hidden_sizes()),
                     "map": cfg.map,
                     "maps": len(self.maps),
@@ -186,8 +195,10 @@ class PPOTrainer:
     def _load(self, resume: Path) -> None:
         meta, loaded, data, _ = checkpoint.load(resume)
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
-        for name in ("observation", "hidden", "observability", "reward", "opponents"):
-            was, now = str(trained.get(name, meta.get(name))), str(getattr(self.cfg, name))
+        before_option = {"frames": 1}  # checkpoints from before an option: its value then
+        for name in ("observation", "frames", "hidden", "observability", "reward", "opponents"):
+            was = str(trained.get(name, meta.get(name, before_option.get(name))))
+            now = str(getattr(self.cfg, name))
             if was != now:
                 raise UsageError(
                     f"--resume {resume}: it was trained with --{name.replace('_', '-')} {was}, "
@@ -204,7 +215,14 @@ class PPOTrainer:
                 self.rng.bit_generator.state = json.loads(data["rng"])
             if "torch_rng" in data:
                 self.generator.set_state(data["torch_rng"])
-        except (TypeError, ValueError, KeyError, RuntimeError) as exc:
+            self.steps = self.resumed_from = int(meta["steps_trained"])
+            self.episodes = int(meta.get("episodes", 0))
+            self.updates = int(meta.get("updates", 0))
+            scores = meta.get("eval") if isinstance(meta.get("eval"), dict) else {}
+            self.scores = {
+                str(k): Score(float(v[0]), int(v[1]), int(v[2])) for k, v in scores.items()
+            }
+        except (TypeError, ValueError, KeyError, RuntimeError, OverflowError, IndexError) as exc:
             raise UsageError(
                 f"--resume {resume}: its training state cannot be read ({type(exc).__name__})"
             ) from None
@@ -214,8 +232,6 @@ class PPOTrainer:
                 f"--resume {resume}: its pool snapshot {missing[0]} is gone; resume where "
                 "the training's -pool folder is"
             )
-        self.steps = self.resumed_from = int(meta["steps_trained"])
-        self.episodes, self.updates = int(meta.get("episodes", 0)), int(meta.get("updates", 0))
         self.rows = rows_up_to(self.log, self.steps, log_columns(self.pool))
 
     def _snapshot(self) -> None:
@@ -257,6 +273,8 @@ class PPOTrainer:
         obs = torch.from_numpy(self.league.observe())
         while self.steps < cfg.steps:
             began = time.perf_counter()
+            # annealed by the steps before this rollout: the last update still learns
+            lr = cfg.lr * max(0.0, 1.0 - self.steps / cfg.steps)
             for t in range(t_len):
                 guard.raise_if_stopped()
                 with torch.no_grad():
@@ -280,7 +298,9 @@ class PPOTrainer:
                 torch.set_num_threads(cfg.threads)
                 obs = torch.from_numpy(self.league.observe())
             stepped = time.perf_counter()
-            losses = self._update(obs_buf, act_buf, logp_buf, val_buf, rew_buf, end_buf, next_value)
+            losses = self._update(
+                obs_buf, act_buf, logp_buf, val_buf, rew_buf, end_buf, next_value, lr
+            )
             for k, v in losses.items():
                 window.losses[k].append(v)
             window.step_s += stepped - began
@@ -338,6 +358,7 @@ class PPOTrainer:
         rewards: torch.Tensor,
         ends: torch.Tensor,
         next_value: torch.Tensor,
+        lr: float,
     ) -> dict[str, float]:
         """GAE over the rollout, then the clipped-surrogate epochs; the mean losses."""
         cfg = self.cfg
@@ -346,7 +367,6 @@ class PPOTrainer:
         b_obs, b_act = obs.reshape(-1, self.obs_dim), actions.reshape(-1, 2)
         b_logp, b_adv = logp.reshape(-1), advantages.reshape(-1)
         b_ret, b_val = returns.reshape(-1), values.reshape(-1)
-        lr = cfg.lr * max(0.0, 1.0 - self.steps / cfg.steps)
         for group in self.optimizer.param_groups:
             group["lr"] = lr
         size = len(b_obs)
@@ -394,6 +414,7 @@ class PPOTrainer:
                 arenas,
                 self.network,
                 self.view,
+                cfg.frames,
                 spec,
                 cfg.eval_matches,
                 max_steps=cfg.max_steps or None,
@@ -489,10 +510,19 @@ def train_to_end(
     return trainer.save()
 
 
-def check_maps(cfg: PPOConfig) -> None:
-    """Every map of the training and evaluation suites loads (one line otherwise)."""
-    for name in expand_suites([cfg.map])[:1] + expand_suites([cfg.eval_maps])[:1]:
-        read_map(name, cfg.lidar)
+def _suite(name: str, option: str) -> tuple[str, ...]:
+    """A suite's maps, its errors naming `option` (the suites' reader says --map)."""
+    try:
+        return expand_suites([name])
+    except UsageError as exc:
+        raise UsageError(str(exc).replace("--map", option, 1)) from None
+
+
+def _read(name: str, lidar: str, option: str) -> None:
+    try:
+        read_map(name, lidar)
+    except ArenaError as exc:
+        raise UsageError(f"{option} {name}: {exc}") from None
 
 
 def _f(x: Any) -> str:
