@@ -85,7 +85,7 @@ class PPOConfig:
     groups: int = param(
         4, "Groups of episodes, each on one map against one opponent at a time.", 1, 4096
     )
-    rollout: int = param(16, "Steps of every episode row per update.", 1, 100_000)
+    rollout: int = param(32, "Steps of every episode row per update.", 1, 100_000)
     switch_every: int = param(
         2,
         "A group draws its next map, opponent and side after this many matches' length "
