@@ -27,7 +27,7 @@ from arena_cli.learn.views import (
     TACTICAL_SIZE,
     View,
     ViewKind,
-    robot_views,
+    observed_views,
 )
 
 MAX_MODEL_BYTES = 512 * MAX_FILE_BYTES
@@ -270,15 +270,7 @@ class SB3Policy:
         rows = np.flatnonzero(obs.active)
         if not len(rows):
             return actions
-        tactical = self.view.kind is ViewKind.TACTICAL
-        x = robot_views(
-            self.view,
-            self.arena,
-            obs.own_cells[rows],
-            obs.enemy_cells[rows],
-            obs.enemy_known[rows],
-            obs.enemy_visible[rows] if tactical else None,
-        )
+        x = observed_views(self.view, obs, rows)
         with torch.inference_mode():
             chosen = self.model._predict(
                 torch.from_numpy(x.reshape(len(rows), *self.view.team_shape)), deterministic=True

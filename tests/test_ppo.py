@@ -253,7 +253,7 @@ def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_p
     data = torch.load(out, weights_only=True)
     data["meta"]["obs_dim"] = 16
     torch.save(data, tmp_path / "bad.pt")
-    with pytest.raises(CheckpointError, match="obs_dim 104"):  # 2 frames of 52
+    with pytest.raises(CheckpointError, match="obs_dim 52"):
         checkpoint.load(tmp_path / "bad.pt")
 
 

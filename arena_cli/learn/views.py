@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -143,6 +144,20 @@ def robot_views(
             visible = arena.vision[own[:, :, None], enemies[:, None, :]].any(axis=1)
         return _tactical(arena, own, enemies, known, visible)
     return _grid(arena, own, enemies, known, view.size)
+
+
+def observed_views(view: View, obs: Any, rows: np.ndarray) -> np.ndarray:
+    """(len(rows), 2, *robot_shape): `robot_views` of what an Observation tells a team, in
+    its `rows` (the seen flags read only where the view uses them)."""
+    tactical = view.kind is ViewKind.TACTICAL
+    return robot_views(
+        view,
+        obs.arena,
+        obs.own_cells[rows],
+        obs.enemy_cells[rows],
+        obs.enemy_known[rows],
+        obs.enemy_visible[rows] if tactical else None,
+    )
 
 
 _ATTACKS = 128  # the flag bit of a `_moves_table` code, beside its steps (at most HORIZON)

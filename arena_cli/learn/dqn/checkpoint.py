@@ -79,14 +79,14 @@ _REFUSAL_WORDS = ("unsupported global", "call reduce for", "can only create new"
 def load(path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
     """(meta, network in eval mode, the raw data) or CheckpointError with one line."""
     path = Path(path)
-    raw = _read(path)
+    raw = read_bytes(path)
     return _parse(raw, path)
 
 
 def load_cached(path: Path) -> tuple[dict[str, Any], QNetwork, str]:
     """(meta, network, sha256): loaded once per process and file content (the network is
     shared by every policy object made from the same file; playing never changes it)."""
-    raw = _read(Path(path))
+    raw = read_bytes(Path(path))
     sha = hashlib.sha256(raw).hexdigest()
     if sha not in _LOADED:
         meta, network, _ = _parse(raw, Path(path))
@@ -98,7 +98,8 @@ def load_cached(path: Path) -> tuple[dict[str, Any], QNetwork, str]:
 _LOADED: dict[str, tuple[dict[str, Any], QNetwork]] = {}
 
 
-def _read(path: Path) -> bytes:
+def read_bytes(path: Path) -> bytes:
+    """A checkpoint file's bytes, its size checked first, or CheckpointError with one line."""
     try:
         size = path.stat().st_size
         if size > MAX_CHECKPOINT_BYTES:
@@ -126,7 +127,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, 
     if meta["model"] not in MODELS or meta["n_actions"] != ACTIONS_PER_MODEL.get(meta["model"]):
         raise CheckpointError(f"checkpoint {path}: unknown model {str(meta['model'])[:40]!r}")
     width = obs_dim(meta["model"], view_of(meta, where))
-    hidden = _hidden(meta, width, where)
+    hidden = hidden_layers(meta, width, where)
     state = data.get("state_dict")
     stored = stored_shapes(state, where)
     claimed = parameter_shapes(width, int(meta["n_actions"]), hidden, bool(meta["dueling"]))
@@ -206,7 +207,8 @@ def view_of(meta: dict[str, Any], where: str = "checkpoint") -> View:
         raise CheckpointError(f"{where}: its metadata's {exc}") from None
 
 
-def _hidden(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
+def hidden_layers(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
+    """A checkpoint's hidden layer sizes, within the limits, and its obs_dim `width`."""
     try:
         hidden = tuple(int(h) for h in meta["hidden"])
         claimed = int(meta["obs_dim"])

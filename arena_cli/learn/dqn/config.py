@@ -148,35 +148,12 @@ class TrainConfig:
 
     def check(self) -> None:
         """Every field within its limits, and the memory it asks for within MAX_TRAIN_BYTES."""
-        for f in fields(self):
-            low, high = f.metadata["min"], f.metadata["max"]
-            value = getattr(self, f.name)
-            option = "--" + f.name.replace("_", "-")
-            if low is None:
-                continue
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise UsageError(f"{option} must be a number, got {value!r}")
-            if not low <= value <= high:
-                raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
+        check_limits(self)
         check_lidar(self.lidar, self.observability)
         for name in ("lr", "grad_clip"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"--{name.replace('_', '-')} must be positive")
-        try:
-            sizes = self.hidden_sizes()
-        except ValueError:
-            sizes = ()
-        # the limits a checkpoint's metadata is held to, so every trained network loads
-        if (
-            not sizes
-            or min(sizes) < 1
-            or max(sizes) > MAX_LAYER_UNITS
-            or len(sizes) > MAX_HIDDEN_LAYERS
-        ):
-            raise UsageError(
-                f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
-                f"units such as 64,64,64, got {self.hidden!r}"
-            )
+        check_hidden(self)
         need = self.memory_bytes()
         if need > MAX_TRAIN_BYTES:
             raise UsageError(
@@ -194,6 +171,40 @@ class TrainConfig:
         network = 4 * params * 5
         replay = self.buffer_size * (2 * d * 4 + 8 + 4 + 4) + 2 * 8 * 2 * self.buffer_size
         return network + replay + self.envs * 512
+
+
+def check_limits(cfg: Any) -> None:
+    """Every numeric field of a training configuration within its declared limits (one line
+    naming the option otherwise)."""
+    for f in fields(cfg):
+        low, high = f.metadata["min"], f.metadata["max"]
+        value = getattr(cfg, f.name)
+        option = "--" + f.name.replace("_", "-")
+        if low is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise UsageError(f"{option} must be a number, got {value!r}")
+        if not low <= value <= high:
+            raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
+
+
+def check_hidden(cfg: Any) -> None:
+    """`--hidden` within the limits a checkpoint's metadata is held to, so every trained
+    network loads."""
+    try:
+        sizes = cfg.hidden_sizes()
+    except ValueError:
+        sizes = ()
+    if (
+        not sizes
+        or min(sizes) < 1
+        or max(sizes) > MAX_LAYER_UNITS
+        or len(sizes) > MAX_HIDDEN_LAYERS
+    ):
+        raise UsageError(
+            f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
+            f"units such as 64,64, got {cfg.hidden!r}"
+        )
 
 
 def _coerce(cfg: TrainConfig, name: str, kind: type[StrEnum]) -> None:

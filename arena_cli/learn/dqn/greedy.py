@@ -20,8 +20,8 @@ from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.engine.registry import make_policy
 from arena_cli.learn.dqn import Model
 from arena_cli.learn.dqn.checkpoint import view_of
-from arena_cli.learn.dqn.features import observe
-from arena_cli.learn.views import ViewKind
+from arena_cli.learn.dqn.features import agents
+from arena_cli.learn.views import observed_views
 from arena_cli.world.arena import Arena
 
 EVAL_BASE_SEED = 1_000_003  # fixed evaluation spawns, apart from any run's seeds
@@ -57,15 +57,7 @@ class GreedyNetwork(BasePolicy):
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
         if len(rows):
-            x = observe(
-                self.arena,
-                obs.own_cells[rows],
-                obs.enemy_cells[rows],
-                self.model,
-                self.view,
-                obs.enemy_known[rows],
-                obs.enemy_visible[rows] if self.view.kind is ViewKind.TACTICAL else None,
-            )
+            x = agents(observed_views(self.view, obs, rows), self.model, self.view)
             actions[rows] = decode(greedy_choice(self.network, x), self.model)
         return actions
 

@@ -18,7 +18,7 @@ from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.engine.registry import make_policy
 from arena_cli.learn.ppo.league import stack
 from arena_cli.learn.ppo.network import ActorCritic, drawn
-from arena_cli.learn.views import View, ViewKind, robot_views
+from arena_cli.learn.views import View, observed_views
 from arena_cli.world.arena import Arena
 
 EVAL_BASE_SEED = 2_000_003  # the evaluations' spawns, apart from any run's seeds
@@ -61,16 +61,7 @@ class Actor(BasePolicy):
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
         if len(rows):
-            tactical = self.view.kind is ViewKind.TACTICAL
-            x = robot_views(
-                self.view,
-                self.arena,
-                obs.own_cells[rows],
-                obs.enemy_cells[rows],
-                obs.enemy_known[rows],
-                obs.enemy_visible[rows] if tactical else None,
-            )
-            now = x.reshape(len(rows), -1)
+            now = observed_views(self.view, obs, rows).reshape(len(rows), -1)
             seen = stack(self._history[rows], now)
             if self.frames > 1:  # the views before, oldest first (as the training kept them)
                 self._history[rows] = np.concatenate(

@@ -13,8 +13,7 @@ import torch
 
 from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
-from arena_cli.base.limits import MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS
-from arena_cli.learn.dqn.checkpoint import MAX_CHECKPOINT_BYTES, load_weights, stored_shapes
+from arena_cli.learn.dqn.checkpoint import hidden_layers, load_weights, read_bytes, stored_shapes
 from arena_cli.learn.ppo.config import obs_dim
 from arena_cli.learn.ppo.network import ActorCritic, parameter_shapes
 from arena_cli.learn.views import View
@@ -45,21 +44,9 @@ def save(path: Path, meta: dict[str, Any], network: ActorCritic, extra: dict | N
 def load(path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any], str]:
     """(meta, network in eval mode, the raw data, sha256), or CheckpointError with one line."""
     path = Path(path)
-    raw = _read(path)
+    raw = read_bytes(path)
     meta, network, data = _parse(raw, path)
     return meta, network, data, hashlib.sha256(raw).hexdigest()
-
-
-def _read(path: Path) -> bytes:
-    try:
-        size = path.stat().st_size
-        if size > MAX_CHECKPOINT_BYTES:
-            raise CheckpointError(f"checkpoint {path} is over {MAX_CHECKPOINT_BYTES:,} bytes")
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise CheckpointError(f"checkpoint {path} not found") from None
-    except OSError as exc:
-        raise CheckpointError(f"checkpoint {path} cannot be read ({exc.strerror})") from None
 
 
 def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any]]:
@@ -81,7 +68,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     if type(frames) is not int or not 1 <= frames <= MAX_FRAMES:
         raise CheckpointError(f"{where}: its metadata's frames must be 1 to {MAX_FRAMES}")
     width = obs_dim(view, frames)
-    hidden = _hidden(meta, width, where)
+    hidden = hidden_layers(meta, width, where)
     stored = stored_shapes(data.get("state_dict"), where)
     claimed = parameter_shapes(width, hidden)
     if claimed != stored:
@@ -101,33 +88,13 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     return meta, network, data
 
 
-def _hidden(meta: dict[str, Any], width: int, where: str) -> tuple[int, ...]:
-    try:
-        hidden = tuple(int(h) for h in meta["hidden"])
-        claimed = int(meta["obs_dim"])
-    except (TypeError, ValueError, OverflowError):
-        hidden, claimed = (), 0
-    if (
-        claimed != width
-        or not 1 <= len(hidden) <= MAX_HIDDEN_LAYERS
-        or not all(1 <= h <= MAX_LAYER_UNITS for h in hidden)
-    ):
-        raise CheckpointError(
-            f"{where}: its metadata's hidden layers must be 1 to {MAX_HIDDEN_LAYERS} sizes of "
-            f"1 to {MAX_LAYER_UNITS:,} units (and obs_dim {width}, its observation's and "
-            "frames'): "
-            "a damaged checkpoint"
-        )
-    return hidden
-
-
 _LOADED: dict[str, tuple[dict[str, Any], ActorCritic]] = {}
 
 
 def load_cached(path: Path) -> tuple[dict[str, Any], ActorCritic, str]:
     """(meta, network, sha256), loaded once per process and file content: many groups of a
     training play the same snapshot, and playing never changes it."""
-    raw = _read(Path(path))
+    raw = read_bytes(Path(path))
     sha = hashlib.sha256(raw).hexdigest()
     if sha not in _LOADED:
         meta, network, _ = _parse(raw, Path(path))

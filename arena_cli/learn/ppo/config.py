@@ -12,15 +12,13 @@ from arena_cli.base.codes import Observability
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import (
     MAX_ENVS,
-    MAX_HIDDEN_LAYERS,
-    MAX_LAYER_UNITS,
     MAX_TRAIN_BYTES,
     MAX_TRAIN_STEPS,
     gib,
 )
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
-from arena_cli.learn.dqn.config import param
+from arena_cli.learn.dqn.config import check_hidden, check_limits, param
 from arena_cli.learn.views import View, ViewKind
 
 
@@ -59,9 +57,9 @@ class PPOConfig:
         "tactical", "What the learner sees: positions, tactical or grid[:K] (docs/rules.md)."
     )
     frames: int = param(
-        2,
-        "Views the learner sees each step: this step's, then the ones before it (zeros before "
-        "the match began); 2 lets it tell a team that stands from one that comes.",
+        1,
+        "Views the learner sees each step: the ones before this step's (zeros before the "
+        "match began), then this step's; 2 lets it tell a team that stands from one that comes.",
         1,
         8,
     )
@@ -85,7 +83,7 @@ class PPOConfig:
     groups: int = param(
         4, "Groups of episodes, each on one map against one opponent at a time.", 1, 4096
     )
-    rollout: int = param(32, "Steps of every episode row per update.", 1, 100_000)
+    rollout: int = param(16, "Steps of every episode row per update.", 1, 100_000)
     switch_every: int = param(
         2,
         "A group draws its next map, opponent and side after this many matches' length "
@@ -98,7 +96,7 @@ class PPOConfig:
     gae_lambda: float = param(0.95, "GAE's lambda.", 0, 1)
     lr: float = param(3e-4, "Adam learning rate (falls linearly to 0).", 0, 10)
     epochs: int = param(4, "Passes over each rollout.", 1, 1000)
-    minibatches: int = param(4, "Minibatches a pass.", 1, 1_000_000)
+    minibatches: int = param(2, "Minibatches a pass.", 1, 1_000_000)
     clip: float = param(0.2, "PPO's ratio clip.", 0, 10)
     ent_coef: float = param(0.01, "Entropy bonus.", 0, 100)
     vf_coef: float = param(0.5, "Value loss weight.", 0, 100)
@@ -154,16 +152,7 @@ class PPOConfig:
 
     def check(self) -> None:
         """Every field within its limits (one line naming the option otherwise)."""
-        for f in fields(self):
-            low, high = f.metadata["min"], f.metadata["max"]
-            value = getattr(self, f.name)
-            option = "--" + f.name.replace("_", "-")
-            if low is None:
-                continue
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise UsageError(f"{option} must be a number, got {value!r}")
-            if not low <= value <= high:
-                raise UsageError(f"{option} must be from {low:g} to {high:g}, got {value!r}")
+        check_limits(self)
         check_lidar(self.lidar, self.observability)
         if self.reward is Reward.R2_PRINTED:
             raise UsageError("--reward r2-printed is the paper's printed typo, for DQN only")
@@ -184,20 +173,7 @@ class PPOConfig:
                 f"this training's rollout needs about {gib(need)}, over the "
                 f"{gib(MAX_TRAIN_BYTES)} limit: lower --envs, --rollout or --frames"
             )
-        try:
-            sizes = self.hidden_sizes()
-        except ValueError:
-            sizes = ()
-        if (
-            not sizes
-            or min(sizes) < 1
-            or max(sizes) > MAX_LAYER_UNITS
-            or len(sizes) > MAX_HIDDEN_LAYERS
-        ):
-            raise UsageError(
-                f"--hidden must be 1 to {MAX_HIDDEN_LAYERS} sizes of 1 to {MAX_LAYER_UNITS:,} "
-                f"units such as 64,64, got {self.hidden!r}"
-            )
+        check_hidden(self)
 
 
 def obs_dim(view: View, frames: int) -> int:
