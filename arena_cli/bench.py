@@ -288,7 +288,7 @@ PPO_POOL = "stop:1,scripted:focus:1,self:1"
 
 
 def ppo_training_throughput(steps: int, repeats: int) -> tuple[Measure, Measure]:
-    """A short PPO training at its defaults (2 x 64 MLP, tactical view, 256 rows in 4
+    """A short PPO training at its defaults (2 x 64 MLP, tactical view, 256 rows in 16
     groups) on 10 training maps against stop, scripted:focus and itself: env steps/s, and
     the share of its time spent stepping the episodes (the rest is learning)."""
     import tempfile
@@ -658,6 +658,8 @@ def run_all(quick: bool, progress=None) -> list[Measure]:
     if "model1.pt" in shipped_checkpoints():
         add(dqn_inference("dqn:model1.pt", reps))
         add(round_time("astar", "dqn:model1.pt", reps))
+    if "ppo-league.pt" in shipped_checkpoints():  # the learner's time in play, beside the planners'
+        add(round_time("ppo:ppo-league.pt", "scripted:focus", reps))
     specs = ["astar", "astar:safe=0", "scripted:chase", "scripted:focus", "random", "stop"]
     if "model1.pt" in shipped_checkpoints():
         specs += ["dqn:model1.pt", "dqn:model2.pt"]

@@ -28,15 +28,13 @@ class PPOPolicy:
         import torch
 
         from arena_cli.learn.ppo.actor import Actor
-        from arena_cli.learn.ppo.checkpoint import load_cached
-        from arena_cli.learn.views import View
+        from arena_cli.learn.ppo.checkpoint import inputs_of, load_cached
 
         torch.set_num_threads(1)  # small nets; one thread keeps every worker's floats equal
         self.arg = arg
         self.path = resolve_checkpoint(arg, door="ppo")
         self.meta, network, self.sha256 = load_cached(self.path)
-        frames = int(self.meta.get("frames", 1))
-        self.player = Actor(network, View.parse(self.meta["observation"]), frames)
+        self.player = Actor(network, inputs_of(self.meta))
 
     def reset(self, arena: Any, team: str, rngs: Sequence[np.random.Generator]) -> None:
         self.player.reset(arena, team, rngs)
@@ -48,7 +46,16 @@ class PPOPolicy:
         return self.player.act(obs)
 
     def describe(self) -> dict[str, Any]:
-        keys = ("observation", "frames", "map", "opponents", "steps_trained", "seed")
+        keys = (
+            "observation",
+            "frames",
+            "still",
+            "actor",
+            "map",
+            "opponents",
+            "steps_trained",
+            "seed",
+        )
         return {
             "checkpoint": str(self.path.resolve()),
             "sha256": self.sha256,

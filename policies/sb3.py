@@ -193,8 +193,8 @@ def _check_spaces(data: dict[str, Any], where: str) -> tuple[bool, View]:
     if not box or view is None:
         raise CheckpointError(
             f"{where} expects another observation than arena's team views, "
-            "Box(0, 1, float32) of shape (16,) (positions), (52,) (tactical) or (6, K, K) "
-            "(grid:K)"
+            f"Box(0, 1, float32) of shape (16,) (positions), ({2 * TACTICAL_SIZE},) (tactical) "
+            "or (6, K, K) (grid:K)"
         )
     kind = str(act.get(":type:"))
     if "multi_discrete.MultiDiscrete" in kind and _numbers(act.get("nvec")) == [5.0, 5.0]:

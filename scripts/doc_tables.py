@@ -22,6 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from arena_cli.stats.intervals import wilson
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -322,6 +324,129 @@ def maps() -> str:
     return "\n".join(lines) + "\n"
 
 
+LADDER = ROOT / "results" / "ladder"
+# the planners and the learners of the paper's question, and what each is played against
+LEARNING_PLAYERS = ("astar", "search", "ppo:ppo-league.pt", "dqn:model1-terminal.pt")
+LEARNING_OPPONENTS = ("stop", "scripted:focus", "astar", "search", "ppo:ppo-league.pt")
+
+
+def ladder_points(player: str, opponent: str, test_suite: bool) -> tuple[float, float, int]:
+    """`player`'s share of the points against `opponent` in results/ladder/pairings.csv, on
+    icra2019 or pooled over the test suite's maps, with the 95% normal interval's half-width
+    over spawn pairs (each pair scores 0, 0.5, 1, 1.5 or 2), and the pairs."""
+    counts = np.zeros(5)
+    for r in read_csv(LADDER / "pairings.csv"):
+        if (r["map"] != "icra2019") != test_suite or {r["a"], r["b"]} != {player, opponent}:
+            continue
+        row = np.array([float(r[f"pairs_{k}"]) for k in ("0", "0.5", "1", "1.5", "2")])
+        counts += row if r["a"] == player else row[::-1]
+    n = int(counts.sum())
+    scores = np.arange(5) / 4  # a pair's points over its two matches
+    mean = float((counts * scores).sum() / n)
+    sd = float(np.sqrt((counts * (scores - mean) ** 2).sum() / n))
+    return mean, 1.96 * sd / np.sqrt(n), n
+
+
+def ladder() -> str:
+    """results/ladder/standings.csv, each policy's pooled rating and its worst and best map
+    (standings-by-map.csv: each map's own fit)."""
+    by_map: dict[str, list[tuple[float, str]]] = {}
+    for r in read_csv(LADDER / "standings-by-map.csv"):
+        if r["rating"]:
+            by_map.setdefault(r["policy"], []).append((float(r["rating"]), r["map"]))
+    lines = ["| rank | policy | Elo [95% CI] | worst map | best map |", "|---|---|---|---|---|"]
+    for r in read_csv(LADDER / "standings.csv"):
+        worst, best = min(by_map[r["policy"]]), max(by_map[r["policy"]])
+        lines.append(
+            f"| {r['rank']} | `{r['policy']}` | {float(r['rating']):+.0f} "
+            f"[{float(r['ci_low']):+.0f}, {float(r['ci_high']):+.0f}] "
+            f"| {worst[0]:+.0f} ({worst[1]}) | {best[0]:+.0f} ({best[1]}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def points_with_interval(player: str, opponent: str, test_suite: bool) -> str:
+    mean, half, _ = ladder_points(player, opponent, test_suite)
+    return f"{pct(mean)} {interval(max(mean - half, 0.0), min(mean + half, 1.0))}"
+
+
+def ladder_success(player: str, opponent: str, test_suite: bool) -> float:
+    """`player`'s 2 vs 1 rate against `opponent` (results/ladder/pairings.csv)."""
+    successes = matches = 0.0
+    for r in read_csv(LADDER / "pairings.csv"):
+        if (r["map"] != "icra2019") != test_suite or {r["a"], r["b"]} != {player, opponent}:
+            continue
+        side = "a" if r["a"] == player else "b"
+        successes += float(r[f"{side}_2v1_rate"]) * int(r["matches"])
+        matches += int(r["matches"])
+    return successes / matches
+
+
+def ppo_league() -> str:
+    """The shipped PPO learner against every other policy of the ladder."""
+    player = "ppo:ppo-league.pt"
+    specs = [r["policy"] for r in read_csv(LADDER / "standings.csv") if r["policy"] != player]
+    lines = [
+        "| opponent | test suite: points (95% interval) | 2 vs 1 rate | icra2019: points "
+        "| 2 vs 1 rate |",
+        "|---|---|---|---|---|",
+    ]
+    for spec in specs:
+        cells = []
+        for test_suite in (True, False):
+            rate = pct(ladder_success(player, spec, test_suite))
+            cells += [points_with_interval(player, spec, test_suite), rate]
+        lines.append(f"| `{spec}` | {' | '.join(cells)} |")
+    return "\n".join(lines) + "\n"
+
+
+def learning_vs_planning() -> str:
+    """The planners and the learners against the same opponents, on icra2019 and the test
+    suite: results/ladder/pairings.csv, read by player and opponent."""
+    names = " | ".join(f"`{o}`" for o in LEARNING_OPPONENTS)
+    lines = [f"| player | maps | {names} |", "|---|---|" + "---|" * len(LEARNING_OPPONENTS)]
+    for player in LEARNING_PLAYERS:
+        for test_suite, label in ((False, "icra2019"), (True, "test suite")):
+            cells = []
+            for opponent in LEARNING_OPPONENTS:
+                if opponent == player:
+                    cells.append("")
+                    continue
+                cells.append(points_with_interval(player, opponent, test_suite))
+            lines.append(f"| `{player}` | {label} | {' | '.join(cells)} |")
+    return "\n".join(lines) + "\n"
+
+
+def bench_value(name: str) -> float:
+    """A measure of the committed `arena bench` run (results/bench/bench.json), by name."""
+    measures = json.loads((ROOT / "results" / "bench" / "bench.json").read_text())["measures"]
+    return next(m["value"] for m in measures if m["name"] == name)
+
+
+def learning_compute() -> str:
+    """What each planner and learner costs: its training (the log's last row) and a
+    100-match round in play (the committed bench run)."""
+    rows = [
+        ("astar", None, "100-match round, astar vs scripted:focus"),
+        ("search", None, "100-match round, search vs astar"),
+        ("ppo:ppo-league.pt", "ppo-league", "100-match round, ppo:ppo-league.pt vs scripted:focus"),
+        ("dqn:model1-terminal.pt", "model1-terminal", "100-match round, astar vs dqn:model1.pt"),
+    ]
+    lines = [
+        "| policy | training: env steps, wall time (2 cores) | a 100-match round in play "
+        "(`arena bench`) |",
+        "|---|---|---|",
+    ]
+    for spec, log, measure in rows:
+        trained = "none"
+        if log:
+            last = read_csv(PAPER / "training" / f"{log}.csv")[-1]
+            trained = f"{int(last['steps']):,} steps, {float(last['elapsed_s']):,.0f} s"
+        played = measure.removeprefix("100-match round, ")
+        lines.append(f"| `{spec}` | {trained} | {bench_value(measure):.2f} s ({played}) |")
+    return "\n".join(lines) + "\n"
+
+
 @dataclass(frozen=True)
 class Made:
     page: str  # under docs/
@@ -348,6 +473,14 @@ TABLES: dict[str, Made] = {
     ),
     "checkpoints": Made("dqn.md", "results/paper/training/*.csv", checkpoints),
     "maps": Made("cli.md", "maps/*.yaml", maps),
+    "ladder": Made("maps.md", "results/ladder/standings.csv and standings-by-map.csv", ladder),
+    "ppo-league": Made("ppo.md", "results/ladder/pairings.csv and standings.csv", ppo_league),
+    "learning-compute": Made(
+        "paper.md",
+        "results/paper/training/*.csv and results/bench/bench.json",
+        learning_compute,
+    ),
+    "learning-vs-planning": Made("paper.md", "results/ladder/pairings.csv", learning_vs_planning),
 }
 
 

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arena_cli.base.errors import CheckpointError, UsageError
 from arena_cli.jobs.conformance import check_policy
@@ -144,6 +146,7 @@ def test_a_ppo_training_writes_its_checkpoint_logs_snapshots_and_plays_back(tmp_
     assert "held-out points: stop" in done.output
     meta, network, data, _ = checkpoint.load(out)
     assert meta["observation"] == "tactical" and meta["steps_trained"] == 2048
+    assert meta["actor"] == "moves"  # auto, for the tactical view
     assert set(meta["eval"]) == {"stop", "scripted:chase"}
     assert "optimizer" in data and len(data["pool"]) == 3  # at steps 0, 1024 and 2048
     rows = _rows(tmp_path / "m.csv")
@@ -151,6 +154,11 @@ def test_a_ppo_training_writes_its_checkpoint_logs_snapshots_and_plays_back(tmp_
     assert rows[-1]["eval:stop"] and rows[-1]["entropy"] and "2v1:self" in rows[0]
     assert list((tmp_path / "m-tb").iterdir())  # TensorBoard's event file
     assert len(list((tmp_path / "m-pool").glob("step-*.pt"))) == 3
+    curves = invoke("plot-training", str(tmp_path / "m.csv"), "--out", str(tmp_path / "c.png"))
+    assert curves.exit_code == 0 and (tmp_path / "c.png").stat().st_size > 0, curves.output
+    dqn_log = Path(__file__).parent.parent / "results" / "paper" / "training" / "model1.csv"
+    mixed = invoke("plot-training", str(tmp_path / "m.csv"), str(dqn_log), "--out", "x.png")
+    assert "DQN logs or PPO logs, not both" in one_error_line(mixed)
     run = tmp_path / "run"
     played = invoke(
         "run",
@@ -205,24 +213,34 @@ def test_a_ppo_training_resumes_to_its_total_and_refuses_other_settings(tmp_path
     meta, _, data, _ = checkpoint.load(tmp_path / "b.pt")
     assert meta["steps_trained"] == 2048 and meta["resumed_from"] == 1024
     assert [int(r["steps"]) for r in _rows(tmp_path / "m.csv")] == [512, 1024, 1536, 2048]
-    other = invoke(
-        *SHORT,
-        "--observation",
-        "grid:5",
-        "--steps",
-        "4096",
-        "--resume",
-        str(out),
-        "--out",
-        str(tmp_path / "c.pt"),
-    )
-    assert "trained with --observation tactical" in one_error_line(other)
+    for k, (option, needle) in enumerate(
+        [
+            (["--observation", "grid:5"], "trained with --observation tactical"),
+            (["--actor", "mlp"], "trained with --actor moves, not mlp"),
+            (["--no-still"], "trained with the standing counts; resume it with --still"),
+        ]
+    ):
+        other = invoke(
+            *SHORT,
+            *option,
+            "--steps",
+            "4096",
+            "--resume",
+            str(out),
+            "--out",
+            str(tmp_path / f"{k}.pt"),
+        )
+        assert needle in one_error_line(other)
 
 
 @pytest.mark.parametrize(
     "args,needle",
     [
         (["--buffer-size", "10"], "--buffer-size is a DQN option"),
+        (
+            ["--actor", "moves", "--observation", "grid:5"],
+            "--actor moves needs a view with per-move",
+        ),
         (["--opponents", "nope:1"], "nope"),
         (["--eval-maps", "gen:1001"], "--eval-maps must be maps the learner never trains on"),
         (["--observation", "grid:4"], "odd K"),
@@ -253,7 +271,7 @@ def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_p
     data = torch.load(out, weights_only=True)
     data["meta"]["obs_dim"] = 16
     torch.save(data, tmp_path / "bad.pt")
-    with pytest.raises(CheckpointError, match="obs_dim 52"):
+    with pytest.raises(CheckpointError, match="obs_dim 74"):  # 2 x 36 and the 2 counts
         checkpoint.load(tmp_path / "bad.pt")
 
 
@@ -286,11 +304,108 @@ def test_ctrl_c_during_a_ppo_training_saves_a_checkpoint_that_resumes(tmp_path):
     assert checkpoint.load(tmp_path / "m2.pt")[0]["steps_trained"] >= more
 
 
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 10**6), frames=st.integers(1, 3), i=st.integers(0, 4), j=st.integers(0, 4)
+)
+def test_the_moves_actor_scores_two_moves_that_do_the_same_alike(seed, frames, i, j):
+    from arena_cli.learn.ppo.memory import Inputs
+    from arena_cli.learn.ppo.network import build, move_index
+    from arena_cli.learn.views import View
+
+    inputs = Inputs(View.parse("tactical"), frames, still=True)
+    torch.manual_seed(seed)
+    network = build(inputs, (16, 16), scored=True)
+    with torch.no_grad():  # weights away from their small start, so logits differ
+        for p in network.parameters():
+            p.normal_()
+    obs = torch.rand(4, inputs.width)
+    index = torch.as_tensor(move_index(inputs))
+    obs[:, index[:, j]] = obs[:, index[:, i]]  # move j now does what move i does, each robot
+    logits = network.logits(obs)
+    assert torch.allclose(logits[:, :, i], logits[:, :, j], atol=1e-5)
+    if i != j:  # the mlp actor reads labels: the same numbers, other logits
+        mlp = build(inputs, (16, 16), scored=False)
+        with torch.no_grad():
+            for p in mlp.parameters():
+                p.normal_()
+        assert not torch.allclose(mlp.logits(obs)[:, :, i], mlp.logits(obs)[:, :, j])
+
+
+def test_a_checkpoint_whose_actor_is_unknown_or_not_its_weights_is_one_line(tmp_path):
+    from arena_cli.learn.ppo.memory import Inputs
+    from arena_cli.learn.ppo.network import build
+    from arena_cli.learn.views import View
+
+    inputs = Inputs(View.parse("tactical"))
+    meta = {
+        "observation": "tactical",
+        "obs_dim": inputs.width,
+        "hidden": [8],
+        "steps_trained": 0,
+        "seed": 0,
+        "arena_version": "0",
+    }
+    network = build(inputs, (8,), scored=True)
+    for actor, needle in (("cnn", "actor must be mlp, or moves"), ("mlp", "does not match")):
+        path = tmp_path / f"{actor}.pt"
+        checkpoint.save(path, {**meta, "actor": actor}, network)
+        with pytest.raises(CheckpointError, match=needle):
+            checkpoint.load(path)
+    checkpoint.save(tmp_path / "ok.pt", {**meta, "actor": "moves"}, network)
+    assert checkpoint.load(tmp_path / "ok.pt")[1].scored
+
+
+def test_the_standing_counts_grow_while_an_enemy_stays_and_restart_when_it_moves(monkeypatch):
+    from arena_cli.engine.lockstep import Lockstep
+    from arena_cli.learn.ppo import actor
+    from arena_cli.learn.ppo.memory import STILL_HORIZON, Inputs
+    from arena_cli.learn.ppo.network import ActorCritic
+    from arena_cli.learn.views import View
+    from tests.test_views import ICRA, four_cells
+
+    seen = []
+    monkeypatch.setattr(
+        actor, "drawn", lambda net, x, u: (seen.append(x[:, -2:].copy()), np.zeros((1, 2), int))[1]
+    )
+    inputs = Inputs(View.parse("tactical"), still=True)
+    player = actor.Actor(ActorCritic(inputs.width, (8,)), inputs)
+    state = next(
+        c
+        for c in (four_cells(ICRA, s) for s in range(100))
+        if not ICRA.attack[c[:2]][:, c[2:]].any() and ICRA.move[c[2], 4] != c[2]
+    )
+    batch = Lockstep(ICRA, state[None], max_steps=20)
+    player.reset(ICRA, "blue", [np.random.default_rng(0)])
+    for red1 in (0, 0, 0, 4):  # red 1 stands three steps, then moves right; red 2 stands
+        player.act(batch.observe("blue"))
+        batch.step(np.array([[0, 0, red1, 0]]))
+    player.act(batch.observe("blue"))
+    counts = np.concatenate(seen) * STILL_HORIZON
+    assert counts.round().tolist() == [[0, 0], [1, 1], [2, 2], [3, 3], [0, 4]]
+    player.reset_rows(np.array([0]), [np.random.default_rng(1)])
+    player.act(batch.observe("blue"))
+    assert seen[-1].tolist() == [[0.0, 0.0]]  # a new match: nothing stood yet
+
+
+def test_an_enemy_out_of_sight_has_stood_for_no_step():
+    from arena_cli.learn.ppo.memory import STILL_HORIZON, Inputs
+    from arena_cli.learn.views import View
+
+    memory = Inputs(View.parse("tactical"), still=True).memory(1)
+    rows, now, cells = np.array([0]), np.zeros((1, memory.history.shape[2])), np.array([[5, 9]])
+    for sees, expect in (([True, True], [0, 0]), ([True, False], [1, 0]), ([True, True], [2, 0])):
+        shown = memory.show(rows, now, cells, np.array([sees]))
+        memory.remember()
+        assert (shown[0, -2:] * STILL_HORIZON).round().tolist() == expect
+
+
 def test_the_actor_sees_the_views_before_as_the_training_kept_them(monkeypatch):
     from arena_cli.engine.lockstep import Lockstep
     from arena_cli.learn.ppo import actor
+    from arena_cli.learn.ppo.memory import Inputs
     from arena_cli.learn.ppo.network import ActorCritic
-    from arena_cli.learn.views import View, ViewKind, robot_views
+    from arena_cli.learn.views import TACTICAL_SIZE, View, ViewKind, robot_views
     from tests.test_views import ICRA, four_cells
 
     view = View(ViewKind.TACTICAL)
@@ -298,7 +413,8 @@ def test_the_actor_sees_the_views_before_as_the_training_kept_them(monkeypatch):
     monkeypatch.setattr(
         actor, "drawn", lambda net, x, u: (seen.append(x), np.zeros((len(x), 2), int))[1]
     )
-    player = actor.Actor(ActorCritic(3 * 52, (8,)), view, frames=3)
+    width = 2 * TACTICAL_SIZE
+    player = actor.Actor(ActorCritic(3 * width, (8,)), Inputs(view, 3))
     batch = Lockstep(ICRA, np.stack([four_cells(ICRA, s) for s in range(4)]), max_steps=20)
     player.reset(ICRA, "blue", [np.random.default_rng(i) for i in range(4)])
     views = []
@@ -313,7 +429,7 @@ def test_the_actor_sees_the_views_before_as_the_training_kept_them(monkeypatch):
     player.reset_rows(np.array([1]), [np.random.default_rng(9)])
     obs = batch.observe("blue")
     player.act(obs)
-    assert not seen[3][1, : 2 * 52].any() and seen[3][0, :52].any()
+    assert not seen[3][1, : 2 * width].any() and seen[3][0, :width].any()
 
 
 @pytest.mark.parametrize(

@@ -20,7 +20,7 @@ SPECS = {
     "astar": ["astar", "astar:safe=0"],
     "dqn": ["dqn:model1.pt", "dqn:model2.pt", "dqn:model3.pt"],
     "sb3": ["sb3:ppo-stop.zip"],
-    "ppo": [],  # no shipped checkpoint yet: tests/test_ppo.py checks one it trains
+    "ppo": ["ppo:ppo-league.pt"],
 }
 
 

@@ -111,7 +111,35 @@ def test_rules11_the_tactical_view_follows_the_move_rule_the_paths_and_the_attac
         assert rest[:2].tolist() == [float(arena.attack[ally, e]) for e in state[2:]]
         assert rest[2:4].tolist() == [1.0, 1.0]  # both located
         seen = [float(arena.vision[state[:2], e].any()) for e in state[2:]]
-        assert rest[4:].tolist() == seen
+        assert rest[4:6].tolist() == seen
+
+
+def nearest_free(arena, start: int, free: set[int]) -> float:
+    """The view's number for the free cells `free` from `start`: steps / 64, capped at 1."""
+    steps = [n for c, n in bfs(arena, start).items() if c in free]
+    return min(min(steps, default=HORIZON), HORIZON) / HORIZON
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10**6), generated=st.booleans())
+def test_rules11_the_free_distances_lead_to_cells_that_attack_one_enemy_and_not_the_other(
+    seed, generated
+):
+    arena = GEN if generated else ICRA
+    state = four_cells(arena, seed)
+    x = robot_views(View(ViewKind.TACTICAL), arena, state[None, :2], state[None, 2:])
+    e1, e2 = (int(e) for e in state[2:])
+    cells = range(arena.n_cells)
+    free = [
+        {c for c in cells if arena.attack[c, e] and not arena.attack[c, o] and c not in (e1, e2)}
+        for e, o in ((e1, e2), (e2, e1))
+    ]
+    for robot in range(2):
+        numbers = x[0, robot, 26:].reshape(5, 2)
+        for move in range(5):
+            after = int(arena.move[state[robot], move])
+            for j in range(2):
+                assert numbers[move, j] == pytest.approx(nearest_free(arena, after, free[j]))
 
 
 def test_rules11_an_enemy_never_located_is_far_and_attacked_by_no_move():
@@ -128,6 +156,14 @@ def test_rules11_an_enemy_never_located_is_far_and_attacked_by_no_move():
     per_move = x[0, :, :20].reshape(2, 5, 4)
     assert (per_move[:, :, 1] == 1).all() and (per_move[:, :, 3] == 0).all()
     assert x[0, 0, 20:].tolist()[1:4:2] == [0.0, 0.0]  # no ally attack, not located
+    free = x[0, :, 26:].reshape(2, 5, 2)
+    assert (free[:, :, 1] == 1).all()  # no free cell of an enemy never located
+    e1 = int(state[2])  # and with its partner unknown, every cell attacking enemy 1 is free
+    attacks = {c for c in range(ICRA.n_cells) if ICRA.attack[c, e1] and c != e1}
+    for robot in range(2):
+        for move in range(5):
+            after = int(ICRA.move[state[robot], move])
+            assert free[robot, move, 0] == pytest.approx(nearest_free(ICRA, after, attacks))
 
 
 def test_rules11_the_grid_view_is_the_window_of_walls_and_robots_around_each_robot():
@@ -182,8 +218,8 @@ def test_rules11_views_under_partial_observability_use_what_the_team_knows():
     [
         ("model1", "positions", 8),
         ("model2", "positions", 8),
-        ("model1", "tactical", 26),
-        ("model2", "tactical", 52),
+        ("model1", "tactical", TACTICAL_SIZE),
+        ("model2", "tactical", 2 * TACTICAL_SIZE),
         ("model3", "grid:5", 75),
         ("model2", "grid:5", 150),
     ],

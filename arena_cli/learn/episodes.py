@@ -52,6 +52,15 @@ def views(batch: Lockstep, team: Team, view: View = POSITIONS) -> np.ndarray:
     return robot_views(view, batch.arena, own, enemies, known, visible)
 
 
+def enemies_seen(batch: Lockstep, team: Team) -> tuple[np.ndarray, np.ndarray]:
+    """(B, 2) the enemies' cells as `team` knows them, and (B, 2) whether it sees each now."""
+    if batch.observers[team].exact:
+        cells = batch.cells[:, team.other.robots]
+        return cells, np.ones(cells.shape, dtype=bool)
+    enemies, visible, _ = batch.known_enemies(team)
+    return enemies, visible
+
+
 def goals(arena: Arena, cells: np.ndarray, team: Team) -> tuple[np.ndarray, np.ndarray]:
     """(stag, hare) cells for a team, chosen before a move by the planner's own rule."""
     own, enemies = cells[:, team.robots], cells[:, team.other.robots]
@@ -167,6 +176,12 @@ class Episodes:
         """(N, 2, *view.robot_shape) float32: each of the team's robots' view (`views`)."""
         assert self.batch is not None
         return views(self.batch, self.team, self.view)
+
+    def enemies_seen(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 2) the enemies' cells as the team knows them, and (N, 2) whether it sees each
+        now (under full observability: always)."""
+        assert self.batch is not None
+        return enemies_seen(self.batch, self.team)
 
     def step(self, actions: np.ndarray) -> Step:
         """One joint move: the team's (N, 2) actions, valid ones (the callers check them)."""

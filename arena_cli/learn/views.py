@@ -35,7 +35,8 @@ DEFAULT_GRID = 11  # a window reaching 5 cells each way: past a 2019 arena's att
 MAX_GRID = 63
 HORIZON = 64  # path steps at which a tactical distance reaches 1 (farther reads as far)
 MOVES = 5
-TACTICAL_SIZE = MOVES * 4 + 6  # per move 2 distances and 2 flags; ally's 2, known 2, seen 2
+# per move 2 distances and 2 flags; ally's 2, known 2, seen 2; per move 2 free 2 vs 1 distances
+TACTICAL_SIZE = MOVES * 4 + 6 + MOVES * 2
 GRID_CHANNELS = 3  # walls (and off the map), the ally, the enemies
 
 
@@ -97,6 +98,19 @@ class View:
 
 
 POSITIONS = View()
+MOVE_FEATURES = 6  # a tactical move's own numbers: 2 distances, 2 attack flags, 2 free distances
+
+
+def move_features(view: View) -> np.ndarray | None:
+    """(2 robots, 5 moves, MOVE_FEATURES) indices into a team view of what each move alone
+    tells (its distances, attacks and free distances), for actors that score each move with
+    one function of its own numbers; None for a view without per-move numbers."""
+    if view.kind is not ViewKind.TACTICAL:
+        return None
+    per_move = np.arange(MOVES)[:, None] * 4 + np.arange(4)
+    free = MOVES * 4 + 6 + np.arange(MOVES)[:, None] * 2 + np.arange(2)
+    one = np.concatenate([per_move, free], axis=1)  # (5, 6) within a robot's view
+    return np.stack([one, one + TACTICAL_SIZE])
 
 
 def layout(view: View) -> str:
@@ -108,7 +122,8 @@ def layout(view: View) -> str:
             f"for each move (stop, up, down, left, right): path steps to enemy 1, enemy 2 "
             f"after it / {HORIZON} (1: as far or farther, or never located), it attacks "
             "enemy 1, enemy 2; then the ally attacks enemy 1, enemy 2; enemy 1, 2 located; "
-            "enemy 1, 2 seen now"
+            "enemy 1, 2 seen now; for each move, path steps after it to a free 2 vs 1 on "
+            f"enemy 1, enemy 2 (a cell attacking it and not the other) / {HORIZON}"
         )
     return (
         f"{GRID_CHANNELS} channels (walls and off the map, the ally, the located enemies) "
@@ -160,42 +175,69 @@ def observed_views(view: View, obs: Any, rows: np.ndarray) -> np.ndarray:
     )
 
 
-_ATTACKS = 128  # the flag bit of a `_moves_table` code, beside its steps (at most HORIZON)
+_ATTACKS = 128  # the flag bit of a `_tables` code, beside its steps (at most HORIZON)
 _STEPS_OF = (np.arange(256) % _ATTACKS).clip(max=HORIZON).astype(np.float32) / HORIZON
 _ATTACK_OF = (np.arange(256) >= _ATTACKS).astype(np.float32)
-_TABLES: dict[tuple[str, str], np.ndarray] = {}  # by map: every view of an arena shares it
+_TABLES: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}  # by map: views share it
 _MAX_TABLES = 64
 
 
-def _moves_table(arena: Arena) -> np.ndarray:
+def _tables(arena: Arena) -> tuple[np.ndarray, np.ndarray]:
     """(N, N, 5) uint8: [c, e, m] = the path steps (capped at HORIZON) from where move m
     leads from c to e, plus _ATTACKS if that cell attacks e: the tactical view's 20 numbers
-    in one gather (made once an arena)."""
+    in one gather; and (N, N) uint8, the path steps capped at HORIZON (made once an arena)."""
     key = (arena.spec.sha256, repr(arena.spec.lidar))
-    table = _TABLES.get(key)
-    if table is None:
+    tables = _TABLES.get(key)
+    if tables is None:
         after = arena.move  # (N, 5)
-        steps = np.minimum(arena.path[after], HORIZON).astype(np.uint8)  # (N, 5, N)
-        code = steps | (arena.attack[after].astype(np.uint8) * _ATTACKS)
-        table = np.ascontiguousarray(code.transpose(0, 2, 1))
+        steps = np.minimum(arena.path, HORIZON).astype(np.uint8)
+        code = steps[after] | (arena.attack[after].astype(np.uint8) * _ATTACKS)  # (N, 5, N)
+        tables = (np.ascontiguousarray(code.transpose(0, 2, 1)), steps)
         if len(_TABLES) >= _MAX_TABLES:
             _TABLES.pop(next(iter(_TABLES)))
-        _TABLES[key] = table
-    return table
+        _TABLES[key] = tables
+    return tables
 
 
 def _tactical(
     arena: Arena, own: np.ndarray, enemies: np.ndarray, known: np.ndarray, visible: np.ndarray
 ) -> np.ndarray:
     b = len(own)
-    code = _moves_table(arena)[own[:, :, None], enemies[:, None, :]]  # (B, 2 robots, 2 e, 5)
+    moves, steps = _tables(arena)
+    code = moves[own[:, :, None], enemies[:, None, :]]  # (B, 2 robots, 2 e, 5)
     code = np.where(known[:, None, :, None], code, HORIZON)  # never located: far, unattacked
     code = code.transpose(0, 1, 3, 2)  # (B, 2 robots, 5 moves, 2 enemies)
     per_move = np.concatenate([_STEPS_OF[code], _ATTACK_OF[code]], axis=3).reshape(b, 2, MOVES * 4)
     ally = own[:, ::-1]
     ally_attacks = arena.attack[ally[:, :, None], enemies[:, None, :]] & known[:, None, :]
     flags = np.broadcast_to(np.concatenate([known, visible], axis=1)[:, None, :], (b, 2, 4))
-    return np.concatenate([per_move, ally_attacks, flags], axis=2).astype(np.float32)
+    free = _free_steps(arena, steps, own, enemies, known)
+    return np.concatenate([per_move, ally_attacks, flags, free], axis=2).astype(np.float32)
+
+
+def _free_steps(
+    arena: Arena, steps: np.ndarray, own: np.ndarray, enemies: np.ndarray, known: np.ndarray
+) -> np.ndarray:
+    """(B, 2 robots, 10): for each move, the path steps / HORIZON (capped at 1) from where it
+    leads to the nearest free cell of enemy 1, of enemy 2: a cell that attacks it and not the
+    other enemy, nor a located enemy's own cell (the paper's goal: the stag in range, the hare
+    out of it). An enemy never located has no free cell (1); one whose partner was never
+    located has every cell that attacks it. No free cell reads 1."""
+    b = len(own)
+    attack = arena.attack
+    stag = attack[enemies]  # (B, 2, N): the cells that attack each enemy
+    hare = stag[:, ::-1] & known[:, ::-1, None]
+    free = stag & ~hare & known[:, :, None]
+    rows = np.arange(b)[:, None]
+    for e in range(2):  # a located enemy's own cell is not free (nor is it free to stand on)
+        free[rows, e, enemies] &= ~known
+    # far = 255 where a cell is not free, so one min finds the nearest free cell
+    far = np.where(free, np.uint8(0), np.uint8(255))  # (B, 2 enemies, N)
+    after = steps[arena.move[own]]  # (B, 2 robots, 5 moves, N)
+    out = np.empty((b, 2, MOVES, 2), dtype=np.uint8)
+    for e in range(2):
+        out[..., e] = (after | far[:, None, None, e, :]).min(axis=3)
+    return _STEPS_OF[out].reshape(b, 2, MOVES * 2)  # 255 (none) reads 1
 
 
 def _grid(

@@ -270,10 +270,11 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
     except (UnicodeDecodeError, csv.Error):
         raise refuse("not a text CSV, so not a log that arena train wrote") from None
     need = ("steps", "mean_episode_reward", "mean_loss", "mean_td_error")
-    if len(rows) < 2 or any(k not in rows[0] for k in need):
+    ppo = ("steps", "mean_episode_reward", "policy_loss", "value_loss", "entropy")
+    if len(rows) < 2 or not any(all(k in rows[0] for k in keys) for keys in (need, ppo)):
         raise refuse(
-            f"not a log that arena train wrote (it needs the columns {', '.join(need)} "
-            "and at least one row)"
+            f"not a log that arena train wrote (it needs the columns {', '.join(need)}, or "
+            f"PPO's {', '.join(ppo[2:])}, and at least one row)"
         )
     header = rows[0]
     columns: dict[str, list[float]] = {k: [] for k in header}
@@ -355,34 +356,58 @@ def _leave_out_unplottable(data: dict[str, np.ndarray], path: Path) -> None:
         )
 
 
+DQN_PANELS = (
+    ("mean_episode_reward", "mean episode reward (per robot)"),
+    ("mean_loss", "loss (Huber, importance-weighted)"),
+    ("mean_td_error", "mean |TD error|"),
+    ("eval_2v1_rate", "greedy 2 vs 1 rate on fixed seeds"),
+)
+# PPO's: a prefix names one curve per opponent of the pool (`eval:stop`, `points:astar`, ...)
+PPO_PANELS = (
+    ("mean_episode_reward", "mean episode return (win 1, loss -1, with the shaping)"),
+    ("eval:", "points on held-out maps, each opponent"),
+    ("points:", "points in training, each opponent"),
+    ("entropy", "entropy of the team's move (nats)"),
+)
+
+
 def plot_training(logs: list[Path], out: Path) -> None:
-    """The paper's three curves (mean episode reward, loss, TD error) and the 2 vs 1 rate."""
+    """DQN logs: the paper's three curves (mean episode reward, loss, TD error) and the 2 vs 1
+    rate; PPO logs: the return, the points against each opponent (held out and in training)
+    and the entropy. UsageError for a mix of the two."""
+    from arena_cli.base.errors import UsageError
+
     data = [(Path(p), read_log(Path(p))) for p in logs]
+    kinds = {"policy_loss" in cols for _, cols in data}
+    if len(kinds) > 1:
+        raise UsageError("plot-training draws DQN logs or PPO logs, not both in one figure")
+    ppo = kinds == {True}
     plt = _figure()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
-    panels = (
-        ("mean_episode_reward", "mean episode reward (per robot)"),
-        ("mean_loss", "loss (Huber, importance-weighted)"),
-        ("mean_td_error", "mean |TD error|"),
-        ("eval_2v1_rate", "greedy 2 vs 1 rate on fixed seeds"),
-    )
     labels = _labels([p for p, _ in data])
-    for ax, (key, title) in zip(axes.flat, panels, strict=True):
+    for ax, (key, title) in zip(axes.flat, PPO_PANELS if ppo else DQN_PANELS, strict=True):
         for i, (_, cols) in enumerate(data):
-            if key in cols:
+            keys = [k for k in cols if k.startswith(key)] if key.endswith(":") else [key]
+            for j, name in enumerate(k for k in keys if k in cols):
+                steps, values = cols["steps"], cols[name]
+                kept = ~np.isnan(values)  # evaluations are in some rows only
+                curve = f"{labels[i]} {name[len(key) :]}" if key.endswith(":") else labels[i]
                 ax.plot(
-                    cols["steps"],
-                    cols[key],
+                    steps[kept],
+                    values[kept],
                     marker="o",
                     ms=2.5,
                     lw=1.6,
-                    color=PALETTE[i % len(PALETTE)],
-                    label=labels[i],
+                    color=PALETTE[(i + j) % len(PALETTE)],
+                    linestyle=("-", "--", ":", "-.")[i % 4] if key.endswith(":") else "-",
+                    label=curve,
                 )
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-    axes[1, 1].set_ylim(-0.02, 1.02)
+        if key.endswith(":") or key == "eval_2v1_rate":
+            ax.set_ylim(-0.02, 1.02)
+            ax.legend(fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("environment steps", fontsize=9)
     axes[0, 0].legend(fontsize=8)

@@ -24,7 +24,7 @@ from arena_cli.cli.commands.options import (
 from arena_cli.jobs.settings import Execution
 from arena_cli.learn.dqn import Model, Payoff, Reward
 from arena_cli.learn.dqn.config import Preset, TrainConfig
-from arena_cli.learn.ppo.config import PPOConfig, SelfPlay
+from arena_cli.learn.ppo.config import Actor, PPOConfig, SelfPlay
 
 
 def register(app: typer.Typer) -> None:
@@ -136,8 +136,10 @@ def train_command(
     eval_matches: Annotated[int, _opt("eval_matches")] = _d("eval_matches"),
     opponents: Annotated[str, _opt("opponents")] = _d("opponents"),
     self_play: Annotated[SelfPlay, _opt("self_play")] = _d("self_play"),
+    actor: Annotated[Actor, _opt("actor")] = _d("actor"),
     shaping: Annotated[float, _opt("shaping")] = _d("shaping"),
     frames: Annotated[int, _opt("frames")] = _d("frames"),
+    still: Annotated[bool, _opt("still", "--still/--no-still")] = _d("still"),
     snapshot_every: Annotated[int, _opt("snapshot_every")] = _d("snapshot_every"),
     groups: Annotated[int, _opt("groups")] = _d("groups"),
     rollout: Annotated[int, _opt("rollout")] = _d("rollout"),

@@ -32,7 +32,7 @@ class ArenaParallelEnv(ParallelEnv):
     its team knows them under the observability. `positions`, the default, is
     `Box(0, 1, (8,), float32)`: the (x, y) of itself, its ally, enemy 1 and enemy 2, scaled by
     x / (W - 1) and y / (H - 1) (an enemy never located is given at the map's centre cell);
-    `tactical` is (26,), `grid:K` (3, K, K). Rewards per robot come from
+    `tactical` is (36,), `grid:K` (3, K, K). Rewards per robot come from
     arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's
     2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1 of either team and is
     truncated at `max_steps`. `infos[agent]["positions"]` holds the four robots' cells

@@ -46,7 +46,7 @@ class TeamEnv(gym.Env):
     """The agent plays `team` ("blue" or "red"): both robots at once, `MultiDiscrete([5, 5])`
     (the rules' actions of robot 1 and robot 2). It observes robot 1's view then robot 2's,
     of the kind `observation` names (`arena_cli.learn.views`): `positions`, the default,
-    `Box(0, 1, (16,), float32)`, each robot's 8 numbers; `tactical` (52,); `grid:K`
+    `Box(0, 1, (16,), float32)`, each robot's 8 numbers; `tactical` (72,); `grid:K`
     (6, K, K), robot 1's 3 channels then robot 2's. The enemies
     play `opponent`, any arena policy spec (`stop`, `astar`, `dqn:model1.pt`, a plugin). With
     `actions="joint"` it acts with one `Discrete(25)`, `a1 * 5 + a2` (for SB3's DQN, say). The

@@ -16,9 +16,9 @@ from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.engine.registry import make_policy
-from arena_cli.learn.ppo.league import stack
+from arena_cli.learn.ppo.memory import Inputs
 from arena_cli.learn.ppo.network import ActorCritic, drawn
-from arena_cli.learn.views import View, observed_views
+from arena_cli.learn.views import observed_views
 from arena_cli.world.arena import Arena
 
 EVAL_BASE_SEED = 2_000_003  # the evaluations' spawns, apart from any run's seeds
@@ -28,26 +28,25 @@ _BLOCK = 64  # uniforms drawn at once from a match's generator (two a step)
 
 
 class Actor(BasePolicy):
-    """A network in hand, played on what the team observes, in `view`: each robot's move
-    drawn from its probabilities (inverse CDF of one uniform from the match's generator)."""
+    """A network in hand, played on what the team observes, read as `inputs`: each robot's
+    move drawn from its probabilities (inverse CDF of one uniform from the match's generator)."""
 
-    def __init__(self, network: ActorCritic, view: View, frames: int = 1) -> None:
+    def __init__(self, network: ActorCritic, inputs: Inputs) -> None:
         super().__init__(None)
-        self.network, self.view, self.frames = network, view, frames
+        self.network, self.inputs = network, inputs
 
     def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
         self.rngs = list(rngs)
         self._turn = np.zeros(len(rngs), dtype=np.int64)
         self._block = np.zeros((len(rngs), _BLOCK, 2))
-        size = 2 * self.view.robot_size
-        self._history = np.zeros((len(rngs), self.frames - 1, size), dtype=np.float32)
+        self.memory = self.inputs.memory(len(rngs))
 
     def reset_rows(self, rows: np.ndarray, rngs: Sequence[np.random.Generator]) -> None:
         for row, rng in zip(rows.tolist(), rngs, strict=True):
             self.rngs[row] = rng
         self._turn[rows] = 0
-        self._history[rows] = 0.0
+        self.memory.reset(rows)
 
     def _uniforms(self, rows: np.ndarray) -> np.ndarray:
         """(len(rows), 2): each row's next two uniforms, its own generator's sequence."""
@@ -61,13 +60,12 @@ class Actor(BasePolicy):
         actions = np.zeros((obs.batch, 2), dtype=np.int64)
         rows = np.flatnonzero(obs.active)
         if len(rows):
-            now = observed_views(self.view, obs, rows).reshape(len(rows), -1)
-            seen = stack(self._history[rows], now)
-            if self.frames > 1:  # the views before, oldest first (as the training kept them)
-                self._history[rows] = np.concatenate(
-                    [self._history[rows, 1:], now[:, None]], axis=1
-                )
-            actions[rows] = drawn(self.network, seen, self._uniforms(rows))
+            now = observed_views(self.inputs.view, obs, rows).reshape(len(rows), -1)
+            # seen as the training sees it (`enemies_seen`): under full, every enemy always
+            sees = np.ones((len(rows), 2), bool) if obs.visible is None else obs.visible[rows]
+            shown = self.memory.show(rows, now, obs.enemy_cells[rows], sees)
+            self.memory.remember()
+            actions[rows] = drawn(self.network, shown, self._uniforms(rows))
         return actions
 
 
@@ -99,8 +97,7 @@ def learner_points(outcome: np.ndarray, learner_blue: bool) -> np.ndarray:
 def evaluate(
     arenas: Sequence[Arena],
     network: ActorCritic,
-    view: View,
-    frames: int,
+    inputs: Inputs,
     opponent: str,
     matches: int,
     max_steps: int | None = None,
@@ -119,7 +116,7 @@ def evaluate(
             if not seeds:
                 continue
             for learner_blue in (True, False):
-                me, them = Actor(network, view, frames), make_policy(opponent, timeout)
+                me, them = Actor(network, inputs), make_policy(opponent, timeout)
                 blue, red = (me, them) if learner_blue else (them, me)
                 result = play_batch(
                     arena,

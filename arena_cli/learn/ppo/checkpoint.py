@@ -14,9 +14,9 @@ import torch
 from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
 from arena_cli.learn.dqn.checkpoint import hidden_layers, load_weights, read_bytes, stored_shapes
-from arena_cli.learn.ppo.config import obs_dim
-from arena_cli.learn.ppo.network import ActorCritic, parameter_shapes
-from arena_cli.learn.views import View
+from arena_cli.learn.ppo.memory import Inputs
+from arena_cli.learn.ppo.network import ActorCritic, build, parameter_shapes
+from arena_cli.learn.views import MOVE_FEATURES, View, move_features
 
 FORMAT = "arena-ppo"
 FORMAT_VERSION = 1
@@ -67,25 +67,42 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     frames = meta.get("frames", 1)
     if type(frames) is not int or not 1 <= frames <= MAX_FRAMES:
         raise CheckpointError(f"{where}: its metadata's frames must be 1 to {MAX_FRAMES}")
-    width = obs_dim(view, frames)
+    still = meta.get("still", False)  # checkpoints from before --still: without
+    if type(still) is not bool:
+        raise CheckpointError(f"{where}: its metadata's still must be true or false")
+    inputs = Inputs(view, frames, still)
+    width = inputs.width
     hidden = hidden_layers(meta, width, where)
+    actor = meta.get("actor", "mlp")  # checkpoints from before --actor: mlp
+    if actor not in ("mlp", "moves") or (actor == "moves" and move_features(view) is None):
+        raise CheckpointError(
+            f"{where}: its metadata's actor must be mlp, or moves with a tactical view, "
+            f"got {str(actor)[:20]!r}"
+        )
+    scored = actor == "moves"
     stored = stored_shapes(data.get("state_dict"), where)
-    claimed = parameter_shapes(width, hidden)
+    claimed = parameter_shapes(width, hidden, MOVE_FEATURES if scored else 0)
     if claimed != stored:
         wrong = next(n for n in [*claimed, *stored] if claimed.get(n) != stored.get(n))
         raise CheckpointError(
-            f"{where}: its metadata (observation {view} x {frames}, hidden "
-            f"{','.join(map(str, hidden))}) "
+            f"{where}: its metadata (observation {view} x {frames}, still {still}, hidden "
+            f"{','.join(map(str, hidden))}, actor {actor}) "
             f"does not match its stored weights ({wrong[:60]})"
         )
     try:
-        network = ActorCritic(width, hidden)
+        network = build(inputs, hidden, scored)
         network.load_state_dict(data["state_dict"])
     except Exception as exc:
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise CheckpointError(f"{where}: weights do not fit its metadata ({reason})") from None
     network.eval()
     return meta, network, data
+
+
+def inputs_of(meta: dict[str, Any]) -> Inputs:
+    """What a loaded checkpoint's network reads (its metadata, checked by `load`)."""
+    view = View.parse(meta["observation"])
+    return Inputs(view, int(meta.get("frames", 1)), bool(meta.get("still", False)))
 
 
 _LOADED: dict[str, tuple[dict[str, Any], ActorCritic]] = {}

@@ -19,7 +19,18 @@ from arena_cli.base.limits import (
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.dqn.config import check_hidden, check_limits, param
-from arena_cli.learn.views import View, ViewKind
+from arena_cli.learn.ppo.memory import Inputs
+from arena_cli.learn.views import View, ViewKind, move_features
+
+
+class Actor(StrEnum):
+    """How the actor turns a view into move logits: `moves` (the default where the view has
+    per-move numbers: tactical) scores each move with one function of its own numbers and
+    the whole view; `mlp` maps the whole view to the 10 logits (any view)."""
+
+    AUTO = "auto"
+    MLP = "mlp"
+    MOVES = "moves"
 
 
 class SelfPlay(StrEnum):
@@ -41,7 +52,7 @@ EVAL_MAPS = "gen:1980..1999"
 class PPOConfig:
     map: str = param(TRAIN_MAPS, "Maps to learn on: a map, gen:A..B, a folder or a glob.")
     opponents: str = param(
-        "stop:1,scripted:focus:2,astar:2,self:2",
+        "stop:4,scripted:focus:2,astar:1,self:1",
         "The opponent pool: SPEC:WEIGHT entries, comma-separated; `self` plays frozen past "
         "learners (see --self-play).",
     )
@@ -51,10 +62,15 @@ class PPOConfig:
         "beat the learner, more often).",
     )
     snapshot_every: int = param(
-        100_000, "Environment steps between frozen copies of the learner.", 1, MAX_TRAIN_STEPS
+        500_000, "Environment steps between frozen copies of the learner.", 1, MAX_TRAIN_STEPS
     )
     observation: str = param(
         "tactical", "What the learner sees: positions, tactical or grid[:K] (docs/rules.md)."
+    )
+    actor: Actor = param(
+        Actor.AUTO,
+        "auto (moves for tactical, mlp otherwise), moves (each move scored by one function "
+        "of its own numbers and the whole view) or mlp (the view mapped to the 10 logits).",
     )
     frames: int = param(
         1,
@@ -62,6 +78,11 @@ class PPOConfig:
         "match began), then this step's; 2 lets it tell a team that stands from one that comes.",
         1,
         8,
+    )
+    still: bool = param(
+        True,
+        "The learner also reads how long each enemy has stood where it is (steps seen on "
+        "one cell, counted up to 32), so it can tell a team that stands from one that comes.",
     )
     observability: Observability = param(
         Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
@@ -81,7 +102,7 @@ class PPOConfig:
     seed: int = param(0, "Seed of maps, opponents, spawns, sampling and weights.", 0, 2**63 - 1)
     envs: int = param(256, "Episodes played in lockstep.", 1, MAX_ENVS)
     groups: int = param(
-        4, "Groups of episodes, each on one map against one opponent at a time.", 1, 4096
+        16, "Groups of episodes, each on one map against one opponent at a time.", 1, 4096
     )
     rollout: int = param(16, "Steps of every episode row per update.", 1, 100_000)
     switch_every: int = param(
@@ -121,6 +142,7 @@ class PPOConfig:
         for name, kind in (
             ("observability", Observability),
             ("self_play", SelfPlay),
+            ("actor", Actor),
             ("reward", Reward),
         ):
             value = getattr(self, name)
@@ -135,9 +157,18 @@ class PPOConfig:
     def view(self) -> View:
         return View.parse(self.observation)
 
+    def actor_kind(self) -> Actor:
+        """`mlp` or `moves`: what `auto` means for this view."""
+        if self.actor is Actor.AUTO:
+            return Actor.MOVES if move_features(self.view()) is not None else Actor.MLP
+        return self.actor
+
+    def inputs(self) -> Inputs:
+        """What the network reads: `frames` team views, then the standing counts."""
+        return Inputs(self.view(), self.frames, self.still)
+
     def obs_dim(self) -> int:
-        """The network's input: `frames` team views, flat."""
-        return obs_dim(self.view(), self.frames)
+        return self.inputs().width
 
     def memory_bytes(self) -> int:
         """The rollout's float32 views, kept twice (the buffer and its minibatch copies),
@@ -174,10 +205,11 @@ class PPOConfig:
                 f"{gib(MAX_TRAIN_BYTES)} limit: lower --envs, --rollout or --frames"
             )
         check_hidden(self)
-
-
-def obs_dim(view: View, frames: int) -> int:
-    return frames * 2 * view.robot_size
+        if self.actor is Actor.MOVES and move_features(self.view()) is None:
+            raise UsageError(
+                f"--actor moves needs a view with per-move numbers (--observation tactical), "
+                f"not {self.observation}; use --actor mlp"
+            )
 
 
 def ppo_fields() -> dict[str, Any]:

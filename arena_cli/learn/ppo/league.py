@@ -67,10 +67,8 @@ class Group:
             view=cfg.view(),
         )
         self.returns = np.zeros(self.n, dtype=np.float64)
-        # the views of the steps before (oldest first), zeros before a match began
-        self.frames = cfg.frames
-        self.history = np.zeros((self.n, cfg.frames - 1, cfg.obs_dim() // cfg.frames), np.float32)
-        self.shown: np.ndarray | None = None  # the view the learner last acted on
+        self.memory = cfg.inputs().memory(self.n)
+        self.all = np.arange(self.n)
 
     def restart(self, rows: np.ndarray, rng: np.random.Generator) -> None:
         spawns = np.stack([spawn(self.arena, rng) for _ in range(len(rows))])
@@ -78,18 +76,17 @@ class Group:
         seeds = rng.integers(0, 2**63, size=len(rows)).astype(np.uint64)
         self.episodes.restart(rows, Starts(spawns, seeds, rngs))
         self.returns[rows] = 0.0
-        self.history[rows] = 0.0
+        self.memory.reset(rows)
 
     def observe(self) -> np.ndarray:
-        """(n, frames x view) float32: the views before, oldest first, then this step's."""
+        """(n, inputs) float32: what the learner reads (`Memory.show`) of every row."""
         now = self.episodes.features().reshape(self.n, -1)
-        self.shown = now
-        return stack(self.history, now)
+        cells, seen = self.episodes.enemies_seen()
+        return self.memory.show(self.all, now, cells, seen)
 
     def remember(self) -> None:
-        """The view last shown goes into the history (before a step moves the robots)."""
-        if self.frames > 1 and self.shown is not None:
-            self.history = np.concatenate([self.history[:, 1:], self.shown[:, None]], axis=1)
+        """The step last shown goes into the memory (before a step moves the robots)."""
+        self.memory.remember()
 
     def potential(self) -> np.ndarray:
         """(n,) phi of each row's position: minus the steps the team's slower robot needs to
@@ -98,13 +95,6 @@ class Group:
         order = [*self.team.members, *self.team.other.members]
         ours, _, _ = races(self.arena, cells[:, order])
         return -np.minimum(ours, RACE_HORIZON) / RACE_HORIZON
-
-
-def stack(history: np.ndarray, now: np.ndarray) -> np.ndarray:
-    """(n, frames x view): (n, frames - 1, view) views before, then (n, view) this step's."""
-    if history.shape[1] == 0:
-        return now
-    return np.concatenate([history.reshape(len(now), -1), now], axis=1)
 
 
 class League:
@@ -213,7 +203,7 @@ class League:
         for g, over in self._last:
             rows = over[cut[g.rows][over]]
             if len(rows):
-                parts.append(g.observe()[rows])  # its history holds the view before
+                parts.append(g.observe()[rows])  # its memory holds the step before
         if not parts:
             return np.zeros((0, 0), dtype=np.float32)
         return np.concatenate(parts, axis=0)

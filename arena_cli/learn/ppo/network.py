@@ -1,6 +1,13 @@
-"""PPO's actor-critic: two tanh MLPs on the flat team view, the actor's output two heads of 5
-logits (robot 1's moves, robot 2's), the critic's one value; orthogonal initialisation, as
-in CleanRL's PPO."""
+"""PPO's actor-critic: tanh MLPs on the flat team view, as in CleanRL's PPO (orthogonal
+initialisation, the actor's last layer scaled by 0.01). The critic's output is one value.
+The actor gives each robot 5 move logits, in one of two ways:
+
+- `mlp`: the torso's last layer maps to the 10 logits (any view);
+- `moves` (views with per-move numbers: tactical): every move is scored by one shared
+  function of its own numbers, the torso's summary of the whole view and which robot it is.
+  A move is then judged by what it does, not by its label: a team that learnt to go down and
+  right from one corner knows to go up and left from the other.
+"""
 
 from __future__ import annotations
 
@@ -8,17 +15,41 @@ import numpy as np
 import torch
 from torch import nn
 
+from arena_cli.learn.ppo.memory import Inputs
+from arena_cli.learn.views import move_features
+
 ROBOTS, MOVES = 2, 5
+EMBED = 16  # a move's embedding, in the `moves` actor
 
 
-def parameter_shapes(obs_dim: int, hidden: tuple[int, ...]) -> dict[str, tuple[int, ...]]:
+def build(inputs: Inputs, hidden: tuple[int, ...], scored: bool) -> ActorCritic:
+    """The actor-critic reading `inputs`: the `moves` actor if `scored`."""
+    return ActorCritic(inputs.width, hidden, move_index(inputs) if scored else None)
+
+
+def move_index(inputs: Inputs) -> np.ndarray:
+    """(2, 5, k) indices of each move's own numbers in the input (in its last view, this
+    step's), for a view with per-move numbers."""
+    moves = move_features(inputs.view)
+    assert moves is not None
+    return moves + (inputs.frames - 1) * inputs.view_size
+
+
+def parameter_shapes(
+    obs_dim: int, hidden: tuple[int, ...], move_width: int = 0
+) -> dict[str, tuple[int, ...]]:
     """The state dict's shapes ActorCritic(...) would have, computed without building it."""
     shapes: dict[str, tuple[int, ...]] = {}
-    for net, out in (("actor", ROBOTS * MOVES), ("critic", 1)):
+    actor = hidden if move_width else (*hidden, ROBOTS * MOVES)  # moves: the torso alone
+    for net, sizes in (("actor", actor), ("critic", (*hidden, 1))):
         width = obs_dim
-        for i, size in enumerate((*hidden, out)):
+        for i, size in enumerate(sizes):
             shapes[f"{net}.{2 * i}.weight"], shapes[f"{net}.{2 * i}.bias"] = (size, width), (size,)
             width = size
+    if move_width:
+        shapes["move_in.weight"], shapes["move_in.bias"] = (EMBED, move_width), (EMBED,)
+        shapes["weights.weight"] = (ROBOTS * EMBED, hidden[-1])
+        shapes["weights.bias"] = (ROBOTS * EMBED,)
     return shapes
 
 
@@ -39,14 +70,33 @@ def _init(layer: nn.Linear, gain: float) -> nn.Linear:
 
 
 class ActorCritic(nn.Module):
-    def __init__(self, obs_dim: int, hidden: tuple[int, ...]) -> None:
+    """`moves`: (2, 5, k) indices into the flat view (its last frame) of each move's own
+    numbers, for the `moves` actor; None: the `mlp` actor."""
+
+    def __init__(
+        self, obs_dim: int, hidden: tuple[int, ...], moves: np.ndarray | None = None
+    ) -> None:
         super().__init__()
-        self.actor = _mlp(obs_dim, hidden, ROBOTS * MOVES, 0.01)
         self.critic = _mlp(obs_dim, hidden, 1, 1.0)
+        self.scored = moves is not None
+        if moves is None:
+            self.actor = _mlp(obs_dim, hidden, ROBOTS * MOVES, 0.01)
+            return
+        # each move's numbers embedded by one function, scored by their dot product with
+        # a robot's weights read from the torso's summary of the whole view: a bilinear
+        # scorer, 10 small embeddings a sample instead of 10 passes of a wide layer
+        self.actor = nn.Sequential(*_mlp(obs_dim, hidden[:-1], hidden[-1], np.sqrt(2)), nn.Tanh())
+        self.move_in = _init(nn.Linear(moves.shape[2], EMBED), np.sqrt(2))
+        self.weights = _init(nn.Linear(hidden[-1], ROBOTS * EMBED), 0.01)
+        self.register_buffer("moves", torch.as_tensor(moves, dtype=torch.long), persistent=False)
 
     def logits(self, obs: torch.Tensor) -> torch.Tensor:
         """(B, 2, 5): each robot's move logits."""
-        return self.actor(obs).view(-1, ROBOTS, MOVES)
+        if not self.scored:
+            return self.actor(obs).view(-1, ROBOTS, MOVES)
+        weights = self.weights(self.actor(obs)).view(-1, ROBOTS, 1, EMBED)
+        embedded = torch.tanh(self.move_in(obs[:, self.moves]))  # (B, 2, 5, EMBED)
+        return (embedded * weights).sum(dim=-1)
 
     def value(self, obs: torch.Tensor) -> torch.Tensor:
         return self.critic(obs).squeeze(-1)

@@ -36,9 +36,9 @@ from arena_cli.learn.dqn.log import rows_up_to
 from arena_cli.learn.dqn.trainer import Progress, TrainingInterrupted
 from arena_cli.learn.ppo import checkpoint
 from arena_cli.learn.ppo.actor import Score, evaluate
-from arena_cli.learn.ppo.config import PPOConfig
+from arena_cli.learn.ppo.config import Actor, PPOConfig
 from arena_cli.learn.ppo.league import League
-from arena_cli.learn.ppo.network import ActorCritic, sample
+from arena_cli.learn.ppo.network import build, sample
 from arena_cli.learn.ppo.pool import SELF, Pool, Snapshot, parse_pool
 from arena_cli.learn.views import layout
 from arena_cli.world.generate import expand_suites
@@ -122,7 +122,8 @@ class PPOTrainer:
         self.rng = np.random.default_rng(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.obs_dim = cfg.obs_dim()
-        self.network = ActorCritic(self.obs_dim, cfg.hidden_sizes())
+        scored = cfg.actor_kind() is Actor.MOVES
+        self.network = build(cfg.inputs(), cfg.hidden_sizes(), scored)
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=cfg.lr, eps=1e-5)
         self.steps = self.episodes = self.updates = 0
         self.rows: list[list[Any]] = []
@@ -165,7 +166,9 @@ class PPOTrainer:
                     "obs_layout": layout(self.view),
                     "obs_dim": self.obs_dim,
                     "frames": cfg.frames,
+                    "still": cfg.still,
                     "hidden": list(cfg.hidden_sizes()),
+                    "actor": cfg.actor_kind().value,
                     "map": cfg.map,
                     "maps": len(self.maps),
                     "opponents": cfg.opponents,
@@ -195,15 +198,30 @@ class PPOTrainer:
     def _load(self, resume: Path) -> None:
         meta, loaded, data, _ = checkpoint.load(resume)
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
-        before_option = {"frames": 1}  # checkpoints from before an option: its value then
-        for name in ("observation", "frames", "hidden", "observability", "reward", "opponents"):
-            was = str(trained.get(name, meta.get(name, before_option.get(name))))
-            now = str(getattr(self.cfg, name))
+        before_option = {"frames": 1, "still": False}  # from before an option: its value then
+        names = ("observation", "frames", "still", "hidden", "observability", "reward", "opponents")
+        for name in names:
+            was = trained.get(name, meta.get(name, before_option.get(name)))
+            now = getattr(self.cfg, name)
+            if isinstance(now, bool):  # a flag: --still or --no-still
+                if bool(was) != now:
+                    raise UsageError(
+                        f"--resume {resume}: it was trained with{'' if was else 'out'} the "
+                        f"standing counts; resume it with --{'' if was else 'no-'}{name}"
+                    )
+                continue
+            was, now = str(was), str(now)
             if was != now:
                 raise UsageError(
                     f"--resume {resume}: it was trained with --{name.replace('_', '-')} {was}, "
                     f"not {now}; resume it with the same --{name.replace('_', '-')}"
                 )
+        was, now = str(meta.get("actor", Actor.MLP)), str(self.cfg.actor_kind())
+        if was != now:
+            raise UsageError(
+                f"--resume {resume}: it was trained with --actor {was}, not {now}; "
+                f"resume it with --actor {was}"
+            )
         self.network.load_state_dict(loaded.state_dict())
         try:
             if "optimizer" in data:
@@ -413,8 +431,7 @@ class PPOTrainer:
             self.scores[spec] = evaluate(
                 arenas,
                 self.network,
-                self.view,
-                cfg.frames,
+                cfg.inputs(),
                 spec,
                 cfg.eval_matches,
                 max_steps=cfg.max_steps or None,

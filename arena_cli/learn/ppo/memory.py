@@ -1,0 +1,83 @@
+"""What a PPO learner remembers of each match it plays, beside this step's view: the views of
+the steps before (`frames` - 1 of them, oldest first, zeros before the match began) and, with
+`still`, how long each enemy has stood where it is. One view cannot tell a team that never
+moves from one that has only just stopped; the count can, and a learner that sees it can
+attack `stop` and still wait for a team that comes. The training's groups and the `ppo:`
+player keep it the same way, so a match is played as it was learnt."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from arena_cli.learn.views import View
+
+STILL_HORIZON = 32  # steps of standing at which the count reads 1
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """What a learner's network reads each step: `frames` team views in `view`, then, with
+    `still`, the 2 standing counts (recorded in its checkpoint)."""
+
+    view: View
+    frames: int = 1
+    still: bool = False
+
+    @property
+    def view_size(self) -> int:
+        """One team view's numbers: both robots'."""
+        return 2 * self.view.robot_size
+
+    @property
+    def width(self) -> int:
+        return self.frames * self.view_size + (2 if self.still else 0)
+
+    def memory(self, n: int) -> Memory:
+        return Memory(n, self.frames, self.view_size, self.still)
+
+
+class Memory:
+    """For `n` matches: the input of each step, `frames` views of `view_size` numbers, then,
+    with `still`, 2 numbers: the steps each enemy has been seen on the same cell as the step
+    before, in a row (0 when it moved or was not seen), over STILL_HORIZON, capped at 1."""
+
+    def __init__(self, n: int, frames: int, view_size: int, still: bool) -> None:
+        self.frames, self.still = frames, still
+        self.history = np.zeros((n, frames - 1, view_size), dtype=np.float32)
+        self.cells = np.zeros((n, 2), dtype=np.int64)  # the enemies' cells as last remembered
+        self.seen = np.zeros((n, 2), dtype=bool)
+        self.count = np.zeros((n, 2), dtype=np.int64)
+        self._shown: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+        self._shown = None
+
+    def reset(self, rows: np.ndarray) -> None:
+        """New matches in `rows`: nothing before them."""
+        self.history[rows] = 0.0
+        self.seen[rows] = False
+        self.count[rows] = 0
+
+    def show(
+        self, rows: np.ndarray, now: np.ndarray, cells: np.ndarray, seen: np.ndarray
+    ) -> np.ndarray:
+        """(len(rows), Inputs.width) the input of `rows` for this step's (k, view_size) views, the
+        enemies' (k, 2) known cells and whether each is seen now; `remember` keeps it."""
+        parts = [self.history[rows].reshape(len(rows), -1), now]
+        count = self.count[rows]
+        if self.still:
+            same = seen & self.seen[rows] & (cells == self.cells[rows])
+            count = np.where(same, count + 1, 0)
+            parts.append((np.minimum(count, STILL_HORIZON) / STILL_HORIZON).astype(np.float32))
+        self._shown = (rows, now, cells, seen, count)
+        return np.concatenate(parts, axis=1) if len(parts) > 1 else now
+
+    def remember(self) -> None:
+        """The step last shown goes into the memory (before the robots move)."""
+        if self._shown is None:
+            return
+        rows, now, cells, seen, count = self._shown
+        if self.frames > 1:
+            self.history[rows] = np.concatenate([self.history[rows, 1:], now[:, None]], axis=1)
+        self.cells[rows], self.seen[rows], self.count[rows] = cells, seen, count
+        self._shown = None
