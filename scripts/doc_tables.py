@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import t as t_dist
 
 from arena_cli.stats.intervals import wilson
 
@@ -332,8 +333,9 @@ LEARNING_OPPONENTS = ("stop", "scripted:focus", "astar", "search", "ppo:ppo-leag
 
 def ladder_points(player: str, opponent: str, test_suite: bool) -> tuple[float, float, int]:
     """`player`'s share of the points against `opponent` in results/ladder/pairings.csv, on
-    icra2019 or pooled over the test suite's maps, with the 95% normal interval's half-width
-    over spawn pairs (each pair scores 0, 0.5, 1, 1.5 or 2), and the pairs."""
+    icra2019 or pooled over the test suite's maps, with the 95% t interval's half-width over
+    spawn pairs (each pair scores 0, 0.5, 1, 1.5 or 2; zero where every pair scored the
+    same), and the pairs."""
     counts = np.zeros(5)
     for r in read_csv(LADDER / "pairings.csv"):
         if (r["map"] != "icra2019") != test_suite or {r["a"], r["b"]} != {player, opponent}:
@@ -341,10 +343,12 @@ def ladder_points(player: str, opponent: str, test_suite: bool) -> tuple[float, 
         row = np.array([float(r[f"pairs_{k}"]) for k in ("0", "0.5", "1", "1.5", "2")])
         counts += row if r["a"] == player else row[::-1]
     n = int(counts.sum())
+    if n < 2:
+        raise SystemExit(f"results/ladder/pairings.csv has no pairs of {player} and {opponent}")
     scores = np.arange(5) / 4  # a pair's points over its two matches
     mean = float((counts * scores).sum() / n)
-    sd = float(np.sqrt((counts * (scores - mean) ** 2).sum() / n))
-    return mean, 1.96 * sd / np.sqrt(n), n
+    sd = float(np.sqrt((counts * (scores - mean) ** 2).sum() / (n - 1)))
+    return mean, float(t_dist.ppf(0.975, n - 1)) * sd / np.sqrt(n), n
 
 
 def ladder() -> str:
@@ -356,6 +360,8 @@ def ladder() -> str:
             by_map.setdefault(r["policy"], []).append((float(r["rating"]), r["map"]))
     lines = ["| rank | policy | Elo [95% CI] | worst map | best map |", "|---|---|---|---|---|"]
     for r in read_csv(LADDER / "standings.csv"):
+        if r["policy"] not in by_map:
+            raise SystemExit(f"results/ladder/standings-by-map.csv has no {r['policy']}")
         worst, best = min(by_map[r["policy"]]), max(by_map[r["policy"]])
         lines.append(
             f"| {r['rank']} | `{r['policy']}` | {float(r['rating']):+.0f} "
@@ -379,6 +385,8 @@ def ladder_success(player: str, opponent: str, test_suite: bool) -> float:
         side = "a" if r["a"] == player else "b"
         successes += float(r[f"{side}_2v1_rate"]) * int(r["matches"])
         matches += int(r["matches"])
+    if not matches:
+        raise SystemExit(f"results/ladder/pairings.csv has no matches of {player} and {opponent}")
     return successes / matches
 
 
@@ -433,8 +441,8 @@ def learning_compute() -> str:
         ("dqn:model1-terminal.pt", "model1-terminal", "100-match round, astar vs dqn:model1.pt"),
     ]
     lines = [
-        "| policy | training: env steps, wall time (2 cores) | a 100-match round in play "
-        "(`arena bench`) |",
+        "| policy | training: env steps, wall time (2 cores) | a 100-match round in play, both "
+        "sides' time (`arena bench`) |",
         "|---|---|---|",
     ]
     for spec, log, measure in rows:

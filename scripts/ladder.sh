@@ -3,7 +3,7 @@
 # the shipped learners (the PPO league's, and DQN Model 1 with the terminal payoff), pooled
 # over the generated test suite gen:0..49 and the shipped icra2019, with Bradley-Terry
 # ratings, intervals, per-map standings and the crosstable.
-# Nothing is tuned on these maps (docs/maps.md#the-suites). About 13 minutes on 2 cores.
+# Nothing is tuned on these maps (docs/maps.md#the-suites). About 5 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rm -rf results/ladder

@@ -2,7 +2,7 @@
 # Remake the shipped PPO learner, policies/checkpoints/ppo-league.pt: 22M steps of
 # `arena train --algo ppo` on the training suite's gen:1000..1199 (evaluated on the held-out
 # gen:1980..1999), against a pool of `stop`, `scripted:focus`, `astar` and its own past
-# snapshots (docs/ppo.md). About 17 minutes on 2 cores. The training's folder,
+# snapshots (docs/ppo.md). About 19 minutes on 2 cores. The training's folder,
 # results/train/ppo-league/, keeps its log (model.csv), snapshots and TensorBoard files; the
 # log and its curves are copied to results/paper/training/. Nothing here reads the test suite.
 set -euo pipefail

@@ -273,6 +273,34 @@ def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_p
     torch.save(data, tmp_path / "bad.pt")
     with pytest.raises(CheckpointError, match="obs_dim 74"):  # 2 x 36 and the 2 counts
         checkpoint.load(tmp_path / "bad.pt")
+    # a checkpoint of the 26-number tactical view arena had before its free distances
+    data["meta"].update(obs_dim=52, obs_layout="for each move (stop, up, down, left, right): ...")
+    torch.save(data, tmp_path / "older.pt")
+    with pytest.raises(CheckpointError, match="tactical view of an earlier arena .*: retrain"):
+        checkpoint.load(tmp_path / "older.pt")
+
+
+def test_a_resume_trusts_the_checked_metadata_over_a_config_that_disagrees(tmp_path):
+    # regression: the checks read the stored config first, so a config claiming the counts
+    # over weights without them passed, and loading the weights raised a traceback
+    out = tmp_path / "m.pt"
+    made = invoke(*SHORT, "--no-still", "--steps", "512", "--out", str(out), "--no-tensorboard")
+    assert made.exit_code == 0, made.output
+    data = torch.load(out, weights_only=True)
+    data["meta"]["config"]["still"] = True
+    torch.save(data, tmp_path / "b.pt")
+    result = invoke(
+        *SHORT,
+        "--steps",
+        "1024",
+        "--resume",
+        str(tmp_path / "b.pt"),
+        "--out",
+        str(tmp_path / "c.pt"),
+    )
+    assert "trained without the standing counts; resume it with --no-still" in one_error_line(
+        result
+    )
 
 
 def test_ctrl_c_during_a_ppo_training_saves_a_checkpoint_that_resumes(tmp_path):

@@ -166,6 +166,24 @@ def test_rules11_an_enemy_never_located_is_far_and_attacked_by_no_move():
             assert free[robot, move, 0] == pytest.approx(nearest_free(ICRA, after, attacks))
 
 
+def test_rules11_a_located_enemy_on_the_unknown_ones_placeholder_cell_is_still_not_free():
+    # regression: the unknown enemy's placeholder (the centre cell) wrote "free" over the
+    # located enemy standing on that same cell, so a move onto it read 0 steps
+    centre = ICRA.centre_cell
+    down = ICRA.move[:, 2] == centre  # a cell whose move down leads onto the centre
+    robot = int(np.flatnonzero(down & (np.arange(ICRA.n_cells) != centre))[0])
+    x = robot_views(
+        View(ViewKind.TACTICAL),
+        ICRA,
+        np.array([[robot, 0]]),
+        np.array([[centre, centre]]),
+        np.array([[True, False]]),
+    )
+    attacks = {c for c in range(ICRA.n_cells) if ICRA.attack[c, centre] and c != centre}
+    expect = nearest_free(ICRA, centre, attacks)
+    assert expect > 0 and x[0, 0, 26 + 2 * 2] == pytest.approx(expect)
+
+
 def test_rules11_the_grid_view_is_the_window_of_walls_and_robots_around_each_robot():
     arena = make_arena(
         """

@@ -123,7 +123,8 @@ def layout(view: View) -> str:
             f"after it / {HORIZON} (1: as far or farther, or never located), it attacks "
             "enemy 1, enemy 2; then the ally attacks enemy 1, enemy 2; enemy 1, 2 located; "
             "enemy 1, 2 seen now; for each move, path steps after it to a free 2 vs 1 on "
-            f"enemy 1, enemy 2 (a cell attacking it and not the other) / {HORIZON}"
+            f"enemy 1, enemy 2 (a cell attacking it and not the other, nor a located enemy's "
+            f"cell) / {HORIZON}"
         )
     return (
         f"{GRID_CHANNELS} channels (walls and off the map, the ally, the located enemies) "
@@ -228,9 +229,11 @@ def _free_steps(
     stag = attack[enemies]  # (B, 2, N): the cells that attack each enemy
     hare = stag[:, ::-1] & known[:, ::-1, None]
     free = stag & ~hare & known[:, :, None]
-    rows = np.arange(b)[:, None]
-    for e in range(2):  # a located enemy's own cell is not free (nor is it free to stand on)
-        free[rows, e, enemies] &= ~known
+    rows = np.arange(b)
+    # a located enemy's own cell is not free; one enemy at a time, so that an unknown enemy's
+    # placeholder on the same cell cannot write its "free" over the located one's
+    for j in range(2):
+        free[rows, :, enemies[:, j]] &= ~known[:, j, None]
     # far = 255 where a cell is not free, so one min finds the nearest free cell
     far = np.where(free, np.uint8(0), np.uint8(255))  # (B, 2 enemies, N)
     after = steps[arena.move[own]]  # (B, 2 robots, 5 moves, N)

@@ -385,10 +385,14 @@ def plot_training(logs: list[Path], out: Path) -> None:
     plt = _figure()
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     labels = _labels([p for p, _ in data])
+    # every opponent once, in the order the logs name them, for one colour each
+    opponents = list(
+        dict.fromkeys(k.split(":", 1)[1] for _, cols in data for k in cols if ":" in k)
+    )
     for ax, (key, title) in zip(axes.flat, PPO_PANELS if ppo else DQN_PANELS, strict=True):
         for i, (_, cols) in enumerate(data):
             keys = [k for k in cols if k.startswith(key)] if key.endswith(":") else [key]
-            for j, name in enumerate(k for k in keys if k in cols):
+            for name in (k for k in keys if k in cols):
                 steps, values = cols["steps"], cols[name]
                 kept = ~np.isnan(values)  # evaluations are in some rows only
                 curve = f"{labels[i]} {name[len(key) :]}" if key.endswith(":") else labels[i]
@@ -398,7 +402,11 @@ def plot_training(logs: list[Path], out: Path) -> None:
                     marker="o",
                     ms=2.5,
                     lw=1.6,
-                    color=PALETTE[(i + j) % len(PALETTE)],
+                    # per opponent: its colour by name, its log by the line's style
+                    color=PALETTE[
+                        (opponents.index(name[len(key) :]) if key.endswith(":") else i)
+                        % len(PALETTE)
+                    ],
                     linestyle=("-", "--", ":", "-.")[i % 4] if key.endswith(":") else "-",
                     label=curve,
                 )
@@ -407,7 +415,8 @@ def plot_training(logs: list[Path], out: Path) -> None:
         ax.tick_params(labelsize=8)
         if key.endswith(":") or key == "eval_2v1_rate":
             ax.set_ylim(-0.02, 1.02)
-            ax.legend(fontsize=7)
+            if ax.get_legend_handles_labels()[0]:  # a log may hold no evaluations yet
+                ax.legend(fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("environment steps", fontsize=9)
     axes[0, 0].legend(fontsize=8)

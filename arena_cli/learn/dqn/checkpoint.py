@@ -24,7 +24,7 @@ from arena_cli.base.limits import GIB, MAX_HIDDEN_LAYERS, MAX_LAYER_UNITS, gib
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, MODELS
 from arena_cli.learn.dqn.features import obs_dim
 from arena_cli.learn.dqn.network import QNetwork, parameter_shapes
-from arena_cli.learn.views import POSITIONS, View
+from arena_cli.learn.views import POSITIONS, View, ViewKind, layout
 
 FORMAT = "arena-dqn"
 FORMAT_VERSION = 1
@@ -214,6 +214,11 @@ def hidden_layers(meta: dict[str, Any], width: int, where: str) -> tuple[int, ..
         claimed = int(meta["obs_dim"])
     except (TypeError, ValueError, OverflowError):
         hidden, claimed = (), 0
+    if claimed != width and _older_tactical(meta):
+        raise CheckpointError(
+            f"{where} was trained on the tactical view of an earlier arena "
+            f"({claimed} inputs, not {width}: the view has grown since): retrain it"
+        )
     if (
         claimed != width
         or not 1 <= len(hidden) <= MAX_HIDDEN_LAYERS
@@ -225,6 +230,14 @@ def hidden_layers(meta: dict[str, Any], width: int, where: str) -> tuple[int, ..
             "a damaged checkpoint"
         )
     return hidden
+
+
+def _older_tactical(meta: dict[str, Any]) -> bool:
+    """A tactical view's checkpoint whose recorded layout is not this arena's."""
+    recorded = meta.get("obs_layout")
+    if meta.get("observation") != "tactical" or not isinstance(recorded, str):
+        return False
+    return recorded != layout(View(ViewKind.TACTICAL))
 
 
 def _check_fits(

@@ -200,9 +200,17 @@ class PPOTrainer:
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         before_option = {"frames": 1, "still": False}  # from before an option: its value then
         names = ("observation", "frames", "still", "hidden", "observability", "reward", "opponents")
+        checked = ("observation", "frames", "still", "hidden")  # what `load` checked in meta
         for name in names:
-            was = trained.get(name, meta.get(name, before_option.get(name)))
+            if name in checked:  # the weights were built from these: trust them, not config
+                was = meta.get(name, before_option.get(name))
+                if name == "hidden":
+                    was = ",".join(str(h) for h in was)
+            else:
+                was = trained.get(name, meta.get(name, before_option.get(name)))
             now = getattr(self.cfg, name)
+            if name == "hidden":
+                now = ",".join(str(h) for h in self.cfg.hidden_sizes())
             if isinstance(now, bool):  # a flag: --still or --no-still
                 if bool(was) != now:
                     raise UsageError(
@@ -222,7 +230,13 @@ class PPOTrainer:
                 f"--resume {resume}: it was trained with --actor {was}, not {now}; "
                 f"resume it with --actor {was}"
             )
-        self.network.load_state_dict(loaded.state_dict())
+        try:
+            self.network.load_state_dict(loaded.state_dict())
+        except RuntimeError:
+            raise UsageError(
+                f"--resume {resume}: its weights do not fit this training's network "
+                f"({self.obs_dim} inputs, --hidden {self.cfg.hidden}); a damaged checkpoint"
+            ) from None
         try:
             if "optimizer" in data:
                 self.optimizer.load_state_dict(data["optimizer"])
