@@ -4,7 +4,11 @@ and its status, a run stopped by a real Ctrl-C, a YAML bomb, a one-matchup basel
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -14,6 +18,26 @@ from arena_cli.cli.app import app
 
 runner = CliRunner()
 ARENA = [sys.executable, "-m", "arena_cli"]
+
+
+def ctrl_c_once_it_logs(cmd: list[str], out: Path, log: Path) -> str:
+    """Start a training of 1e8 steps (`cmd`, writing `out` and `log`), press Ctrl-C once
+    its first log row is written; it must exit 130 naming --resume, with no traceback."""
+    proc = subprocess.Popen(
+        [*cmd, "--steps", "100000000", "--out", str(out), "--log", str(log)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ),
+    )
+    deadline = time.monotonic() + 60
+    while not log.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr and "Traceback" not in stderr
+    return stderr
 
 
 def invoke(*args: str):

@@ -21,6 +21,7 @@ from arena_cli.learn.dqn.rewards import HARE, NONE, STAG, reward, stag_hunt, tar
 from arena_cli.world.arena import build_arena
 from arena_cli.world.mapfile import load_map
 from tests.conftest import cells, make_arena
+from tests.helpers import ctrl_c_once_it_logs
 
 runner = CliRunner()
 # attack range 2 on an open 12 x 3 strip: robots far apart are out of range
@@ -513,11 +514,8 @@ def test_shipped_checkpoints_load_and_record_how_they_were_trained():
 
 @pytest.mark.slow
 def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
-    import os
-    import signal
     import subprocess
     import sys
-    import time
 
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -541,20 +539,7 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path):
         "5",
         "--quiet",
     ]
-    proc = subprocess.Popen(
-        [*cmd, "--steps", "100000000", "--out", str(out), "--log", str(log)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ),
-    )
-    deadline = time.monotonic() + 60
-    while not log.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert "--resume" in stderr and "Traceback" not in stderr
+    ctrl_c_once_it_logs(cmd, out, log)
     meta, _, _ = checkpoint.load(out)
     assert meta["interrupted"] is True and meta["steps_trained"] >= 2000
     more = meta["steps_trained"] + 1000

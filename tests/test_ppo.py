@@ -4,10 +4,7 @@ real CLI (checkpoint, logs, evaluation, snapshots, resume, Ctrl-C, determinism, 
 from __future__ import annotations
 
 import csv
-import os
-import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +20,7 @@ from arena_cli.learn.ppo.config import SelfPlay
 from arena_cli.learn.ppo.network import sample
 from arena_cli.learn.ppo.pool import Entry, Pool, Snapshot, parse_pool
 from arena_cli.learn.ppo.trainer import gae
-from tests.helpers import ARENA, invoke, one_error_line
+from tests.helpers import ARENA, ctrl_c_once_it_logs, invoke, one_error_line, small_run
 
 TIMINGS = ("env_steps_per_s", "step_s", "learn_s", "elapsed_s")
 ARENA_CHECKPOINTS = Path(__file__).parent.parent / "policies" / "checkpoints"
@@ -160,22 +157,7 @@ def test_a_ppo_training_writes_its_checkpoint_logs_snapshots_and_plays_back(tmp_
     mixed = invoke("plot-training", str(tmp_path / "m.csv"), str(dqn_log), "--out", "x.png")
     assert "DQN logs or PPO logs, not both" in one_error_line(mixed)
     run = tmp_path / "run"
-    played = invoke(
-        "run",
-        "--map",
-        "gen:1990",
-        "--blue",
-        f"ppo:{out}",
-        "--red",
-        "stop",
-        "--rounds",
-        "1",
-        "--matches",
-        "6",
-        "--out",
-        str(run),
-        "--quiet",
-    )
+    played = small_run(run, f"ppo:{out}", "stop", "--map", "gen:1990", "--matches", "6")
     assert played.exit_code == 0, played.output
     report = check_policy(f"ppo:{out}", matches=8)  # arena's conformance checks
     assert report.ok, report.problems
@@ -306,20 +288,7 @@ def test_a_resume_trusts_the_checked_metadata_over_a_config_that_disagrees(tmp_p
 def test_ctrl_c_during_a_ppo_training_saves_a_checkpoint_that_resumes(tmp_path):
     out, log = tmp_path / "m.pt", tmp_path / "m.csv"
     cmd = [*ARENA, *SHORT, "--no-tensorboard", "--eval-every", "100000000"]
-    proc = subprocess.Popen(
-        [*cmd, "--steps", "100000000", "--out", str(out), "--log", str(log)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ),
-    )
-    deadline = time.monotonic() + 60
-    while not log.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert "--resume" in stderr and "Traceback" not in stderr
+    ctrl_c_once_it_logs(cmd, out, log)
     meta, _, _, _ = checkpoint.load(out)
     assert meta["interrupted"] is True and meta["steps_trained"] >= 512
     more = meta["steps_trained"] + 512
@@ -491,3 +460,26 @@ def test_a_resumed_training_replaces_no_file_that_is_not_its_log(tmp_path):
         "--no-tensorboard",
     )
     assert "--log" in one_error_line(result) and other.read_text() == "mine\n"
+
+
+def test_plot_training_gives_each_opponent_one_colour_across_logs(tmp_path, monkeypatch):
+    # regression: colours were picked by (log + curve) index, so one log's second opponent
+    # and another log's first shared a colour
+    from arena_cli.output import plots
+
+    header = "steps,mean_episode_reward,policy_loss,value_loss,entropy"
+    logs = []
+    for name, pool in (("a", ["stop", "scripted:focus"]), ("b", ["scripted:focus", "stop"])):
+        path = tmp_path / f"{name}.csv"
+        extra = ",".join(f"points:{p}" for p in pool)
+        path.write_text(
+            f"{header},{extra}\n512,0.1,0.0,0.0,2.0,0.5,0.6\n1024,0.2,0.0,0.0,1.9,0.7,0.8\n"
+        )
+        logs.append(path)
+    figures = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, out: figures.append(fig))
+    plots.plot_training(logs, tmp_path / "c.png")
+    panel = figures[0].axes[2]  # points in training, each opponent
+    colour = {line.get_label(): line.get_color() for line in panel.get_lines()}
+    assert colour["a stop"] == colour["b stop"] != colour["a scripted:focus"]
+    assert colour["a scripted:focus"] == colour["b scripted:focus"]

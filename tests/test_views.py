@@ -333,7 +333,7 @@ def test_rules11_a_dqn_trained_on_a_view_records_it_and_plays_it_back(tmp_path):
     import torch
 
     from arena_cli.learn.dqn import checkpoint
-    from tests.helpers import invoke, one_error_line
+    from tests.helpers import invoke, one_error_line, small_run
 
     small = tmp_path / "small.yaml"
     small.write_text(SMALL)
@@ -362,22 +362,7 @@ def test_rules11_a_dqn_trained_on_a_view_records_it_and_plays_it_back(tmp_path):
     assert meta["observation"] == "tactical" and meta["obs_dim"] == 2 * TACTICAL_SIZE
     assert "path steps" in meta["obs_layout"]
     run = tmp_path / "run"
-    played = invoke(
-        "run",
-        "--map",
-        str(small),
-        "--blue",
-        f"dqn:{out}",
-        "--red",
-        "stop",
-        "--rounds",
-        "1",
-        "--matches",
-        "6",
-        "--out",
-        str(run),
-        "--quiet",
-    )
+    played = small_run(run, f"dqn:{out}", "stop", "--map", str(small), "--matches", "6")
     assert played.exit_code == 0, played.output
     assert len(json.loads((run / "run.json").read_text())["policies"]["blue"]["sha256"]) == 64
     other = invoke(

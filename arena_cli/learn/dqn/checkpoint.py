@@ -113,17 +113,33 @@ def read_bytes(path: Path) -> bytes:
         raise CheckpointError(f"checkpoint {path} cannot be read ({exc.strerror})") from None
 
 
-def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
+# each algorithm's checkpoint format, its name and the policy door that plays it
+DOORS = {"arena-dqn": ("DQN", "dqn"), "arena-ppo": ("PPO", "ppo")}
+
+
+def envelope(
+    raw: bytes, path: Path, fmt: str, required: tuple[str, ...], hint: str = ""
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(data, meta) of a checkpoint in format `fmt` whose metadata holds `required`; one
+    CheckpointError line otherwise, naming the door of another algorithm's checkpoint."""
     where = f"checkpoint {path}"
     data = load_weights(raw, where)
-    if isinstance(data, dict) and data.get("format") == "arena-ppo":
-        raise CheckpointError(f"checkpoint {path} is a PPO checkpoint: play it as ppo:{path}")
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CheckpointError(f"checkpoint {path} is not an arena DQN checkpoint")
+    found = data.get("format") if isinstance(data, dict) else None
+    if found != fmt and found in DOORS:
+        name, door = DOORS[str(found)]
+        raise CheckpointError(f"{where} is a {name} checkpoint: play it as {door}:{path}")
+    if found != fmt:
+        raise CheckpointError(f"{where} is not an arena {DOORS[fmt][0]} checkpoint{hint}")
     meta = data.get("meta")
-    if not isinstance(meta, dict) or any(k not in meta for k in REQUIRED):
-        missing = [k for k in REQUIRED if not isinstance(meta, dict) or k not in meta]
-        raise CheckpointError(f"checkpoint {path} lacks metadata: {', '.join(missing)}")
+    if not isinstance(meta, dict) or any(k not in meta for k in required):
+        missing = [k for k in required if not isinstance(meta, dict) or k not in meta]
+        raise CheckpointError(f"{where} lacks metadata: {', '.join(missing)}")
+    return data, meta
+
+
+def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
+    where = f"checkpoint {path}"
+    data, meta = envelope(raw, path, FORMAT, REQUIRED)
     if meta["model"] not in MODELS or meta["n_actions"] != ACTIONS_PER_MODEL.get(meta["model"]):
         raise CheckpointError(f"checkpoint {path}: unknown model {str(meta['model'])[:40]!r}")
     width = obs_dim(meta["model"], view_of(meta, where))

@@ -129,9 +129,9 @@ class TrainConfig:
             ("observability", Observability),
             ("payoff", Payoff),
         ):
-            _coerce(self, name, kind)
+            coerce(self, name, kind)
         if self.reward is not None:
-            _coerce(self, "reward", Reward)
+            coerce(self, "reward", Reward)
 
     def hidden_sizes(self) -> tuple[int, ...]:
         return tuple(int(h) for h in self.hidden.split(",") if h.strip())
@@ -207,7 +207,9 @@ def check_hidden(cfg: Any) -> None:
         )
 
 
-def _coerce(cfg: TrainConfig, name: str, kind: type[StrEnum]) -> None:
+def coerce(cfg: Any, name: str, kind: type[StrEnum]) -> None:
+    """Set a config's field `name` to its `kind` member (a frozen dataclass), or UsageError
+    naming the option and its choices."""
     value = getattr(cfg, name)
     if isinstance(value, kind):
         return
@@ -215,7 +217,8 @@ def _coerce(cfg: TrainConfig, name: str, kind: type[StrEnum]) -> None:
         object.__setattr__(cfg, name, kind(value))
     except ValueError:
         choices = ", ".join(str(c.value) for c in kind)  # type: ignore[attr-defined]
-        raise UsageError(f"--{name} must be one of {choices}, got {value!r}") from None
+        flag = name.replace("_", "-")
+        raise UsageError(f"--{flag} must be one of {choices}, got {value!r}") from None
 
 
 # The paper's settings. Its library counted 2,000,000 steps, not episodes; it trained one

@@ -13,7 +13,7 @@ import torch
 
 from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
-from arena_cli.learn.dqn.checkpoint import hidden_layers, load_weights, read_bytes, stored_shapes
+from arena_cli.learn.dqn.checkpoint import envelope, hidden_layers, read_bytes, stored_shapes
 from arena_cli.learn.ppo.memory import Inputs
 from arena_cli.learn.ppo.network import ActorCritic, build, parameter_shapes
 from arena_cli.learn.views import MOVE_FEATURES, View, move_features
@@ -51,15 +51,7 @@ def load(path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any], str]:
 
 def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[str, Any]]:
     where = f"checkpoint {path}"
-    data = load_weights(raw, where)
-    if isinstance(data, dict) and data.get("format") == "arena-dqn":
-        raise CheckpointError(f"{where} is a DQN checkpoint: play it as dqn:{path}")
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CheckpointError(f"{where} is not an arena PPO checkpoint (arena train --algo ppo)")
-    meta = data.get("meta")
-    if not isinstance(meta, dict) or any(k not in meta for k in REQUIRED):
-        missing = [k for k in REQUIRED if not isinstance(meta, dict) or k not in meta]
-        raise CheckpointError(f"{where} lacks metadata: {', '.join(missing)}")
+    data, meta = envelope(raw, path, FORMAT, REQUIRED, " (arena train --algo ppo)")
     try:
         view = View.parse(meta["observation"])
     except ValueError as exc:

@@ -18,7 +18,7 @@ from arena_cli.base.limits import (
 )
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
-from arena_cli.learn.dqn.config import check_hidden, check_limits, param
+from arena_cli.learn.dqn.config import check_hidden, check_limits, coerce, param
 from arena_cli.learn.ppo.memory import Inputs
 from arena_cli.learn.views import View, ViewKind, move_features
 
@@ -145,14 +145,7 @@ class PPOConfig:
             ("actor", Actor),
             ("reward", Reward),
         ):
-            value = getattr(self, name)
-            if not isinstance(value, kind):
-                try:
-                    object.__setattr__(self, name, kind(value))
-                except ValueError:
-                    choices = ", ".join(str(c.value) for c in kind)  # type: ignore[attr-defined]
-                    flag = name.replace("_", "-")
-                    raise UsageError(f"--{flag} must be one of {choices}, got {value!r}") from None
+            coerce(self, name, kind)
 
     def view(self) -> View:
         return View.parse(self.observation)

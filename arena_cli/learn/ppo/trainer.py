@@ -197,39 +197,36 @@ class PPOTrainer:
 
     def _load(self, resume: Path) -> None:
         meta, loaded, data, _ = checkpoint.load(resume)
+        cfg = self.cfg
+        # what the weights were built from is the metadata `load` checked, never the stored
+        # config (a hostile config could claim another network); the rest is the config's
+        built = checkpoint.inputs_of(meta)
+        if built.still != cfg.still:
+            raise UsageError(
+                f"--resume {resume}: it was trained with{'' if built.still else 'out'} the "
+                f"standing counts; resume it with --{'' if built.still else 'no-'}still"
+            )
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
-        before_option = {"frames": 1, "still": False}  # from before an option: its value then
-        names = ("observation", "frames", "still", "hidden", "observability", "reward", "opponents")
-        checked = ("observation", "frames", "still", "hidden")  # what `load` checked in meta
-        for name in names:
-            if name in checked:  # the weights were built from these: trust them, not config
-                was = meta.get(name, before_option.get(name))
-                if name == "hidden":
-                    was = ",".join(str(h) for h in was)
-            else:
-                was = trained.get(name, meta.get(name, before_option.get(name)))
-            now = getattr(self.cfg, name)
-            if name == "hidden":
-                now = ",".join(str(h) for h in self.cfg.hidden_sizes())
-            if isinstance(now, bool):  # a flag: --still or --no-still
-                if bool(was) != now:
-                    raise UsageError(
-                        f"--resume {resume}: it was trained with{'' if was else 'out'} the "
-                        f"standing counts; resume it with --{'' if was else 'no-'}{name}"
-                    )
-                continue
-            was, now = str(was), str(now)
+        hidden = ",".join(str(h) for h in meta["hidden"])
+        for flag, was, now in (
+            ("observation", str(built.view), cfg.observation),
+            ("frames", str(built.frames), str(cfg.frames)),
+            ("hidden", hidden, ",".join(str(h) for h in cfg.hidden_sizes())),
+            ("actor", str(meta.get("actor", Actor.MLP)), str(cfg.actor_kind())),
+            *(
+                (
+                    name.replace("_", "-"),
+                    str(trained.get(name, meta.get(name))),
+                    str(getattr(cfg, name)),
+                )
+                for name in ("observability", "reward", "opponents")
+            ),
+        ):
             if was != now:
                 raise UsageError(
-                    f"--resume {resume}: it was trained with --{name.replace('_', '-')} {was}, "
-                    f"not {now}; resume it with the same --{name.replace('_', '-')}"
+                    f"--resume {resume}: it was trained with --{flag} {was}, not {now}; "
+                    f"resume it with --{flag} {was}"
                 )
-        was, now = str(meta.get("actor", Actor.MLP)), str(self.cfg.actor_kind())
-        if was != now:
-            raise UsageError(
-                f"--resume {resume}: it was trained with --actor {was}, not {now}; "
-                f"resume it with --actor {was}"
-            )
         try:
             self.network.load_state_dict(loaded.state_dict())
         except RuntimeError:
