@@ -69,6 +69,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("world",),
     ("engine",),
     ("jobs",),
+    ("league",),
     ("output", "learn"),
     ("policies",),
     ("bench",),

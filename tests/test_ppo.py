@@ -200,6 +200,7 @@ def test_a_ppo_training_resumes_to_its_total_and_refuses_other_settings(tmp_path
             (["--observation", "grid:5"], "trained with --observation tactical"),
             (["--actor", "mlp"], "trained with --actor moves, not mlp"),
             (["--no-still"], "trained with the standing counts; resume it with --still"),
+            (["--clock"], "trained without the clock; resume it with --no-clock"),
         ]
     ):
         other = invoke(
@@ -395,6 +396,60 @@ def test_an_enemy_out_of_sight_has_stood_for_no_step():
         shown = memory.show(rows, now, cells, np.array([sees]))
         memory.remember()
         assert (shown[0, -2:] * STILL_HORIZON).round().tolist() == expect
+
+
+def test_the_clock_counts_each_match_s_steps_left_down_from_the_horizon(monkeypatch):
+    from arena_cli.engine.lockstep import Lockstep
+    from arena_cli.learn.ppo import actor
+    from arena_cli.learn.ppo.memory import Inputs
+    from arena_cli.learn.ppo.network import ActorCritic
+    from arena_cli.learn.views import HORIZON, View
+    from tests.test_views import ICRA, four_cells
+
+    seen = []
+    monkeypatch.setattr(
+        actor, "drawn", lambda net, x, u: (seen.append(x[:, -1].copy()), np.zeros((2, 2), int))[1]
+    )
+    inputs = Inputs(View.parse("tactical"), clock=True)
+    player = actor.Actor(ActorCritic(inputs.width, (8,)), inputs)
+    state = np.stack([four_cells(ICRA, s) for s in range(2)])
+    batch = Lockstep(ICRA, state, max_steps=HORIZON + 1)
+    player.reset(ICRA, "blue", [np.random.default_rng(i) for i in range(2)])
+    for step in range(4):
+        player.act(batch.observe("blue"))
+        batch.step(np.zeros((2, 4), int))
+        if step == 1:  # match 1 begins again: its clock with it
+            batch.restart(np.array([1]), state[1:])
+            player.reset_rows(np.array([1]), [np.random.default_rng(9)])
+    left = (np.array(seen) * HORIZON).round().tolist()
+    assert left == [[64, 64], [64, 64], [63, 64], [62, 64]]
+
+
+def test_with_the_clock_a_timeout_ends_the_learner_s_episode_and_without_it_is_bootstrapped(
+    tmp_path, monkeypatch
+):
+    from arena_cli.learn.ppo.league import League
+
+    asked = []
+    real = League.final_views
+    monkeypatch.setattr(
+        League, "final_views", lambda self, cut: (asked.append(1), real(self, cut))[1]
+    )
+    for clock, called in (("--clock", False), ("--no-clock", True)):
+        asked.clear()
+        made = invoke(
+            *SHORT,
+            clock,
+            "--max-steps",
+            "6",
+            "--steps",
+            "512",
+            "--out",
+            str(tmp_path / f"{clock}.pt"),
+            "--no-tensorboard",
+        )
+        assert made.exit_code == 0, made.output
+        assert bool(asked) is called, clock
 
 
 def test_the_actor_sees_the_views_before_as_the_training_kept_them(monkeypatch):

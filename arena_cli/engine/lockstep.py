@@ -302,6 +302,7 @@ class Lockstep:
             self.arena,
             None if visible is None else read_only(visible),
             None if known is None else read_only(known),
+            read_only(self.max_steps - self.t),
         )
 
     def step(self, actions: np.ndarray) -> StepResult:

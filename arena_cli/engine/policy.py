@@ -40,6 +40,9 @@ class Observation:
     arena: Arena
     visible: np.ndarray | None = None  # (B, 2) bool, when the engine computed it already
     known: np.ndarray | None = None  # (B, 2) bool; None: every enemy is known
+    # (B,) int: steps each match has left before it times out (max_steps minus its steps
+    # played; a real match's clock is in sight of both teams); None: not given
+    steps_left: np.ndarray | None = None
 
     @property
     def batch(self) -> int:

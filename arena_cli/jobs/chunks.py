@@ -99,6 +99,7 @@ class ChunkOutcome:
     chunk: Chunk
     records: list[MatchRecord]  # every match, or on failure the ones finished before it
     failure: str | None = None
+    culprit: str | None = None  # on failure, the team whose policy failed ("blue", "red")
 
 
 def play_chunk(
@@ -123,8 +124,11 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
         return f"{m.label}: {spot}" if m.label else spot
 
     try:
+        culprit = Team.BLUE.value
         blue = _fresh(m.blue, job)
+        culprit = Team.RED.value
         red = _fresh(m.red, job)
+        culprit = None
         result = play_batch(
             arena,
             blue,
@@ -137,7 +141,7 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
             timeout=job.timeout,
         )
     except _CreateFailed as exc:
-        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})")
+        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})", culprit)
     except MapError as exc:  # a spawn that no draw could find, found only now
         return ChunkOutcome(chunk, [], f"{exc} (in {at(0)}, seed {seeds[0]})")
     except PolicyCrash as crash:
@@ -145,6 +149,7 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
         spec = m.blue if crash.team == Team.BLUE else m.red
         seed = seeds[crash.row]
         failure = f"policy {spec} ({crash.team}) {crash.detail} in {at(crash.row)} (seed {seed})"
+        culprit = Team(crash.team).value
     records = []
     for row, seed in enumerate(seeds):
         if done is not None and not done[row]:
@@ -161,7 +166,7 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
                 positions=result.positions(arena, row).tolist() if m.trace else None,
             )
         )
-    return ChunkOutcome(chunk, records, failure)
+    return ChunkOutcome(chunk, records, failure, culprit if failure else None)
 
 
 class _CreateFailed(Exception):

@@ -109,7 +109,9 @@ def _share(x: float) -> float | None:
     return None if np.isnan(x) else float(x)
 
 
-def spread_line(rows: list[MapStanding], limit: int = 8) -> str | None:
+def spread_line(
+    rows: list[MapStanding], limit: int = 8, where: str = STANDINGS_BY_MAP
+) -> str | None:
     """Each policy's worst and best map by its per-map rating, in one line (the first `limit`
     policies in the order of the rows' first map); None without rated rows. A rating that is
     only a bound (the policy won or lost every match on that map) is marked `*`, as the
@@ -130,7 +132,7 @@ def spread_line(rows: list[MapStanding], limit: int = 8) -> str | None:
     more = len(by_policy) - limit
     tail = f"; {more} more" if more > 0 else ""
     note = " (*: won or lost every match on that map, so the rating is only a bound)"
-    head = f"per map, worst to best (Elo, {STANDINGS_BY_MAP})"
+    head = f"per map, worst to best (Elo, {where})"
     return head + ": " + "; ".join(parts) + tail + (note if bounds else "")
 
 

@@ -168,3 +168,22 @@ def _png(fig: Any) -> bytes:
         pad_inches=0.08,
     )  # tight: long tick labels are never cut off
     return buffer.getvalue()
+
+
+def history_figure(history: Sequence[tuple[str, int, dict[str, float]]]) -> bytes:
+    """Each entrant's rating at each point of a league's history (label, matches, ratings)."""
+    fig = _new_figure(7.0, 3.6)
+    ax = fig.add_subplot()
+    names = list(dict.fromkeys(n for _, _, ratings in history for n in ratings))
+    x = list(range(len(history)))
+    for name in names:
+        ys = [ratings.get(name) for _, _, ratings in history]
+        at = [(i, y) for i, y in zip(x, ys, strict=True) if y is not None]
+        ax.plot([i for i, _ in at], [y for _, y in at], marker="o", label=_mpl(_short(name, 30)))
+    ax.set_xticks(x, [_mpl(_short(f"{label} ({n})", 24)) for label, n, _ in history])
+    ax.tick_params(axis="x", labelrotation=30, labelsize=7)
+    ax.set_ylabel("rating (Elo)")
+    ax.set_xlabel("before each entrant joined (matches then), and now")
+    ax.axhline(0, color="0.8", lw=0.8)
+    ax.legend(fontsize=7, loc="best")
+    return _png(fig)

@@ -354,3 +354,45 @@ def _page(title: str, body: str, head: str) -> str:
             "body": body,
         },
     )
+
+
+def league_report_html(
+    title: str,
+    settings: Iterable[tuple[str, str]],
+    entrants: Sequence[tuple[str, str, str, str]],
+    standings: Sequence[Standing],
+    by_map: Sequence[tuple[str, Sequence[Standing]]],
+    history: Sequence[tuple[str, int, dict[str, float]]],
+) -> str:
+    """A league's page: settings, standings, each map's, the entrants (name, spec,
+    fingerprint, state) and the rating history (label, matches, ratings by name)."""
+    from arena_cli.output.report_figures import history_figure
+
+    body = ["<h2>Settings</h2>", _settings_table(settings)]
+    body += [
+        "<h2>Standings</h2>",
+        '<p class="note">Bradley-Terry ratings of every stored match (Elo scale) with their 95% '
+        "bootstrap intervals over spawn pairs, as arena tournament fits them.</p>",
+        _standings_table(standings),
+    ]
+    if len(history) > 1:
+        body += [
+            "<h2>Rating history</h2>",
+            _figure(
+                history_figure(history),
+                "Each entrant's rating fitted on the matches stored before each entrant "
+                "joined, and now.",
+            ),
+        ]
+    body += [
+        "<h2>Entrants</h2>",
+        _table(
+            ("name", "spec", "fingerprint", "state"),
+            [(list(row), "") for row in entrants],
+            "entrants",
+            text_columns=(0, 1, 2, 3),
+        ),
+    ]
+    for label, rows in by_map:
+        body += [f"<h3>On {_e(label)}</h3>", _standings_table(rows)]
+    return _page(title, "\n".join(body), "")

@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "Train a DQN: the paper's Models 1-3."),
     "plot-training": ("train", "Plot training curves from CSV logs."),
     "map": ("maps", "Show, validate or generate maps."),
+    "league": ("league", "A persistent league: entrants and matches in a database."),
 }
 
 

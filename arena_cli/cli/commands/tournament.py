@@ -150,14 +150,18 @@ def _end(job: Any, outcome: Any, failure_code: int = 1) -> None:
 
 
 def standings_table(job: Any, standings: list[Any]) -> Any:
-    from arena_cli.cli.tables import Column, Table
-
     s = job.settings
     maps = ", ".join(src.name for src in job.sources)
     title = (
         f"{s.format} of {len(s.specs)} policies on {maps}: {s.pairs} colour-swapped pairs "
         f"per pairing, seed {s.seed}"
     )
+    return rating_table(title, standings)
+
+
+def rating_table(title: str, standings: list[Any], name: str = "policy") -> Any:
+    """Standings as a table: a tournament's, or a league's (its entrants by `name`)."""
+    from arena_cli.cli.tables import Column, Table
 
     def rating(r: dict[str, Any]) -> str:
         if r["rating"] is None:
@@ -169,7 +173,7 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
 
     columns = [
         Column("#", lambda r: str(r["rank"]), long="rank"),
-        Column("policy", lambda r: r["policy"], right=False),
+        Column(name, lambda r: r["policy"], right=False),
         Column("Elo", rating, long="rating (Elo)"),
         Column("95% CI", interval, long="rating 95% CI"),
         Column("score", lambda r: f"{r['score']:g}"),

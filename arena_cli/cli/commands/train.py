@@ -140,6 +140,7 @@ def train_command(
     shaping: Annotated[float, _opt("shaping")] = _d("shaping"),
     frames: Annotated[int, _opt("frames")] = _d("frames"),
     still: Annotated[bool, _opt("still", "--still/--no-still")] = _d("still"),
+    clock: Annotated[bool, _opt("clock", "--clock/--no-clock")] = _d("clock"),
     snapshot_every: Annotated[int, _opt("snapshot_every")] = _d("snapshot_every"),
     groups: Annotated[int, _opt("groups")] = _d("groups"),
     rollout: Annotated[int, _opt("rollout")] = _d("rollout"),

@@ -63,7 +63,13 @@ class Actor(BasePolicy):
             now = observed_views(self.inputs.view, obs, rows).reshape(len(rows), -1)
             # seen as the training sees it (`enemies_seen`): under full, every enemy always
             sees = np.ones((len(rows), 2), bool) if obs.visible is None else obs.visible[rows]
-            shown = self.memory.show(rows, now, obs.enemy_cells[rows], sees)
+            # a caller's own Observation may not give the clock: the map's then
+            left = obs.steps_left
+            if left is None:
+                left = np.full(len(rows), obs.arena.spec.max_steps - obs.step)
+            else:
+                left = left[rows]
+            shown = self.memory.show(rows, now, obs.enemy_cells[rows], sees, left)
             self.memory.remember()
             actions[rows] = drawn(self.network, shown, self._uniforms(rows))
         return actions

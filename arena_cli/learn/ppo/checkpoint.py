@@ -62,7 +62,10 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     still = meta.get("still", False)  # checkpoints from before --still: without
     if type(still) is not bool:
         raise CheckpointError(f"{where}: its metadata's still must be true or false")
-    inputs = Inputs(view, frames, still)
+    clock = meta.get("clock", False)  # checkpoints from before --clock: without
+    if type(clock) is not bool:
+        raise CheckpointError(f"{where}: its metadata's clock must be true or false")
+    inputs = Inputs(view, frames, still, clock)
     width = inputs.width
     hidden = hidden_layers(meta, width, where)
     actor = meta.get("actor", "mlp")  # checkpoints from before --actor: mlp
@@ -77,7 +80,8 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     if claimed != stored:
         wrong = next(n for n in [*claimed, *stored] if claimed.get(n) != stored.get(n))
         raise CheckpointError(
-            f"{where}: its metadata (observation {view} x {frames}, still {still}, hidden "
+            f"{where}: its metadata (observation {view} x {frames}, still {still}, clock "
+            f"{clock}, hidden "
             f"{','.join(map(str, hidden))}, actor {actor}) "
             f"does not match its stored weights ({wrong[:60]})"
         )
@@ -94,7 +98,10 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
 def inputs_of(meta: dict[str, Any]) -> Inputs:
     """What a loaded checkpoint's network reads (its metadata, checked by `load`)."""
     view = View.parse(meta["observation"])
-    return Inputs(view, int(meta.get("frames", 1)), bool(meta.get("still", False)))
+    frames, still, clock = (
+        meta.get(k, d) for k, d in (("frames", 1), ("still", False), ("clock", False))
+    )
+    return Inputs(view, int(frames), bool(still), bool(clock))
 
 
 _LOADED: dict[str, tuple[dict[str, Any], ActorCritic]] = {}

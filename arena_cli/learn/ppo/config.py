@@ -84,6 +84,11 @@ class PPOConfig:
         "The learner also reads how long each enemy has stood where it is (steps seen on "
         "one cell, counted up to 32), so it can tell a team that stands from one that comes.",
     )
+    clock: bool = param(
+        False,
+        "The learner also reads the steps its match has left (counted down from 64), and a "
+        "timeout ends its episode instead of being bootstrapped.",
+    )
     observability: Observability = param(
         Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
     )
@@ -157,8 +162,8 @@ class PPOConfig:
         return self.actor
 
     def inputs(self) -> Inputs:
-        """What the network reads: `frames` team views, then the standing counts."""
-        return Inputs(self.view(), self.frames, self.still)
+        """What the network reads: `frames` team views, the standing counts, the clock."""
+        return Inputs(self.view(), self.frames, self.still, self.clock)
 
     def obs_dim(self) -> int:
         return self.inputs().width

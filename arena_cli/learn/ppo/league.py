@@ -82,7 +82,9 @@ class Group:
         """(n, inputs) float32: what the learner reads (`Memory.show`) of every row."""
         now = self.episodes.features().reshape(self.n, -1)
         cells, seen = self.episodes.enemies_seen()
-        return self.memory.show(self.all, now, cells, seen)
+        batch = self.episodes.batch
+        assert batch is not None
+        return self.memory.show(self.all, now, cells, seen, batch.max_steps - batch.t)
 
     def remember(self) -> None:
         """The step last shown goes into the memory (before a step moves the robots)."""

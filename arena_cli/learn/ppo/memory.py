@@ -2,8 +2,11 @@
 the steps before (`frames` - 1 of them, oldest first, zeros before the match began) and, with
 `still`, how long each enemy has stood where it is. One view cannot tell a team that never
 moves from one that has only just stopped; the count can, and a learner that sees it can
-attack `stop` and still wait for a team that comes. The training's groups and the `ppo:`
-player keep it the same way, so a match is played as it was learnt."""
+attack `stop` and still wait for a team that comes. With `clock`, the steps the match has
+left: a match ends at max_steps, and a learner that cannot see the clock cannot know that
+waiting has stopped paying (with it, a timeout is the end of its episode, not a cut). The
+training's groups and the `ppo:` player keep it the same way, so a match is played as it
+was learnt."""
 
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arena_cli.learn.views import View
+from arena_cli.learn.views import HORIZON, View
 
 STILL_HORIZON = 32  # steps of standing at which the count reads 1
 
@@ -19,11 +22,13 @@ STILL_HORIZON = 32  # steps of standing at which the count reads 1
 @dataclass(frozen=True)
 class Inputs:
     """What a learner's network reads each step: `frames` team views in `view`, then, with
-    `still`, the 2 standing counts (recorded in its checkpoint)."""
+    `still`, the 2 standing counts, then, with `clock`, the steps left (recorded in its
+    checkpoint)."""
 
     view: View
     frames: int = 1
     still: bool = False
+    clock: bool = False
 
     @property
     def view_size(self) -> int:
@@ -32,19 +37,21 @@ class Inputs:
 
     @property
     def width(self) -> int:
-        return self.frames * self.view_size + (2 if self.still else 0)
+        return self.frames * self.view_size + (2 if self.still else 0) + (1 if self.clock else 0)
 
     def memory(self, n: int) -> Memory:
-        return Memory(n, self.frames, self.view_size, self.still)
+        return Memory(n, self.frames, self.view_size, self.still, self.clock)
 
 
 class Memory:
     """For `n` matches: the input of each step, `frames` views of `view_size` numbers, then,
     with `still`, 2 numbers: the steps each enemy has been seen on the same cell as the step
-    before, in a row (0 when it moved or was not seen), over STILL_HORIZON, capped at 1."""
+    before, in a row (0 when it moved or was not seen), over STILL_HORIZON, capped at 1;
+    with `clock`, 1 number: the steps the match has left, over the views' HORIZON (the
+    scale of their path distances), capped at 1."""
 
-    def __init__(self, n: int, frames: int, view_size: int, still: bool) -> None:
-        self.frames, self.still = frames, still
+    def __init__(self, n: int, frames: int, view_size: int, still: bool, clock: bool) -> None:
+        self.frames, self.still, self.clock = frames, still, clock
         self.history = np.zeros((n, frames - 1, view_size), dtype=np.float32)
         self.cells = np.zeros((n, 2), dtype=np.int64)  # the enemies' cells as last remembered
         self.seen = np.zeros((n, 2), dtype=bool)
@@ -59,16 +66,27 @@ class Memory:
         self.count[rows] = 0
 
     def show(
-        self, rows: np.ndarray, now: np.ndarray, cells: np.ndarray, seen: np.ndarray
+        self,
+        rows: np.ndarray,
+        now: np.ndarray,
+        cells: np.ndarray,
+        seen: np.ndarray,
+        left: np.ndarray | None = None,
     ) -> np.ndarray:
         """(len(rows), Inputs.width) the input of `rows` for this step's (k, view_size) views, the
-        enemies' (k, 2) known cells and whether each is seen now; `remember` keeps it."""
+        enemies' (k, 2) known cells, whether each is seen now and, with `clock`, (k,) the
+        steps each match has left; `remember` keeps it."""
         parts = [self.history[rows].reshape(len(rows), -1), now]
         count = self.count[rows]
         if self.still:
             same = seen & self.seen[rows] & (cells == self.cells[rows])
             count = np.where(same, count + 1, 0)
             parts.append((np.minimum(count, STILL_HORIZON) / STILL_HORIZON).astype(np.float32))
+        if self.clock:
+            if left is None:
+                raise ValueError("a learner with the clock needs each match's steps left")
+            clock = np.clip(np.asarray(left, dtype=np.float64), 0, HORIZON) / HORIZON
+            parts.append(clock.astype(np.float32)[:, None])
         self._shown = (rows, now, cells, seen, count)
         return np.concatenate(parts, axis=1) if len(parts) > 1 else now
 

@@ -2,8 +2,10 @@
 rollout of `rollout` steps from every row of the league, estimate advantages with GAE,
 and take `epochs` passes of `minibatches` clipped-surrogate updates over it.
 
-An episode ends as a match does, on either team's 2 vs 1 (terminal) or at max_steps (cut:
-its last reward is bootstrapped with the critic's value of its last view). A group's draw
+An episode ends as a match does, on either team's 2 vs 1 (terminal) or at max_steps: with
+the clock in its view, a timeout is terminal too (the match is over, and the learner can
+see it coming); without it, a cut (its last reward is bootstrapped with the critic's value
+of its last view, as if the match went on). A group's draw
 of a new map cuts its unfinished episodes at a rollout's end, where every row is
 bootstrapped anyway.
 """
@@ -167,6 +169,7 @@ class PPOTrainer:
                     "obs_dim": self.obs_dim,
                     "frames": cfg.frames,
                     "still": cfg.still,
+                    "clock": cfg.clock,
                     "hidden": list(cfg.hidden_sizes()),
                     "actor": cfg.actor_kind().value,
                     "map": cfg.map,
@@ -201,11 +204,15 @@ class PPOTrainer:
         # what the weights were built from is the metadata `load` checked, never the stored
         # config (a hostile config could claim another network); the rest is the config's
         built = checkpoint.inputs_of(meta)
-        if built.still != cfg.still:
-            raise UsageError(
-                f"--resume {resume}: it was trained with{'' if built.still else 'out'} the "
-                f"standing counts; resume it with --{'' if built.still else 'no-'}still"
-            )
+        for flag, was, now, what in (
+            ("still", built.still, cfg.still, "standing counts"),
+            ("clock", built.clock, cfg.clock, "clock"),
+        ):
+            if was != now:
+                raise UsageError(
+                    f"--resume {resume}: it was trained with{'' if was else 'out'} the "
+                    f"{what}; resume it with --{'' if was else 'no-'}{flag}"
+                )
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         hidden = ",".join(str(h) for h in meta["hidden"])
         for flag, was, now in (
@@ -311,7 +318,7 @@ class PPOTrainer:
                     value = self.network.value(obs)
                 obs_buf[t], act_buf[t], logp_buf[t], val_buf[t] = obs, actions, logp, value
                 rewards, ended, cut, done = self.league.step(actions.numpy())
-                if cut.any():  # a cut episode is worth what its last view promises
+                if cut.any() and not cfg.clock:  # worth what its last view promises
                     with torch.no_grad():
                         last = self.network.value(torch.from_numpy(self.league.final_views(cut)))
                     rewards[cut] += cfg.gamma * last.numpy()

@@ -1,0 +1,1 @@
+"""A persistent league: entrants, matches and ratings kept in a database (arena league)."""

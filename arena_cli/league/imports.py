@@ -1,0 +1,209 @@
+"""A finished tournament's matches stored in a league: its policies become entrants (one
+already there with the same spec and fingerprint is reused), each pairing's pairs on each
+map one block. Everything read from the folder is checked first; nothing is stored unless
+all of it is good, and a block the league already holds is left as it is."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from arena_cli.base.errors import UsageError
+from arena_cli.jobs.settings import TournamentSettings
+from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
+from arena_cli.league.store import Block, Entrant, LeagueError, Store, StoredMatch
+
+MATCH_HEADER = (
+    "map",
+    "pairing",
+    "pair",
+    "swap",
+    "seed",
+    "blue",
+    "red",
+    "outcome",
+    "steps",
+    "blue_success",
+    "red_success",
+)
+OUTCOMES = ("blue", "red", "draw", "timeout")
+MAX_IMPORT_BYTES = 2**30
+
+
+def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> tuple[int, int]:
+    """(matches stored, blocks left because the league had them)."""
+    info, t = _read_info(folder)
+    where = f"{folder}/tournament.json"
+    for name, mine, theirs in (
+        ("seed", settings.seed, t.seed),
+        ("max_steps", settings.max_steps, t.max_steps),
+        ("observability", str(settings.observability), str(t.observability)),
+        ("lidar", settings.lidar, t.lidar),
+    ):
+        if mine != theirs:
+            raise LeagueError(
+                f"{where}: its {name} is {theirs}, the league's {mine}: only a tournament "
+                "played under the league's rules can be imported"
+            )
+    labels, index = _maps(info, settings, where)
+    rows = _read_matches(folder / "matches.csv", labels, settings)
+    entrants = _entrants(store, info, t, where)
+    by_spec = {spec: e for spec, e in zip(t.specs, entrants, strict=True)}
+    groups: dict[tuple[int, int, int], list[StoredMatch]] = defaultdict(list)
+    for r in rows:
+        blue, red = by_spec.get(r["blue"]), by_spec.get(r["red"])
+        if blue is None or red is None or blue.id == red.id:
+            raise LeagueError(f"{folder}/matches.csv: a match of a policy the tournament lacks")
+        a, b = sorted((blue.id, red.id))
+        m = index[r["map"]]
+        groups[(a, b, m)].append(
+            StoredMatch(
+                a,
+                b,
+                m,
+                r["pair"],
+                0 if blue.id == a else 1,
+                r["seed"],
+                r["outcome"],
+                r["steps"],
+                r["blue_success"],
+                r["red_success"],
+                None,
+            )
+        )
+    stored = skipped = 0
+    finished = float(info.get("finished_epoch", 0.0) or 0.0)
+    for (a, b, m), played in sorted(groups.items()):
+        pairs = sorted({r.pair for r in played})
+        if pairs != list(range(len(pairs))) or len(played) != 2 * len(pairs):
+            raise LeagueError(
+                f"{folder}/matches.csv: a pairing's pairs on a map are not 0..N-1 in both colours"
+            )
+        if store.store_done(Block(a, b, m, 0, len(pairs)), played, finished):
+            stored += len(played)
+        else:
+            skipped += 1
+    return stored, skipped
+
+
+def _read_info(folder: Path) -> tuple[dict[str, Any], TournamentSettings]:
+    path = folder / "tournament.json"
+    if not path.is_file():
+        raise LeagueError(f"{folder}: not a tournament's folder (no tournament.json)")
+    try:
+        info = json.loads(path.read_bytes()[:MAX_IMPORT_BYTES])
+    except (OSError, ValueError, RecursionError) as exc:
+        raise LeagueError(f"{path}: not readable JSON ({type(exc).__name__})") from None
+    if not isinstance(info, dict):
+        raise LeagueError(f"{path}: not a tournament's record")
+    if info.get("status") != "complete":
+        raise LeagueError(
+            f"{path}: the tournament is not complete (status {str(info.get('status'))[:20]}); "
+            "finish it with arena tournament --resume first"
+        )
+    try:
+        t = TournamentSettings.from_json(info.get("settings"), str(path))
+    except UsageError as exc:
+        raise LeagueError(str(exc)) from None
+    return info, t
+
+
+def _maps(
+    info: dict[str, Any], settings: LeagueSettings, where: str
+) -> tuple[list[str], dict[str, int]]:
+    """The tournament's map labels, and each one's index among the league's maps."""
+    from arena_cli.jobs.runner import map_labels
+    from arena_cli.league.tables import MapName
+
+    maps = info.get("maps")
+    if not isinstance(maps, list) or not all(
+        isinstance(m, dict) and isinstance(m.get("sha256"), str) and isinstance(m.get("name"), str)
+        for m in maps
+    ):
+        raise LeagueError(f"{where}: its maps record is damaged")
+    labels = map_labels([MapName(m["name"], m["sha256"]) for m in maps])
+    index = {}
+    for label, m in zip(labels, maps, strict=True):
+        if m["sha256"] not in settings.map_sha256:
+            raise LeagueError(
+                f"{where}: map {m['name']} is not one of the league's (its layout differs)"
+            )
+        index[label] = settings.map_sha256.index(m["sha256"])
+    return labels, index
+
+
+def _read_matches(path: Path, labels: list[str], settings: LeagueSettings) -> list[dict[str, Any]]:
+    rows = []
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            if tuple(next(reader, ())) != MATCH_HEADER:
+                raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
+            for n, row in enumerate(reader, start=2):
+                rows.append(_match(row, path, n, labels, settings))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise LeagueError(f"{path}: not readable ({type(exc).__name__})") from None
+    return rows
+
+
+def _match(
+    row: list[str], path: Path, n: int, labels: list[str], settings: LeagueSettings
+) -> dict[str, Any]:
+    bad = LeagueError(f"{path}, line {n}: not a match row a tournament writes")
+    if len(row) != len(MATCH_HEADER):
+        raise bad
+    r = dict(zip(MATCH_HEADER, row, strict=True))
+    try:
+        out = {
+            "map": r["map"],
+            "blue": r["blue"],
+            "red": r["red"],
+            "pair": int(r["pair"]),
+            "seed": int(r["seed"]),
+            "outcome": r["outcome"],
+            "steps": int(r["steps"]),
+            "blue_success": r["blue_success"] == "1",
+            "red_success": r["red_success"] == "1",
+        }
+    except ValueError:
+        raise bad from None
+    if (
+        out["map"] not in labels
+        or out["outcome"] not in OUTCOMES
+        or r["blue_success"] not in ("0", "1")
+        or r["red_success"] not in ("0", "1")
+        or not 0 <= out["pair"] < 10**7
+        or out["steps"] < 0
+    ):
+        raise bad
+    if out["seed"] != settings.pair_seed(out["pair"]):
+        raise LeagueError(f"{path}, line {n}: its seed is not the league's for pair {out['pair']}")
+    return out
+
+
+def _entrants(
+    store: Store, info: dict[str, Any], t: TournamentSettings, where: str
+) -> list[Entrant]:
+    """Each of the tournament's specs as an entrant: the league's own with the same spec and
+    fingerprint, or a new one."""
+    policies = info.get("policies")
+    arena = info.get("arena_version")
+    if not isinstance(policies, dict) or not isinstance(arena, str):
+        raise LeagueError(f"{where}: its policies record is damaged")
+    known = store.entrants()
+    out = []
+    for spec in t.specs:
+        described = policies.get(spec)
+        if not isinstance(described, dict):
+            raise LeagueError(f"{where}: no record of policy {spec[:60]}")
+        print_ = fingerprint(described, arena)
+        same = next((e for e in known if e.spec == spec and e.fingerprint == print_), None)
+        if same is None:
+            name = free_name(spec, [e.name for e in known])
+            same = store.add_entrant(name, spec, print_, described)
+            known.append(same)
+        out.append(same)
+    return out

@@ -1,0 +1,250 @@
+"""`arena league play`: rounds of blocks chosen by the schedule, each block claimed, played
+on the chosen backend (both colours of its pairs) and committed with its matches in one
+transaction. A policy that fails loses the matches it did not finish (recorded with the
+reason); the league then goes on, or stops (`on_crash`). Ctrl-C, a kill or a backend's
+failure lose only the blocks not yet committed: their claims are given back (or, after a
+kill, taken over by the next play)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from arena_cli.base.errors import ArenaError, PolicyFailure, SpecError
+from arena_cli.engine.prepare import MapSource, read_map
+from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job, Matchup
+from arena_cli.jobs.settings import Execution
+from arena_cli.league.schedule import coverage, plan_round, widths
+from arena_cli.league.settings import LeagueSettings, fingerprint
+from arena_cli.league.store import Block, Entrant, LeagueError, Store, StoredMatch, gone
+
+ROUND_BLOCKS = 8  # blocks a round: the schedule's unit, the same on any number of workers
+
+
+class OnCrash(StrEnum):
+    CONTINUE = "continue"
+    STOP = "stop"
+
+
+@dataclass
+class Played:
+    """What one `play` did."""
+
+    blocks: int = 0
+    matches: int = 0
+    lost: int = 0  # blocks another process took over before this one committed them
+    crashes: list[str] = field(default_factory=list)
+    stopped: str | None = None  # why it stopped early (a crash with --on-crash stop)
+
+
+def league_maps(settings: LeagueSettings) -> list[MapSource]:
+    """The league's maps, read again, each checked against the layout it was made with."""
+    sources = []
+    for name, sha in zip(settings.maps, settings.map_sha256, strict=True):
+        source = read_map(name, settings.lidar)
+        if source.sha256 != sha:
+            raise LeagueError(
+                f"map {name}: its layout changed since the league was made (sha256 "
+                f"{source.sha256[:12]}, not {sha[:12]}); make a new league for it"
+            )
+        sources.append(source)
+    return sources
+
+
+def check_entrants(entrants: Sequence[Entrant], timeout: float | None) -> dict[str, str]:
+    """Each active entrant's spec makes a policy that plays what it played when added; the
+    specs whose files are pinned (spec -> sha256)."""
+    from arena_cli.engine.registry import describe_policy, make_policy
+
+    pinned = {}
+    for e in entrants:
+        if not e.active:
+            continue
+        try:
+            described = describe_policy(e.spec, make_policy(e.spec, timeout), timeout)
+        except ArenaError as exc:
+            raise SpecError(f"entrant {e.name}: {exc}") from None
+        if fingerprint(described) != e.fingerprint:
+            raise LeagueError(
+                f"entrant {e.name} ({e.spec}): what it plays changed since it was added (its "
+                "checkpoint, plugin or arena version): add it again as a new entrant, or "
+                "retire it"
+            )
+        if isinstance(described.get("sha256"), str):
+            pinned[e.spec] = described["sha256"]
+    return pinned
+
+
+def play(
+    store: Store,
+    settings: LeagueSettings,
+    execution: Execution,
+    *,
+    matches: int | None = None,
+    until: float | None = None,
+    on_crash: OnCrash = OnCrash.CONTINUE,
+    progress: Callable[[int], None] | None = None,
+    done: Played | None = None,
+) -> Played:
+    """Play rounds until `matches` more matches are stored or every active entrant's interval
+    is at most `until` Elo wide (or both asked: whichever comes first); what was done goes
+    into `done` as it happens (so a caller interrupted still knows)."""
+    sources = league_maps(settings)
+    done = Played() if done is None else done
+    entrants = store.entrants()
+    pinned = check_entrants(entrants, execution.policy_timeout)
+    while True:
+        entrants = store.entrants()
+        if sum(e.active for e in entrants) < 2:
+            raise LeagueError("the league needs two active entrants to play (arena league add)")
+        played = store.matches()
+        if until is not None:
+            active = [e.name for e in entrants if e.active]
+            wide = widths(entrants, played)
+            if all(wide[n] <= until for n in active):
+                return done
+        want = ROUND_BLOCKS
+        if matches is not None:
+            left = matches - done.matches
+            if left <= 0:
+                return done
+            want = min(want, -(-left // (2 * settings.pairs)))
+        now = time.time()
+        rows = [
+            (b, state, state == "claimed" and gone(owner, expires, now))
+            for b, state, owner, expires in store.blocks()
+        ]
+        planned = plan_round(
+            entrants, played, coverage(rows), len(settings.maps), settings.pairs, want
+        )
+        mine = [b for b in planned if store.claim(b)]
+        if not mine:
+            continue  # others took them since the schedule was made: choose again
+        job, chunks = _job(settings, sources, entrants, mine, execution.policy_timeout, pinned)
+        try:
+            _play_blocks(store, job, chunks, mine, entrants, execution, done, on_crash, progress)
+        finally:
+            for b in mine:  # what was not committed is free again
+                store.release(b)
+        if done.stopped:
+            return done
+
+
+def _job(
+    settings: LeagueSettings,
+    sources: Sequence[MapSource],
+    entrants: Sequence[Entrant],
+    blocks: Sequence[Block],
+    timeout: float | None,
+    pinned: dict[str, str],
+) -> tuple[Job, list[Chunk]]:
+    """The engine's job for some blocks: two matchups a block (a blue, then b blue)."""
+    by_id = {e.id: e for e in entrants}
+    matchups, chunks = [], []
+    for block in blocks:
+        a, b = by_id[block.a], by_id[block.b]
+        source = sources[block.map]
+        max_steps = settings.max_steps or source.spec().max_steps
+        for swap in (0, 1):
+            blue, red = (b, a) if swap else (a, b)
+            label = f"{a.name} vs {b.name} on {source.name}" + (", colours swapped" if swap else "")
+            chunks.append(Chunk(len(matchups), 0, block.start, block.stop, settings.seed))
+            matchups.append(
+                Matchup(
+                    blue.spec,
+                    red.spec,
+                    source.sha256,
+                    max_steps,
+                    settings.observability,
+                    label=label,
+                    paired=True,
+                )
+            )
+    job = Job({s.sha256: s for s in sources}, tuple(matchups), timeout, pinned)
+    return job, chunks
+
+
+def _play_blocks(
+    store: Store,
+    job: Job,
+    chunks: list[Chunk],
+    blocks: list[Block],
+    entrants: Sequence[Entrant],
+    execution: Execution,
+    done: Played,
+    on_crash: OnCrash,
+    progress: Callable[[int], None] | None,
+) -> None:
+    from arena_cli.jobs.backends import backend_for
+
+    by_id = {e.id: e for e in entrants}
+    held: list[StoredMatch] = []
+    backend = backend_for(execution, len(chunks))
+    for outcome in backend.play(job, chunks):
+        k, swap = divmod(outcome.chunk.matchup, 2)
+        block = blocks[k]
+        held += _stored(block, swap, outcome)
+        if outcome.failure is not None:
+            if outcome.culprit is None:  # the backend, not a policy: nothing is recorded
+                raise PolicyFailure(outcome.failure)
+            loser = by_id[block.b if (outcome.culprit == "blue") == bool(swap) else block.a]
+            done.crashes.append(f"{loser.name} lost by failing: {outcome.failure}")
+        if swap == 0:
+            continue
+        if store.commit(block, held):
+            done.blocks += 1
+            done.matches += len(held)
+            if progress is not None:
+                progress(len(held))
+        else:
+            done.lost += 1
+        held = []
+        if done.crashes and on_crash is OnCrash.STOP:
+            done.stopped = done.crashes[-1]
+            return
+
+
+def _stored(block: Block, swap: int, outcome: ChunkOutcome) -> list[StoredMatch]:
+    """A chunk's matches as stored; on a policy's failure, each match it did not finish is
+    that policy's loss, with the reason."""
+    chunk = outcome.chunk
+    out = [
+        StoredMatch(
+            block.a,
+            block.b,
+            block.map,
+            r.match,
+            swap,
+            r.seed,
+            r.outcome,
+            r.steps,
+            r.blue_success,
+            r.red_success,
+            None,
+        )
+        for r in outcome.records
+    ]
+    if outcome.failure is not None and outcome.culprit is not None:
+        finished = {r.match for r in outcome.records}
+        winner = "red" if outcome.culprit == "blue" else "blue"
+        seeds = dict(zip(range(chunk.start, chunk.stop), chunk.seeds(), strict=True))
+        for pair in range(chunk.start, chunk.stop):
+            if pair not in finished:
+                out.append(
+                    StoredMatch(
+                        block.a,
+                        block.b,
+                        block.map,
+                        pair,
+                        swap,
+                        seeds[pair],
+                        winner,
+                        0,
+                        False,
+                        False,
+                        outcome.failure[:500],
+                    )
+                )
+    return sorted(out, key=lambda r: r.pair)

@@ -1,0 +1,406 @@
+"""arena league: the workflow through the real CLI on SQLite (and, in test_league_postgres,
+on a PostgreSQL server), scheduling, imports, kills and concurrent plays."""
+
+from __future__ import annotations
+
+import csv
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tests.helpers import invoke, one_error_line
+
+ARENA = [sys.executable, "-m", "arena_cli"]
+
+
+def league(tmp_path: Path, *entrants: str, maps=("icra2019",), pairs: int = 4) -> str:
+    db = str(tmp_path / "league.db")
+    made = invoke("league", "create", db, *(f"--map={m}" for m in maps), "--pairs", str(pairs))
+    assert made.exit_code == 0, made.output
+    for spec in entrants:
+        added = invoke("league", "add", db, spec)
+        assert added.exit_code == 0, added.output
+    return db
+
+
+def exported(db: str, tmp_path: Path, name: str = "m.csv") -> list[dict[str, str]]:
+    out = tmp_path / name
+    done = invoke("league", "export", db, "--out", str(out), "--overwrite")
+    assert done.exit_code == 0, done.output
+    with open(out) as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_a_league_is_made_filled_played_shown_exported_and_reported(tmp_path):
+    db = league(tmp_path, "stop", "random", "scripted:focus", maps=("icra2019", "gen:3"))
+    played = invoke("league", "play", db, "--matches", "40", "--quiet")
+    assert played.exit_code == 0, played.output
+    assert "stored 40 matches in 5 block(s)" in played.output
+    rows = exported(db, tmp_path)
+    assert len(rows) == 40
+    # new entrants first: every pairing has a block before any pairing has two
+    pairings = [(r["a"], r["b"]) for r in rows]
+    assert len(set(pairings[:24])) == 3
+    shown = invoke("league", "show", db, "--csv")
+    assert shown.exit_code == 0, shown.output
+    table = list(csv.DictReader(shown.stdout.splitlines()))
+    assert {r["policy"] for r in table} == {"stop", "random", "scripted:focus"}
+    assert sum(int(r["matches"]) for r in table) == 2 * 40
+    per_map = invoke("league", "show", db, "--per-map", "--json")
+    assert per_map.exit_code == 0 and '"map": "gen:3"' in per_map.stdout
+    assert invoke("league", "retire", db, "random").exit_code == 0
+    again = invoke("league", "play", db, "--matches", "8", "--quiet")
+    assert again.exit_code == 0, again.output
+    later = exported(db, tmp_path, "later.csv")
+    assert rows == later[:40] and all("random" not in (r["a"], r["b"]) for r in later[40:])
+    report = tmp_path / "report.html"
+    made = invoke("league", "report", db, "--out", str(report))
+    assert made.exit_code == 0, made.output
+    page = report.read_text()
+    assert "Rating history" in page and "scripted:focus" in page and "retired" in page
+
+
+def test_the_same_league_and_seed_play_the_same_schedule_on_any_number_of_workers(tmp_path):
+    runs = []
+    for k, how in enumerate((["--workers", "1"], ["--workers", "2"], ["--backend", "dask"])):
+        where = tmp_path / f"w{k}"
+        where.mkdir()
+        db = league(where, "stop", "random", "scripted:chase", "scripted:focus", pairs=3)
+        done = invoke("league", "play", db, "--matches", "60", *how, "--quiet")
+        assert done.exit_code == 0, done.output
+        runs.append(exported(db, where))
+    assert runs[0] == runs[1] == runs[2] and len(runs[0]) == 60
+
+
+def test_a_tournament_imported_into_a_league_gives_its_standings_exactly(tmp_path):
+    out = tmp_path / "t"
+    specs = ["stop", "random", "scripted:focus"]
+    played = invoke(
+        "tournament", *specs, "--map", "icra2019", "--map", "gen:5", "--pairs", "10",
+        "--seed", "7", "--bootstrap", "200", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert played.exit_code == 0, played.output
+    db = str(tmp_path / "l.db")
+    made = invoke(
+        "league", "create", db, "--map", "icra2019", "--map", "gen:5", "--seed", "7",
+        "--bootstrap", "200",
+    )  # fmt: skip
+    assert made.exit_code == 0, made.output
+    done = invoke("league", "import", db, str(out))
+    assert done.exit_code == 0 and "imported 120 matches" in done.output
+    shown = invoke("league", "show", db, "--csv")
+    mine = list(csv.DictReader(shown.stdout.splitlines()))
+    with open(out / "standings.csv") as handle:
+        theirs = list(csv.DictReader(handle))
+    keys = ("rank", "policy", "rating", "ci_low", "ci_high", "score", "matches", "los_next")
+
+    def shown(rows):  # standings.csv writes 6 significant digits
+        return [
+            [r[k] if k == "policy" or not r[k] else f"{float(r[k]):.6g}" for k in keys]
+            for r in rows
+        ]
+
+    assert shown(mine) == shown(theirs)
+    again = invoke("league", "import", db, str(out))  # nothing twice
+    assert again.exit_code == 0 and "imported 0 matches" in again.output
+    assert len(exported(db, tmp_path)) == 120
+
+
+def test_a_league_plays_the_matches_a_tournament_of_its_seed_plays(tmp_path):
+    out = tmp_path / "t"
+    played = invoke(
+        "tournament", "stop", "scripted:chase", "--pairs", "4", "--seed", "3", "--out", str(out),
+        "--quiet",
+    )  # fmt: skip
+    assert played.exit_code == 0, played.output
+    db = str(tmp_path / "l.db")
+    assert invoke("league", "create", db, "--seed", "3", "--pairs", "4").exit_code == 0
+    for spec in ("stop", "scripted:chase"):
+        assert invoke("league", "add", db, spec).exit_code == 0
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    with open(out / "matches.csv") as handle:
+        theirs = [
+            (r["pair"], r["swap"], r["seed"], r["outcome"], r["steps"])
+            for r in csv.DictReader(handle)
+        ]
+    mine = [
+        (r["pair"], r["swap"], r["seed"], r["outcome"], r["steps"]) for r in exported(db, tmp_path)
+    ]
+    assert sorted(mine) == sorted(theirs)
+
+
+def test_bad_leagues_and_entrants_are_one_line_and_keep_what_is_stored(tmp_path):
+    db = league(tmp_path, "stop", "random")
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    before = Path(db).read_bytes()
+    for args, needle in (
+        (("league", "add", db, "stop"), "already in the league as stop"),
+        (("league", "add", db, "nosuchpolicy"), "nosuchpolicy"),
+        (("league", "retire", db, "astar"), "no entrant named astar"),
+        (("league", "show", str(tmp_path / "none.db")), "no such file"),
+        (("league", "create", db), "the file exists"),
+        (("league", "play", db), "--matches N or --until"),
+        (("league", "show", "mysql://x@y/z"), "not a database this arena uses"),
+    ):
+        done = invoke(*args)
+        assert done.exit_code != 0 and needle in one_error_line(done), (args, done.output)
+    assert Path(db).read_bytes() == before
+    text = tmp_path / "notes.txt"
+    text.write_text("not a database\n" * 100)
+    foreign = tmp_path / "foreign.db"
+    with sqlite3.connect(foreign) as conn:
+        conn.execute("create table people (name text)")
+    newer = tmp_path / "newer.db"
+    newer.write_bytes(Path(db).read_bytes())
+    with sqlite3.connect(newer) as conn:
+        conn.execute("update arena_meta set value = '99' where key = 'schema_version'")
+    for where, needle in (
+        (text, "not a database arena can read"),
+        (foreign, "not an arena league (the database holds other tables)"),
+        (newer, "made by a newer arena (schema 99"),
+    ):
+        done = invoke("league", "show", str(where))
+        assert done.exit_code != 0 and needle in one_error_line(done), done.output
+    assert text.read_text() == "not a database\n" * 100
+
+
+def test_a_changed_checkpoint_is_a_new_entrant_and_the_old_one_plays_no_more(tmp_path):
+    from arena_cli.learn.ppo import checkpoint
+
+    shipped = Path("policies/checkpoints/ppo-league.pt")
+    mine = tmp_path / "mine.pt"
+    mine.write_bytes(shipped.read_bytes())
+    db = league(tmp_path, "stop", f"ppo:{mine}")
+    meta, network, _, _ = checkpoint.load(mine)
+    checkpoint.save(mine, {**meta, "steps_trained": 1}, network)  # another checkpoint
+    refused = invoke("league", "play", db, "--matches", "8", "--quiet")
+    assert "what it plays changed since it was added" in one_error_line(refused)
+    added = invoke("league", "add", db, f"ppo:{mine}")
+    assert added.exit_code == 0 and f"added ppo:{mine}#2" in added.output
+    assert invoke("league", "retire", db, f"ppo:{mine}").exit_code == 0
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+
+
+def test_a_policy_that_crashes_loses_its_matches_with_the_reason_and_the_league_goes_on(
+    tmp_path, plugins
+):
+    db = league(tmp_path, "stop", "crash", "random")
+    done = invoke("league", "play", db, "--matches", "24", "--quiet")
+    assert done.exit_code == 0, done.output
+    assert "crash lost by failing" in done.output
+    rows = exported(db, tmp_path)
+    crashed = [r for r in rows if "crash" in (r["a"], r["b"])]
+    assert crashed and all("boom" in r["failure"] for r in crashed)
+    assert all(r[{"blue": "red", "red": "blue"}[r["outcome"]]] == "crash" for r in crashed)
+    assert all(not r["failure"] for r in rows if "crash" not in (r["a"], r["b"]))
+    stopped = invoke("league", "play", db, "--matches", "24", "--on-crash", "stop", "--quiet")
+    assert stopped.exit_code == 1 and "stopped (--on-crash stop)" in one_error_line(stopped)
+
+
+def _count(db: str) -> tuple[int, int]:
+    with sqlite3.connect(db) as conn:
+        total = conn.execute("select count(*) from arena_matches").fetchone()[0]
+        distinct = conn.execute(
+            "select count(*) from (select distinct a, b, map, pair, swap from arena_matches)"
+        ).fetchone()[0]
+    return total, distinct
+
+
+def _blocks_whole(db: str) -> None:
+    """Every done block holds its matches, every pair in both colours, and blocks of one
+    pairing on one map never overlap."""
+    with sqlite3.connect(db) as conn:
+        blocks = conn.execute(
+            "select id, a, b, map, start, stop, state from arena_blocks"
+        ).fetchall()
+        for id_, _, _, _, start, stop, state in blocks:
+            n = conn.execute(
+                "select count(*) from arena_matches where block = ?", (id_,)
+            ).fetchone()[0]
+            assert n == (2 * (stop - start) if state == "done" else 0)
+    spans: dict = {}
+    for _, a, b, m, start, stop, _ in blocks:
+        spans.setdefault((a, b, m), []).append((start, stop))
+    for ranges in spans.values():
+        ranges.sort()
+        assert all(x[1] <= y[0] for x, y in zip(ranges, ranges[1:], strict=False))
+
+
+def test_a_killed_play_loses_only_its_unfinished_blocks_and_the_next_play_takes_them(
+    tmp_path, plugins
+):
+    db = league(tmp_path, "slow", "stop", "random", pairs=2)
+    cmd = [*ARENA, "league", "play", db, "--matches", "400", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while _count(db)[0] < 8 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _count(db)[0] >= 8
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    total, distinct = _count(db)
+    assert total == distinct
+    _blocks_whole(db)
+    with sqlite3.connect(db) as conn:
+        dead = conn.execute("select count(*) from arena_blocks where state = 'claimed'").fetchone()[
+            0
+        ]
+    assert dead >= 1  # the kill left a claimed block behind
+    more = invoke("league", "play", db, "--matches", "40", "--quiet")
+    assert more.exit_code == 0, more.output
+    total, distinct = _count(db)
+    assert total == distinct
+    _blocks_whole(db)
+
+
+def test_two_plays_on_one_league_never_play_a_block_twice(tmp_path, plugins):
+    db = league(tmp_path, "slow", "stop", "random", "scripted:focus", pairs=1)
+    cmd = [*ARENA, "league", "play", db, "--matches", "24", "--quiet"]
+    procs = [
+        subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    stored = [int(out.split("stored ")[1].split()[0]) for out in outs]
+    total, distinct = _count(db)
+    assert total == distinct == sum(stored) and min(stored) >= 24
+    _blocks_whole(db)
+
+
+# -- the schedule's parts -------------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(2, 6),
+    seed=st.integers(0, 10**6),
+    pairs=st.integers(1, 20),
+)
+def test_one_block_s_update_of_the_covariance_is_the_inverse_of_the_new_information(n, seed, pairs):
+    from arena_cli.league import schedule
+
+    rng = np.random.default_rng(seed)
+    theta = rng.normal(size=n)
+    games = rng.integers(0, 30, size=(n, n)).astype(float)
+    games = np.triu(games, 1) + np.triu(games, 1).T
+    info = schedule._fisher(theta, games)
+    i, j = sorted(rng.choice(n, 2, replace=False).tolist())
+    updated = schedule._after(np.linalg.inv(info), theta, (i, j), pairs)
+    more = games.copy()
+    more[i, j] += 2 * pairs
+    more[j, i] += 2 * pairs
+    assert np.allclose(updated, np.linalg.inv(schedule._fisher(theta, more)), atol=1e-6)
+
+
+def _entrants(n: int):
+    from arena_cli.league.store import Entrant
+
+    return [Entrant(k + 1, f"e{k}", f"s{k}", "", {}, float(k), None) for k in range(n)]
+
+
+def _simulated(strength: list[float], rounds: int) -> Counter:
+    """Blocks of 5 pairs chosen one a round, results drawn from fixed strengths."""
+    from arena_cli.league.schedule import Coverage, plan_round
+    from arena_cli.league.store import StoredMatch
+
+    rng = np.random.default_rng(0)
+    people, played, cover, count = _entrants(len(strength)), [], Coverage(), Counter()
+    for _ in range(rounds):
+        for b in plan_round(people, played, cover, 1, 5, 1):
+            i, j = b.a - 1, b.b - 1
+            count[(i, j)] += 1
+            p = 1 / (1 + np.exp(-(strength[i] - strength[j])))
+            for pair in range(b.start, b.stop):
+                for swap in (0, 1):
+                    a_won = rng.random() < p
+                    outcome = "blue" if a_won == (swap == 0) else "red"
+                    played.append(
+                        StoredMatch(b.a, b.b, 0, pair, swap, 0, outcome, 1, False, False, None)
+                    )
+    return count
+
+
+def test_the_schedule_plays_every_new_pairing_first_and_no_pairing_takes_every_block():
+    count = _simulated([3.0, 0.0, 0.2, -0.3], 30)  # e0 beats the others nearly always
+    assert len(count) == 6 and all(n >= 2 for n in count.values())
+    assert max(count.values()) <= 12
+
+
+def test_the_schedule_plays_the_pairing_with_fewer_games_among_even_entrants():
+    from arena_cli.league.schedule import Coverage, plan_round
+    from arena_cli.league.store import StoredMatch
+
+    def even(a: int, b: int, n: int) -> list[StoredMatch]:
+        return [
+            StoredMatch(a, b, 0, p, s, 0, "blue", 1, False, False, None)
+            for p in range(n)
+            for s in (0, 1)
+        ]
+
+    played = even(1, 2, 4) + even(1, 3, 10) + even(2, 3, 10)
+    cover = Coverage()
+    for (a, b), n in (((1, 2), 4), ((1, 3), 10), ((2, 3), 10)):
+        cover.add((a, b, 0), 0, n)
+    (block,) = plan_round(_entrants(3), played, cover, 1, 5, 1)
+    assert (block.a, block.b, block.start, block.stop) == (1, 2, 4, 9)
+
+
+def test_an_older_schema_is_migrated_forward_in_one_step_and_recorded(tmp_path, monkeypatch):
+    import sqlalchemy as sa
+
+    from arena_cli.league import schema
+    from arena_cli.league.store import Store
+
+    db = league(tmp_path, "stop", "random")
+    ran = []
+
+    def step(conn):
+        ran.append(1)
+        conn.execute(sa.text("create table arena_notes (note text)"))
+
+    monkeypatch.setattr(schema, "SCHEMA_VERSION", 2)
+    monkeypatch.setitem(schema.MIGRATIONS, 1, step)
+    with Store(db) as store:
+        store.open()
+        store.open()  # once migrated, never again
+    assert ran == [1]
+    with sqlite3.connect(db) as conn:
+        assert conn.execute(
+            "select value from arena_meta where key = 'schema_version'"
+        ).fetchone() == ("2",)
+        assert conn.execute("select count(*) from arena_notes").fetchone() == (0,)
+    monkeypatch.setattr(schema, "SCHEMA_VERSION", 3)
+    with pytest.raises(Exception, match="schema 2 has no migration to 3"), Store(db) as store:
+        store.open()
+
+
+def test_ctrl_c_in_a_play_keeps_the_stored_blocks_and_gives_the_others_back(tmp_path, plugins):
+    db = league(tmp_path, "slow", "stop", "random", pairs=2)
+    proc = subprocess.Popen(
+        [*ARENA, "league", "play", db, "--matches", "400", "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while _count(db)[0] < 8 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted:" in err and "given back" in err, err
+    with sqlite3.connect(db) as conn:
+        left = conn.execute("select count(*) from arena_blocks where state = 'claimed'").fetchone()
+    assert left == (0,)
+    _blocks_whole(db)
