@@ -1,89 +1,45 @@
-"""arena league on a real PostgreSQL server: the one ARENA_TEST_POSTGRES_URL names, or one
-these tests start from the machine's PostgreSQL programs (Debian's `postgresql` package;
-.ci/run installs it) in a folder of their own. Without either, they skip and say why."""
+"""arena league on a real PostgreSQL server: the one ARENA_TEST_POSTGRES_URL names (.ci/run
+starts one with tests.postgres_server), or one these tests start the same way from the
+machine's PostgreSQL programs. Without either, they skip and say why."""
 
 from __future__ import annotations
 
-import glob
 import os
-import shutil
 import signal
-import socket
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
+from tests import postgres_server
 from tests.helpers import invoke, one_error_line
 
 ARENA = [sys.executable, "-m", "arena_cli"]
 SKIP = (
-    "no PostgreSQL server: set ARENA_TEST_POSTGRES_URL, or install PostgreSQL's programs "
-    "(apt-get install postgresql) so the tests can start one"
+    "no PostgreSQL server: set ARENA_TEST_POSTGRES_URL (a server whose user may create "
+    "databases), or install PostgreSQL's programs (apt-get install postgresql) so the tests "
+    "can start one"
 )
-
-
-def _program(name: str) -> str | None:
-    found = shutil.which(name)
-    if found:
-        return found
-    versions = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}"))
-    return versions[-1] if versions else None
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[str]:
-    """A server's URL, without a database name."""
+    """A server's URL (its database part is not used)."""
+    pytest.importorskip("psycopg", reason="arena-cli[postgres] is not installed")
     given = os.environ.get("ARENA_TEST_POSTGRES_URL")
     if given:
-        yield given.rsplit("/", 1)[0]
+        yield given
         return
-    initdb, pg_ctl = _program("initdb"), _program("pg_ctl")
-    if initdb is None or pg_ctl is None:
-        pytest.skip(SKIP)
-    pytest.importorskip("psycopg", reason="arena-cli[postgres] is not installed")
-    root = Path(tempfile.mkdtemp(prefix="arena-pg-", dir="/tmp"))
-    prefix: list[str] = []
-    if os.geteuid() == 0:  # PostgreSQL refuses to run as root: as its own user
-        import pwd
-
-        try:
-            user = pwd.getpwnam("postgres")
-        except KeyError:
-            pytest.skip(SKIP + " (running as root, and there is no postgres user)")
-        os.chown(root, user.pw_uid, user.pw_gid)
-        prefix = ["runuser", "-u", "postgres", "--"]
-    data, port = root / "data", _free_port()
-    made = subprocess.run(
-        [*prefix, initdb, "-D", str(data), "-A", "trust", "-U", "arena", "--no-sync"],
-        capture_output=True,
-        text=True,
-    )
-    if made.returncode != 0:
-        pytest.skip(f"{SKIP} (initdb failed: {made.stderr.strip()[-200:]})")
-    options = f"-p {port} -k {root} -c listen_addresses='' -c fsync=off"
-    started = subprocess.run(
-        [*prefix, pg_ctl, "-D", str(data), "-o", options, "-l", str(root / "log"), "-w", "start"],
-        capture_output=True,
-        text=True,
-    )
-    if started.returncode != 0:
-        pytest.skip(f"{SKIP} (the server did not start: {started.stderr.strip()[-200:]})")
     try:
-        yield f"postgresql://arena@/?host={root}&port={port}"
+        url, stop = postgres_server.start()
+    except postgres_server.Unavailable as exc:
+        pytest.skip(f"{SKIP} ({exc})")
+    try:
+        yield url
     finally:
-        subprocess.run([*prefix, pg_ctl, "-D", str(data), "-m", "immediate", "stop"])
-        shutil.rmtree(root, ignore_errors=True)
+        stop()
 
 
 _DATABASES = [0]
@@ -91,22 +47,17 @@ _DATABASES = [0]
 
 @pytest.fixture
 def url(server: str) -> str:
-    """A new, empty database on the server."""
+    """A new, empty database on the server, as a URL arena takes."""
     import sqlalchemy as sa
 
     _DATABASES[0] += 1
     name = f"arena_test_{os.getpid()}_{_DATABASES[0]}"
-    base, _, query = server.partition("?")
-    admin = sa.create_engine(
-        base.replace("postgresql://", "postgresql+psycopg://", 1).rstrip("/")
-        + "/postgres"
-        + (f"?{query}" if query else ""),
-        isolation_level="AUTOCOMMIT",
-    )
+    base = sa.engine.make_url(server).set(drivername="postgresql+psycopg")
+    admin = sa.create_engine(base.set(database="postgres"), isolation_level="AUTOCOMMIT")
     with admin.connect() as conn:
         conn.exec_driver_sql(f"CREATE DATABASE {name}")
     admin.dispose()
-    return base.rstrip("/") + f"/{name}" + (f"?{query}" if query else "")
+    return base.set(database=name).render_as_string(hide_password=False)
 
 
 def _league(url: str, *specs: str, pairs: int = 2) -> None:
@@ -119,7 +70,7 @@ def _league(url: str, *specs: str, pairs: int = 2) -> None:
 def _counts(url: str) -> tuple[int, int, list[tuple[int, int, int]]]:
     import sqlalchemy as sa
 
-    engine = sa.create_engine(url.replace("postgresql://", "postgresql+psycopg://", 1))
+    engine = sa.create_engine(url)
     with engine.connect() as conn:
         total = conn.exec_driver_sql("select count(*) from arena_matches").scalar()
         distinct = conn.exec_driver_sql(
