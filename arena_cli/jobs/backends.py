@@ -47,13 +47,20 @@ WORKER_WAIT_ENV = "ARENA_DASK_WORKER_WAIT_S"
 MAX_HANDSHAKE_BYTES = 64 * 1024
 
 
+Run = Callable[[Iterable[Chunk]], Iterator[ChunkOutcome]]
+
+
 class ChunkPlayer(Protocol):
     """What plays a job's chunks: this process, local workers or a Dask cluster (the three
-    below), each chosen by `backend_for` from the Execution's `Backend`."""
+    below), each chosen by `backend_for` from the Execution's `Backend`. `session(job)`
+    keeps the workers for several batches of one job's chunks (a league's rounds), each
+    played by the `Run` it gives as `play` plays them."""
 
     def play(
         self, job: Job, chunks: Iterable[Chunk], on_step: OnStep | None = None
     ) -> Iterator[ChunkOutcome]: ...
+
+    def session(self, job: Job) -> contextlib.AbstractContextManager[Run]: ...
 
 
 class InProcess:
@@ -71,6 +78,10 @@ class InProcess:
             self.current = None
             yield outcome
 
+    @contextlib.contextmanager
+    def session(self, job: Job) -> Iterator[Run]:
+        yield lambda chunks: self.play(job, chunks)
+
 
 class LocalProcesses:
     """Chunks in `workers` spawned processes on this machine."""
@@ -81,6 +92,11 @@ class LocalProcesses:
     def play(
         self, job: Job, chunks: Iterable[Chunk], on_step: OnStep | None = None
     ) -> Iterator[ChunkOutcome]:
+        with self.session(job) as run:
+            yield from run(chunks)
+
+    @contextlib.contextmanager
+    def session(self, job: Job) -> Iterator[Run]:
         # spawn, not fork: safe beside torch's threads, and the same on every platform
         pool = ProcessPoolExecutor(
             max_workers=self.workers,
@@ -90,13 +106,13 @@ class LocalProcesses:
         )
         finished = False
         try:
-            yield from in_order(
+            yield lambda chunks: in_order(
                 lambda c: pool.submit(play_chunk, job, c), chunks, 2 * self.workers, job
             )
             finished = True
         finally:
             if finished:
-                pool.shutdown(wait=True)
+                pool.shutdown(wait=True, cancel_futures=True)
             else:  # Ctrl-C, a failure, or a caller that stopped early: do not wait for anyone
                 kill_pool(pool)
 
@@ -112,11 +128,16 @@ class DaskCluster:
     def play(
         self, job: Job, chunks: Iterable[Chunk], on_step: OnStep | None = None
     ) -> Iterator[ChunkOutcome]:
+        with self.session(job) as run:
+            yield from run(chunks)
+
+    @contextlib.contextmanager
+    def session(self, job: Job) -> Iterator[Run]:
         client, cluster = self._connect()
         try:
             executor = client.get_executor(pure=False)
             live = len(client.scheduler_info().get("workers", {})) or self.workers
-            yield from in_order(
+            yield lambda chunks: in_order(
                 lambda c: executor.submit(play_chunk_on_dask, job, c), chunks, 2 * live, job
             )
         finally:

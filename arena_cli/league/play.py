@@ -8,9 +8,10 @@ kill, taken over by the next play)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
+from itertools import combinations
 
 from arena_cli.base.errors import ArenaError, PolicyFailure, SpecError
 from arena_cli.engine.prepare import MapSource, read_map
@@ -90,101 +91,108 @@ def play(
 ) -> Played:
     """Play rounds until `matches` more matches are stored or every active entrant's interval
     is at most `until` Elo wide (or both asked: whichever comes first); what was done goes
-    into `done` as it happens (so a caller interrupted still knows)."""
+    into `done` as it happens (so a caller interrupted still knows). The entrants are those
+    of the league when the play began: one added meanwhile waits for the next play."""
+    from arena_cli.jobs.backends import backend_for
+
     sources = league_maps(settings)
     done = Played() if done is None else done
-    entrants = store.entrants()
-    pinned = check_entrants(entrants, execution.policy_timeout)
-    while True:
-        entrants = store.entrants()
-        if sum(e.active for e in entrants) < 2:
-            raise LeagueError("the league needs two active entrants to play (arena league add)")
-        played = store.matches()
-        if until is not None:
-            active = [e.name for e in entrants if e.active]
-            wide = widths(entrants, played)
-            if all(wide[n] <= until for n in active):
+    known = store.entrants()
+    pinned = check_entrants(known, execution.policy_timeout)
+    job, index = _job(settings, sources, known, execution.policy_timeout, pinned)
+    ids = {e.id for e in known}
+    with backend_for(execution, 2).session(job) as run:
+        while True:
+            # retired since the play began: no longer scheduled
+            entrants = [e for e in store.entrants() if e.id in ids]
+            if sum(e.active for e in entrants) < 2:
+                raise LeagueError("the league needs two active entrants to play (arena league add)")
+            played = [r for r in store.matches() if r.a in ids and r.b in ids]
+            if until is not None:
+                wide = widths(entrants, played)
+                if all(wide[e.name] <= until for e in entrants if e.active):
+                    return done
+            want = ROUND_BLOCKS
+            if matches is not None:
+                left = matches - done.matches
+                if left <= 0:
+                    return done
+                want = min(want, -(-left // (2 * settings.pairs)))
+            now = time.time()
+            rows = [
+                (b, state, state == "claimed" and gone(owner, expires, now))
+                for b, state, owner, expires in store.blocks()
+                if b.a in ids and b.b in ids
+            ]
+            planned = plan_round(
+                entrants, played, coverage(rows), len(settings.maps), settings.pairs, want
+            )
+            mine = [b for b in planned if store.claim(b)]
+            if not mine:
+                continue  # others took them since the schedule was made: choose again
+            chunks = [
+                Chunk(index[(b.a, b.b, b.map, swap)], 0, b.start, b.stop, settings.seed)
+                for b in mine
+                for swap in (0, 1)
+            ]
+            try:
+                _play_blocks(store, run(chunks), mine, known, done, on_crash, progress)
+            finally:
+                for b in mine:  # what was not committed is free again
+                    store.release(b)
+            if done.stopped:
                 return done
-        want = ROUND_BLOCKS
-        if matches is not None:
-            left = matches - done.matches
-            if left <= 0:
-                return done
-            want = min(want, -(-left // (2 * settings.pairs)))
-        now = time.time()
-        rows = [
-            (b, state, state == "claimed" and gone(owner, expires, now))
-            for b, state, owner, expires in store.blocks()
-        ]
-        planned = plan_round(
-            entrants, played, coverage(rows), len(settings.maps), settings.pairs, want
-        )
-        mine = [b for b in planned if store.claim(b)]
-        if not mine:
-            continue  # others took them since the schedule was made: choose again
-        job, chunks = _job(settings, sources, entrants, mine, execution.policy_timeout, pinned)
-        try:
-            _play_blocks(store, job, chunks, mine, entrants, execution, done, on_crash, progress)
-        finally:
-            for b in mine:  # what was not committed is free again
-                store.release(b)
-        if done.stopped:
-            return done
 
 
 def _job(
     settings: LeagueSettings,
     sources: Sequence[MapSource],
     entrants: Sequence[Entrant],
-    blocks: Sequence[Block],
     timeout: float | None,
     pinned: dict[str, str],
-) -> tuple[Job, list[Chunk]]:
-    """The engine's job for some blocks: two matchups a block (a blue, then b blue)."""
-    by_id = {e.id: e for e in entrants}
-    matchups, chunks = [], []
-    for block in blocks:
-        a, b = by_id[block.a], by_id[block.b]
-        source = sources[block.map]
-        max_steps = settings.max_steps or source.spec().max_steps
-        for swap in (0, 1):
-            blue, red = (b, a) if swap else (a, b)
-            label = f"{a.name} vs {b.name} on {source.name}" + (", colours swapped" if swap else "")
-            chunks.append(Chunk(len(matchups), 0, block.start, block.stop, settings.seed))
-            matchups.append(
-                Matchup(
-                    blue.spec,
-                    red.spec,
-                    source.sha256,
-                    max_steps,
-                    settings.observability,
-                    label=label,
-                    paired=True,
+) -> tuple[Job, dict[tuple[int, int, int, int], int]]:
+    """The engine's job for every pairing of active entrants on every map, in both colours
+    (a blue, then b blue), and each (a, b, map, swap)'s matchup index in it."""
+    matchups, index = [], {}
+    active = [e for e in entrants if e.active]
+    for a, b in combinations(active, 2):
+        for m, source in enumerate(sources):
+            max_steps = settings.max_steps or source.spec().max_steps
+            for swap in (0, 1):
+                blue, red = (b, a) if swap else (a, b)
+                label = f"{a.name} vs {b.name} on {source.name}" + (
+                    ", colours swapped" if swap else ""
                 )
-            )
+                index[(a.id, b.id, m, swap)] = len(matchups)
+                matchups.append(
+                    Matchup(
+                        blue.spec,
+                        red.spec,
+                        source.sha256,
+                        max_steps,
+                        settings.observability,
+                        label=label,
+                        paired=True,
+                    )
+                )
     job = Job({s.sha256: s for s in sources}, tuple(matchups), timeout, pinned)
-    return job, chunks
+    return job, index
 
 
 def _play_blocks(
     store: Store,
-    job: Job,
-    chunks: list[Chunk],
+    outcomes: Iterator[ChunkOutcome],
     blocks: list[Block],
     entrants: Sequence[Entrant],
-    execution: Execution,
     done: Played,
     on_crash: OnCrash,
     progress: Callable[[int], None] | None,
 ) -> None:
-    from arena_cli.jobs.backends import backend_for
-
+    """Store each block once both its colours are played (chunks come in plan order)."""
     by_id = {e.id: e for e in entrants}
     held: list[StoredMatch] = []
-    backend = backend_for(execution, len(chunks))
-    for outcome in backend.play(job, chunks):
-        k, swap = divmod(outcome.chunk.matchup, 2)
-        block = blocks[k]
+    for k, outcome in enumerate(outcomes):
+        block, swap = blocks[k // 2], k % 2
         held += _stored(block, swap, outcome)
         if outcome.failure is not None:
             if outcome.culprit is None:  # the backend, not a policy: nothing is recorded
