@@ -62,6 +62,8 @@ def test_a_league_is_made_filled_played_shown_exported_and_reported(tmp_path):
     assert again.exit_code == 0, again.output
     later = exported(db, tmp_path, "later.csv")
     assert rows == later[:40] and all("random" not in (r["a"], r["b"]) for r in later[40:])
+    assert invoke("league", "add", db, "scripted:chase").exit_code == 0  # a newcomer
+    assert invoke("league", "play", db, "--matches", "16", "--quiet").exit_code == 0
     report = tmp_path / "report.html"
     made = invoke("league", "report", db, "--out", str(report))
     assert made.exit_code == 0, made.output
@@ -404,3 +406,138 @@ def test_ctrl_c_in_a_play_keeps_the_stored_blocks_and_gives_the_others_back(tmp_
         left = conn.execute("select count(*) from arena_blocks where state = 'claimed'").fetchone()
     assert left == (0,)
     _blocks_whole(db)
+
+
+def test_a_checkpoint_replaced_during_a_play_stops_it_and_no_match_is_made_up(
+    tmp_path, monkeypatch
+):
+    from arena_cli.league import play as league_play
+    from arena_cli.learn.ppo import checkpoint
+
+    mine = tmp_path / "mine.pt"
+    mine.write_bytes(Path("policies/checkpoints/ppo-league.pt").read_bytes())
+    db = league(tmp_path, "stop", f"ppo:{mine}")
+    real = league_play.check_entrants
+
+    def then_replaced(*args):  # training writes the same path once the play has begun
+        out = real(*args)
+        meta, network, _, _ = checkpoint.load(mine)
+        checkpoint.save(mine, {**meta, "steps_trained": 1}, network)
+        return out
+
+    monkeypatch.setattr(league_play, "check_entrants", then_replaced)
+    done = invoke("league", "play", db, "--matches", "16", "--quiet")
+    assert done.exit_code == 1 and "its file changed" in one_error_line(done)
+    assert "add it again as a new entrant" in one_error_line(done)
+    assert _count(db) == (0, 0)
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("select count(*) from arena_blocks").fetchone() == (0,)
+
+
+def _tournament(tmp_path: Path) -> Path:
+    out = tmp_path / "t"
+    done = invoke(
+        "tournament", "stop", "random", "scripted:focus", "--pairs", "10", "--bootstrap", "50",
+        "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert done.exit_code == 0, done.output
+    return out
+
+
+def test_an_import_is_all_or_nothing_and_refuses_a_damaged_tournament(tmp_path):
+    out = _tournament(tmp_path)
+    lines = (out / "matches.csv").read_text().splitlines()
+    db = str(tmp_path / "l.db")
+    assert invoke("league", "create", db).exit_code == 0
+    for k, (text, needle) in enumerate(
+        (
+            ("\n".join(lines[:-1]) + "\n", "are not 0..N-1 in both colours"),  # a row short
+            ("\n".join([*lines[:-1], lines[-3]]) + "\n", "twice"),  # one twice, one missing
+            (
+                "\n".join([lines[0], lines[1].replace(",200,", ",99999999999,"), *lines[2:]]),
+                "line 2",
+            ),
+        )
+    ):
+        bad = tmp_path / f"bad{k}"
+        bad.mkdir()
+        (bad / "tournament.json").write_bytes((out / "tournament.json").read_bytes())
+        (bad / "matches.csv").write_text(text)
+        done = invoke("league", "import", db, str(bad))
+        assert done.exit_code == 2 and needle in one_error_line(done), done.output
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("select count(*) from arena_entrants").fetchone() == (0,)
+    assert _count(db) == (0, 0)
+    done = invoke("league", "import", db, str(out))
+    assert done.exit_code == 0 and "imported 60 matches" in done.output
+
+
+def test_bad_places_and_names_are_one_line_and_never_change_a_file(tmp_path):
+    import hashlib
+
+    foreign = tmp_path / "foreign.db"
+    with sqlite3.connect(foreign) as conn:
+        conn.execute("create table people (name text)")
+    empty = tmp_path / "empty.txt"
+    empty.write_bytes(b"")
+    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in (foreign, empty)}
+    for where, needle in (
+        (str(foreign), "not an arena league"),
+        (str(empty), "not a SQLite file"),
+        (str(tmp_path), "a folder, not a file"),
+        (f"sqlite:///{tmp_path}/nosuch.db", "no such file"),
+        (f"sqlite:///{tmp_path}/x.db?timeout=abc", "a SQLite league is a file"),
+        ("sqlite+pysqlcipher:///x.db", "not a database this arena uses"),
+        ("postgresql://u:secret@h:notaport/db", "not a database URL arena can read"),
+    ):
+        done = invoke("league", "show", where)
+        assert done.exit_code != 0 and needle in one_error_line(done), (where, done.output)
+        assert "secret" not in done.output
+    assert not (tmp_path / "nosuch.db").exists()
+    assert before == {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in (foreign, empty)}
+    db = league(tmp_path, "stop")
+    for name in ("a\udcffb", "x" * 401, "two\nlines"):
+        done = invoke("league", "add", db, "random", "--name", name)
+        assert done.exit_code == 2 and "an entrant's name must be" in one_error_line(done)
+    with sqlite3.connect(db) as conn:
+        conn.execute("update arena_entrants set described = '{'")
+    done = invoke("league", "show", db)
+    assert done.exit_code == 2 and "its entrant records are damaged" in one_error_line(done)
+
+
+def test_a_claim_s_owner_is_alive_only_while_its_very_process_runs(tmp_path):
+    from arena_cli.league import store
+
+    me = store.owner_id()
+    assert store._alive_here(me) is True
+    host, boot, pidns, pid, started, when = me.split("|")
+    assert (
+        store._alive_here("|".join([host, boot, pidns, pid, str(int(started) + 1), when])) is False
+    )
+    assert store._alive_here("|".join([host, boot, pidns, "999999999", started, when])) is False
+    assert store._alive_here("|".join(["elsewhere", boot, pidns, pid, started, when])) is None
+    assert store._alive_here("|".join([host, boot, "pid:[1]", pid, started, when])) is None
+    assert store.gone("elsewhere|x|y|1|2|3", expires=10.0, now=11.0)
+    assert not store.gone("elsewhere|x|y|1|2|3", expires=12.0, now=11.0)
+
+
+def test_a_claim_lost_to_another_process_is_not_committed_and_a_heartbeat_renews_claims(
+    tmp_path,
+):
+    from arena_cli.league.store import Block, Store, StoredMatch
+
+    db = league(tmp_path, "stop", "random")
+    block = Block(1, 2, 0, 0, 1)
+    played = [StoredMatch(1, 2, 0, 0, s, 0, "timeout", 5, False, False, None) for s in (0, 1)]
+    with Store(db) as store:
+        store.open()
+        assert store.claim(block)
+        with sqlite3.connect(db) as conn:
+            before = conn.execute("select expires from arena_blocks").fetchone()[0]
+        with store.heartbeat(every=0.05):
+            time.sleep(0.3)
+        with sqlite3.connect(db) as conn:
+            assert conn.execute("select expires from arena_blocks").fetchone()[0] > before
+            conn.execute("update arena_blocks set owner = 'elsewhere|x|y|1|2|3'")
+        assert not store.commit(block, played)  # taken over meanwhile: nothing stored
+    assert _count(db) == (0, 0)

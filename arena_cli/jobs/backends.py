@@ -106,8 +106,10 @@ class LocalProcesses:
         )
         finished = False
         try:
+            # each worker holds the job from its start: a chunk travels alone (a league's
+            # job, every pairing on every map, is megabytes)
             yield lambda chunks: in_order(
-                lambda c: pool.submit(play_chunk, job, c), chunks, 2 * self.workers, job
+                lambda c: pool.submit(play_worker_chunk, c), chunks, 2 * self.workers, job
             )
             finished = True
         finally:
@@ -137,8 +139,9 @@ class DaskCluster:
         try:
             executor = client.get_executor(pure=False)
             live = len(client.scheduler_info().get("workers", {})) or self.workers
+            shared = client.scatter(job, broadcast=True)  # sent once, not with every chunk
             yield lambda chunks: in_order(
-                lambda c: executor.submit(play_chunk_on_dask, job, c), chunks, 2 * live, job
+                lambda c: executor.submit(play_chunk_on_dask, shared, c), chunks, 2 * live, job
             )
         finally:
             client.close()
@@ -266,8 +269,17 @@ def play_chunk_on_dask(job: Job, chunk: Chunk) -> ChunkOutcome:
     return play_chunk(job, chunk)
 
 
+_WORKER_JOB: list[Job] = []  # a local worker's job, from its start
+
+
+def play_worker_chunk(chunk: Chunk) -> ChunkOutcome:
+    """play_chunk in a local worker, of the job it was started with."""
+    return play_chunk(_WORKER_JOB[0], chunk)
+
+
 def start_worker(job: Job, parent: int) -> None:
     """A worker's start: leave signals to the main process, die with it, build the arenas."""
+    _WORKER_JOB[:] = [job]
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     warnings.simplefilter("ignore", ArenaWarning)  # the main process already said it
     guard._stuck.append(_end_silently)  # a stuck policy ends this worker

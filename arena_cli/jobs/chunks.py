@@ -123,12 +123,10 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
         spot = f"pair {match}" if m.paired else f"round {chunk.round}, match {match}"
         return f"{m.label}: {spot}" if m.label else spot
 
+    culprit = None  # a policy that cannot be made (a changed file) has no match to lose
     try:
-        culprit = Team.BLUE.value
         blue = _fresh(m.blue, job)
-        culprit = Team.RED.value
         red = _fresh(m.red, job)
-        culprit = None
         result = play_batch(
             arena,
             blue,
@@ -141,7 +139,7 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
             timeout=job.timeout,
         )
     except _CreateFailed as exc:
-        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})", culprit)
+        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})")
     except MapError as exc:  # a spawn that no draw could find, found only now
         return ChunkOutcome(chunk, [], f"{exc} (in {at(0)}, seed {seeds[0]})")
     except PolicyCrash as crash:

@@ -5,6 +5,7 @@ all of it is good, and a block the league already holds is left as it is."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 from collections import defaultdict
@@ -12,9 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from arena_cli.base.errors import UsageError
+from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
-from arena_cli.league.store import Block, Entrant, LeagueError, Store, StoredMatch
+from arena_cli.league.store import LeagueError, Store, StoredMatch
 
 MATCH_HEADER = (
     "map",
@@ -34,7 +36,7 @@ MAX_IMPORT_BYTES = 2**30
 
 
 def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> tuple[int, int]:
-    """(matches stored, blocks left because the league had them)."""
+    """(matches stored, pairings on maps left because the league had some of them)."""
     info, t = _read_info(folder)
     where = f"{folder}/tournament.json"
     for name, mine, theirs in (
@@ -50,43 +52,56 @@ def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> t
             )
     labels, index = _maps(info, settings, where)
     rows = _read_matches(folder / "matches.csv", labels, settings)
-    entrants = _entrants(store, info, t, where)
-    by_spec = {spec: e for spec, e in zip(t.specs, entrants, strict=True)}
-    groups: dict[tuple[int, int, int], list[StoredMatch]] = defaultdict(list)
+    new, known = _entrants(store, info, t, where)
+    specs = set(t.specs)
+    groups: dict[tuple[str, str, int], list[tuple[str, StoredMatch]]] = defaultdict(list)
+    seen: set[tuple[str, str, int, int, str]] = set()
+    order = {spec: k for k, spec in enumerate(t.specs)}
     for r in rows:
-        blue, red = by_spec.get(r["blue"]), by_spec.get(r["red"])
-        if blue is None or red is None or blue.id == red.id:
+        blue, red = r["blue"], r["red"]
+        if blue not in specs or red not in specs or blue == red:
             raise LeagueError(f"{folder}/matches.csv: a match of a policy the tournament lacks")
-        a, b = sorted((blue.id, red.id))
+        a, b = sorted((blue, red), key=order.__getitem__)
         m = index[r["map"]]
-        groups[(a, b, m)].append(
-            StoredMatch(
-                a,
-                b,
-                m,
-                r["pair"],
-                0 if blue.id == a else 1,
-                r["seed"],
-                r["outcome"],
-                r["steps"],
-                r["blue_success"],
-                r["red_success"],
-                None,
-            )
+        key = (a, b, m, r["pair"], blue)
+        if key in seen:
+            raise LeagueError(f"{folder}/matches.csv: pair {r['pair']} of {a} vs {b} twice")
+        seen.add(key)
+        match = StoredMatch(
+            0,
+            0,
+            m,
+            r["pair"],
+            0,
+            r["seed"],
+            r["outcome"],
+            r["steps"],
+            r["blue_success"],
+            r["red_success"],
+            None,
         )
-    stored = skipped = 0
-    finished = float(info.get("finished_epoch", 0.0) or 0.0)
-    for (a, b, m), played in sorted(groups.items()):
-        pairs = sorted({r.pair for r in played})
+        groups[(a, b, m)].append((blue, match))
+    for (a, b, _), played in groups.items():
+        pairs = sorted({r.pair for _, r in played})
         if pairs != list(range(len(pairs))) or len(played) != 2 * len(pairs):
             raise LeagueError(
-                f"{folder}/matches.csv: a pairing's pairs on a map are not 0..N-1 in both colours"
+                f"{folder}/matches.csv: {a} vs {b}'s pairs on a map are not 0..N-1 in both colours"
             )
-        if store.store_done(Block(a, b, m, 0, len(pairs)), played, finished):
-            stored += len(played)
-        else:
-            skipped += 1
-    return stored, skipped
+        played.sort(key=lambda x: (x[1].pair, x[0] != a))
+    return store.import_blocks(new, known, groups, _finished(info))
+
+
+def _finished(info: dict[str, Any]) -> float:
+    """When the tournament finished (its finished_utc), in seconds since the epoch; the
+    import's own time when it does not say."""
+    import time
+    from datetime import datetime
+
+    text = info.get("finished_utc")
+    if isinstance(text, str):
+        with contextlib.suppress(ValueError):
+            return datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+    return time.time()
 
 
 def _read_info(folder: Path) -> tuple[dict[str, Any], TournamentSettings]:
@@ -175,8 +190,8 @@ def _match(
         or out["outcome"] not in OUTCOMES
         or r["blue_success"] not in ("0", "1")
         or r["red_success"] not in ("0", "1")
-        or not 0 <= out["pair"] < 10**7
-        or out["steps"] < 0
+        or not 0 <= out["pair"] < MAX_MATCHES
+        or not 0 <= out["steps"] <= MAX_STEPS
     ):
         raise bad
     if out["seed"] != settings.pair_seed(out["pair"]):
@@ -186,24 +201,26 @@ def _match(
 
 def _entrants(
     store: Store, info: dict[str, Any], t: TournamentSettings, where: str
-) -> list[Entrant]:
+) -> tuple[list[tuple[str, str, str, dict[str, Any]]], dict[str, int]]:
     """Each of the tournament's specs as an entrant: the league's own with the same spec and
-    fingerprint, or a new one."""
+    fingerprint (spec -> its id), or a new one to add (name, spec, fingerprint, described)."""
     policies = info.get("policies")
     arena = info.get("arena_version")
     if not isinstance(policies, dict) or not isinstance(arena, str):
         raise LeagueError(f"{where}: its policies record is damaged")
-    known = store.entrants()
-    out = []
+    entrants = store.entrants()
+    taken = [e.name for e in entrants]
+    new, known = [], {}
     for spec in t.specs:
         described = policies.get(spec)
         if not isinstance(described, dict):
             raise LeagueError(f"{where}: no record of policy {spec[:60]}")
         print_ = fingerprint(described, arena)
-        same = next((e for e in known if e.spec == spec and e.fingerprint == print_), None)
-        if same is None:
-            name = free_name(spec, [e.name for e in known])
-            same = store.add_entrant(name, spec, print_, described)
-            known.append(same)
-        out.append(same)
-    return out
+        same = next((e for e in entrants if e.spec == spec and e.fingerprint == print_), None)
+        if same is not None:
+            known[spec] = same.id
+            continue
+        name = free_name(spec, taken)
+        taken.append(name)
+        new.append((name, spec, print_, described))
+    return new, known

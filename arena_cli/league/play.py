@@ -7,19 +7,19 @@ kill, taken over by the next play)."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from itertools import combinations
 
-from arena_cli.base.errors import ArenaError, PolicyFailure, SpecError
+from arena_cli.base.errors import ArenaError, PolicyFailure
 from arena_cli.engine.prepare import MapSource, read_map
 from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job, Matchup
 from arena_cli.jobs.settings import Execution
 from arena_cli.league.schedule import coverage, plan_round, widths
 from arena_cli.league.settings import LeagueSettings, fingerprint
 from arena_cli.league.store import Block, Entrant, LeagueError, Store, StoredMatch, gone
+from arena_cli.league.tables import check_matches
 
 ROUND_BLOCKS = 8  # blocks a round: the schedule's unit, the same on any number of workers
 
@@ -37,6 +37,7 @@ class Played:
     matches: int = 0
     lost: int = 0  # blocks another process took over before this one committed them
     crashes: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)  # entrants not played, and why
     stopped: str | None = None  # why it stopped early (a crash with --on-crash stop)
 
 
@@ -54,28 +55,34 @@ def league_maps(settings: LeagueSettings) -> list[MapSource]:
     return sources
 
 
-def check_entrants(entrants: Sequence[Entrant], timeout: float | None) -> dict[str, str]:
-    """Each active entrant's spec makes a policy that plays what it played when added; the
-    specs whose files are pinned (spec -> sha256)."""
+def check_entrants(
+    entrants: Sequence[Entrant], timeout: float | None
+) -> tuple[list[Entrant], dict[str, str], list[str]]:
+    """The active entrants whose specs make a policy that plays what it played when added;
+    the specs whose files are pinned (spec -> sha256); a warning for each other one (it is
+    not played: what it plays changed, or it cannot be made)."""
     from arena_cli.engine.registry import describe_policy, make_policy
 
-    pinned = {}
+    playable, pinned, skipped = [], {}, []
     for e in entrants:
         if not e.active:
             continue
         try:
             described = describe_policy(e.spec, make_policy(e.spec, timeout), timeout)
         except ArenaError as exc:
-            raise SpecError(f"entrant {e.name}: {exc}") from None
+            skipped.append(f"entrant {e.name} is not played: {exc}")
+            continue
         if fingerprint(described) != e.fingerprint:
-            raise LeagueError(
-                f"entrant {e.name} ({e.spec}): what it plays changed since it was added (its "
-                "checkpoint, plugin or arena version): add it again as a new entrant, or "
-                "retire it"
+            skipped.append(
+                f"entrant {e.name} ({e.spec}) is not played: what it plays changed since it "
+                "was added (its checkpoint, plugin or arena version); add it again as a new "
+                "entrant, and retire this one"
             )
+            continue
+        playable.append(e)
         if isinstance(described.get("sha256"), str):
             pinned[e.spec] = described["sha256"]
-    return pinned
+    return playable, pinned, skipped
 
 
 def play(
@@ -92,22 +99,36 @@ def play(
     """Play rounds until `matches` more matches are stored or every active entrant's interval
     is at most `until` Elo wide (or both asked: whichever comes first); what was done goes
     into `done` as it happens (so a caller interrupted still knows). The entrants are those
-    of the league when the play began: one added meanwhile waits for the next play."""
+    of the league when the play began that can be played: one added meanwhile waits for the
+    next play; one that changed is not played (a warning says so)."""
     from arena_cli.jobs.backends import backend_for
 
     sources = league_maps(settings)
     done = Played() if done is None else done
     known = store.entrants()
-    pinned = check_entrants(known, execution.policy_timeout)
-    job, index = _job(settings, sources, known, execution.policy_timeout, pinned)
-    ids = {e.id for e in known}
-    with backend_for(execution, 2).session(job) as run:
+    playable, pinned, done.skipped = check_entrants(known, execution.policy_timeout)
+    if len(playable) < 2:
+        why = f"{done.skipped[0]}; " if done.skipped else ""
+        raise LeagueError(
+            f"{why}the league needs two active entrants that can be played (arena league add)"
+        )
+    job, index = _job(settings, sources, playable, execution.policy_timeout, pinned)
+    ids = {e.id for e in playable}
+    rated = {e.id for e in known}  # every entrant's matches count in the fit
+    with backend_for(execution, 2).session(job) as run, store.heartbeat():
         while True:
-            # retired since the play began: no longer scheduled
-            entrants = [e for e in store.entrants() if e.id in ids]
+            # only the playable are scheduled (one retired since the play began is not)
+            entrants = [
+                e if e.id in ids else replace(e, retired=e.retired or 0.0)
+                for e in store.entrants()
+                if e.id in rated
+            ]
             if sum(e.active for e in entrants) < 2:
-                raise LeagueError("the league needs two active entrants to play (arena league add)")
-            played = [r for r in store.matches() if r.a in ids and r.b in ids]
+                raise LeagueError(
+                    "the league needs two active entrants that can be played (arena league add)"
+                )
+            played = [r for r in store.matches() if r.a in rated and r.b in rated]
+            check_matches(settings, known, played, store.shown)
             if until is not None:
                 wide = widths(entrants, played)
                 if all(wide[e.name] <= until for e in entrants if e.active):
@@ -118,24 +139,27 @@ def play(
                 if left <= 0:
                     return done
                 want = min(want, -(-left // (2 * settings.pairs)))
-            now = time.time()
+            now = store.clock()
             rows = [
                 (b, state, state == "claimed" and gone(owner, expires, now))
                 for b, state, owner, expires in store.blocks()
-                if b.a in ids and b.b in ids
+                if b.a in rated and b.b in rated
             ]
             planned = plan_round(
                 entrants, played, coverage(rows), len(settings.maps), settings.pairs, want
             )
-            mine = [b for b in planned if store.claim(b)]
-            if not mine:
-                continue  # others took them since the schedule was made: choose again
-            chunks = [
-                Chunk(index[(b.a, b.b, b.map, swap)], 0, b.start, b.stop, settings.seed)
-                for b in mine
-                for swap in (0, 1)
-            ]
+            mine: list[Block] = []
             try:
+                for b in planned:  # one at a time: a Ctrl-C between gives back what it took
+                    if store.claim(b):
+                        mine.append(b)
+                if not mine:
+                    continue  # others took them since the schedule was made: choose again
+                chunks = [
+                    Chunk(index[(b.a, b.b, b.map, swap)], 0, b.start, b.stop, settings.seed)
+                    for b in mine
+                    for swap in (0, 1)
+                ]
                 _play_blocks(store, run(chunks), mine, known, done, on_crash, progress)
             finally:
                 for b in mine:  # what was not committed is free again
@@ -195,8 +219,14 @@ def _play_blocks(
         block, swap = blocks[k // 2], k % 2
         held += _stored(block, swap, outcome)
         if outcome.failure is not None:
-            if outcome.culprit is None:  # the backend, not a policy: nothing is recorded
-                raise PolicyFailure(outcome.failure)
+            if outcome.culprit is None:  # no match of a policy's to lose: nothing recorded
+                hint = (
+                    " (a checkpoint that changed: add it again as a new entrant, and retire "
+                    "the old one)"
+                    if "its file changed" in outcome.failure
+                    else ""
+                )
+                raise PolicyFailure(f"{outcome.failure}; nothing of that block was stored{hint}")
             loser = by_id[block.b if (outcome.culprit == "blue") == bool(swap) else block.a]
             done.crashes.append(f"{loser.name} lost by failing: {outcome.failure}")
         if swap == 0:

@@ -159,7 +159,12 @@ def plan_round(
         if fresh:
             i, j = min(fresh, key=lambda p: (-p[1], p[0]))
         else:
-            i, j = max(pairings, key=lambda p: (_gain(cov, theta, mask, p, size), -p[0], -p[1]))
+            # gains rounded before they are compared: machines that round the last bits
+            # differently still break ties the same way (by the pairing's order)
+            i, j = max(
+                pairings,
+                key=lambda p: (float(f"{_gain(cov, theta, mask, p, size):.9e}"), -p[0], -p[1]),
+            )
         key = min(
             ((ids[i], ids[j], m) for m in range(n_maps)), key=lambda k: (cover.pairs(k), k[2])
         )

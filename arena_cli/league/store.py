@@ -11,13 +11,14 @@ is gone (a process on this machine that no longer runs, or a lease run out) is t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -77,29 +78,50 @@ class StoredMatch:
     id: int = 0
 
 
+SQLITE_HEADER = b"SQLite format 3\x00"
+MAX_NAME = 400  # characters of an entrant's name or spec (the schema's column width)
+
+
+def _read(path: str) -> str:
+    try:
+        return Path(path).read_text().strip()
+    except OSError:
+        return ""
+
+
+def _started(pid: int | str) -> str:
+    """A process's start time since boot, in clock ticks ('' if it is not running)."""
+    stat = _read(f"/proc/{pid}/stat")
+    return stat.rpartition(")")[2].split()[19] if stat else ""
+
+
+def _here() -> str:
+    """This machine's kernel and process namespace: a pid means this process only within it."""
+    pidns = ""
+    with contextlib.suppress(OSError):
+        pidns = os.readlink("/proc/self/ns/pid")
+    return f"{socket.gethostname()}|{_read('/proc/sys/kernel/random/boot_id')}|{pidns}"
+
+
 def owner_id() -> str:
-    """This process, as a claim names it: its machine, process id and start."""
-    return f"{socket.gethostname()}:{os.getpid()}:{time.time():.6f}"
+    """This process, as a claim names it: machine, kernel boot, pid namespace, pid and the
+    process's start (so a pid used again later is another owner)."""
+    return f"{_here()}|{os.getpid()}|{_started('self')}|{time.time():.6f}"
 
 
 def _alive_here(owner: str) -> bool | None:
-    """Whether a claim's owner process still runs: None when it is another machine's."""
-    host, _, rest = owner.partition(":")
-    if host != socket.gethostname():
+    """Whether a claim's owner process still runs: None when that cannot be seen from here
+    (another machine, kernel or pid namespace, or no /proc): its lease decides."""
+    parts = owner.split("|")
+    if len(parts) != 6 or "|".join(parts[:3]) != _here() or not parts[1] or not parts[4]:
         return None
-    try:
-        pid = int(rest.partition(":")[0])
-        os.kill(pid, 0)
-    except (ValueError, ProcessLookupError):
-        return False
-    except PermissionError:
-        return True
-    return True
+    pid, started = parts[3], parts[4]
+    return bool(pid.isdigit()) and _started(pid) == started
 
 
 def gone(owner: str, expires: float, now: float) -> bool:
-    """Whether a claim's owner is gone: a process of this machine that no longer runs, or
-    another machine's whose lease ran out."""
+    """Whether a claim's owner is gone: a process here that no longer runs, or one whose
+    lease (renewed while it plays) ran out by the database's clock."""
     alive = _alive_here(owner)
     return alive is False or (alive is None and expires < now)
 
@@ -108,29 +130,47 @@ def is_url(where: str) -> bool:
     return "://" in where
 
 
+def _url(where: str) -> Any:
+    """The SQLAlchemy URL of a league's place: a URL as given, a path as a SQLite file."""
+    import sqlalchemy as sa
+
+    if not is_url(where):
+        return sa.engine.make_url("sqlite:///" + str(Path(where).resolve()))
+    try:
+        url = sa.engine.make_url(where)
+    except (sa.exc.ArgumentError, ValueError):
+        raise LeagueError(f"league {_shown(where)}: not a database URL arena can read") from None
+    backend, _, driver = url.drivername.partition("+")
+    if backend in ("postgres", "postgresql") and driver in ("", "psycopg"):
+        return url.set(drivername="postgresql+psycopg")
+    if backend == "sqlite" and driver in ("", "pysqlite"):
+        if not url.database or url.database == ":memory:" or url.query:
+            raise LeagueError(f"league {_shown(where)}: a SQLite league is a file: give its path")
+        return url
+    raise LeagueError(
+        f"league {_shown(where)}: not a database this arena uses; give a file path (SQLite) "
+        "or a postgresql:// URL"
+    )
+
+
 def url_of(where: str) -> str:
-    """A league's place as SQLAlchemy names it: a URL as given, a path as a SQLite file."""
-    if is_url(where):
-        scheme = where.split("://", 1)[0].lower()
-        if scheme in ("postgres", "postgresql"):
-            return "postgresql+psycopg://" + where.split("://", 1)[1]
-        if scheme.startswith(("postgresql+", "sqlite")):
-            return where
-        raise LeagueError(
-            f"league {_shown(where)}: not a database this arena uses; give a file path "
-            "(SQLite) or a postgresql:// URL"
-        )
-    return "sqlite:///" + str(Path(where).resolve())
+    """The URL as SQLAlchemy takes it (password included)."""
+    return _url(where).render_as_string(hide_password=False)
 
 
 def _shown(where: str) -> str:
-    """A league's place for messages: a URL without its password."""
-    if "://" in where and "@" in where:
-        scheme, rest = where.split("://", 1)
-        creds, _, host = rest.rpartition("@")
-        user = creds.split(":", 1)[0]
-        return f"{scheme}://{user}@{host}"
-    return where
+    """A league's place for messages: a URL without its password (in either place)."""
+    if not is_url(where):
+        return where
+    try:
+        import sqlalchemy as sa
+
+        url = sa.engine.make_url(where)
+        url = url.set(query={k: v for k, v in url.query.items() if k != "password"})
+        return url.render_as_string(hide_password=True)
+    except Exception:  # not a URL SQLAlchemy parses: its scheme and host only
+        scheme, _, rest = where.partition("://")
+        return f"{scheme}://{rest.rpartition('@')[2].split('?')[0]}"
 
 
 class Store:
@@ -138,17 +178,11 @@ class Store:
 
     def __init__(self, where: str, *, create: bool = False) -> None:
         self.where, self.shown = where, _shown(where)
-        if not is_url(where):
-            path = Path(where)
-            if create and path.exists():
-                raise LeagueError(f"league {where}: the file exists; give a new file")
-            if not create and not path.is_file():
-                raise LeagueError(
-                    f"league {where}: no such file; make one with arena league create {where}"
-                )
-            if create and not path.parent.is_dir():
-                raise LeagueError(f"league {where}: no folder {path.parent}")
-        self.engine = _engine(url_of(where), self.shown)
+        url = _url(where)
+        self.sqlite = url.drivername.startswith("sqlite")
+        if self.sqlite:
+            _check_file(Path(url.database), where, create)
+        self.engine = _engine(url, self.shown, wal=create)
         self.owner = owner_id()
 
     def close(self) -> None:
@@ -167,12 +201,66 @@ class Store:
         try:
             with self.engine.begin() as conn:
                 yield conn
+        except sa.exc.IntegrityError as exc:
+            raise LeagueError(
+                f"league {self.shown}: another process changed the same rows at once; "
+                f"run the command again ({_reason(exc)})"
+            ) from None
+        except sa.exc.DataError as exc:
+            raise LeagueError(
+                f"league {self.shown}: a value the database cannot hold ({_reason(exc)})"
+            ) from None
         except sa.exc.OperationalError as exc:
             raise LeagueError(f"league {self.shown}: {_reason(exc)}") from None
-        except sa.exc.DatabaseError as exc:
+        except (sa.exc.DatabaseError, sa.exc.InterfaceError) as exc:
             raise LeagueError(
                 f"league {self.shown}: not a database arena can read ({_reason(exc)})"
             ) from None
+        except (sa.exc.SQLAlchemyError, UnicodeError, ValueError) as exc:
+            raise LeagueError(f"league {self.shown}: {_reason(exc)}") from None
+
+    def clock(self) -> float:
+        """Seconds since the epoch by the database's clock (a server's, so that claims from
+        machines whose clocks differ are judged by one clock; a SQLite file's: this one)."""
+        if self.sqlite:
+            return time.time()
+        import sqlalchemy as sa
+
+        with self.transaction() as conn:
+            return float(conn.execute(sa.text("select extract(epoch from now())")).scalar())
+
+    @contextmanager
+    def heartbeat(self, every: float = LEASE_S / 10) -> Iterator[None]:
+        """While the block runs, renew this process's claims every `every` seconds, so a
+        block that plays for longer than a lease is never taken over."""
+        import threading
+
+        stop = threading.Event()
+
+        def beat() -> None:
+            while not stop.wait(every):
+                with contextlib.suppress(Exception):  # the next beat, or the commit, renews
+                    self.renew()
+
+        thread = threading.Thread(target=beat, name="league-heartbeat", daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join(timeout=5)
+
+    def renew(self) -> None:
+        from arena_cli.league import schema
+
+        t = schema.blocks
+        now = self.clock()
+        with self.transaction() as conn:
+            conn.execute(
+                t.update()
+                .where(t.c.owner == self.owner, t.c.state == "claimed")
+                .values(expires=now + LEASE_S)
+            )
 
     # -- schema -----------------------------------------------------------------------------
 
@@ -246,16 +334,31 @@ class Store:
 
         with self.transaction() as conn:
             rows = conn.execute(schema.entrants.select().order_by(schema.entrants.c.id)).all()
-        return [
-            Entrant(
-                r.id, r.name, r.spec, r.fingerprint, json.loads(r.described), r.added, r.retired
-            )
-            for r in rows
-        ]
+        out = []
+        for r in rows:
+            try:
+                described = json.loads(r.described)
+                if not isinstance(described, dict):
+                    raise ValueError
+                out.append(
+                    Entrant(
+                        int(r.id),
+                        str(r.name),
+                        str(r.spec),
+                        str(r.fingerprint),
+                        described,
+                        float(r.added),
+                        None if r.retired is None else float(r.retired),
+                    )
+                )
+            except (TypeError, ValueError, RecursionError):
+                raise LeagueError(f"league {self.shown}: its entrant records are damaged") from None
+        return out
 
     def add_entrant(self, name: str, spec: str, fingerprint: str, described: dict) -> Entrant:
         from arena_cli.league import schema
 
+        _check_name(name, spec)
         with self.transaction() as conn:
             t = schema.entrants
             same = conn.execute(
@@ -315,7 +418,7 @@ class Store:
         from arena_cli.league import schema
 
         t = schema.blocks
-        now = time.time()
+        now = self.clock()
         key = (t.c.a == block.a, t.c.b == block.b, t.c.map == block.map, t.c.start == block.start)
         with self.transaction() as conn:
             row = conn.execute(t.select().where(*key)).first()
@@ -370,7 +473,7 @@ class Store:
         from arena_cli.league import schema
 
         t, m = schema.blocks, schema.matches
-        now = time.time()
+        now = self.clock()
         with self.transaction() as conn:
             row = conn.execute(
                 t.select().where(
@@ -378,13 +481,19 @@ class Store:
                     t.c.b == block.b,
                     t.c.map == block.map,
                     t.c.start == block.start,
-                    t.c.owner == self.owner,
-                    t.c.state == "claimed",
                 )
             ).first()
             if row is None:
                 return False
-            conn.execute(t.update().where(t.c.id == row.id).values(state="done", finished=now))
+            # the owner and state are checked in the update itself: a takeover between the
+            # select and here leaves the row as the new owner has it
+            marked = conn.execute(
+                t.update()
+                .where(t.c.id == row.id, t.c.owner == self.owner, t.c.state == "claimed")
+                .values(state="done", finished=now)
+            )
+            if marked.rowcount != 1:
+                return False
             if played:
                 conn.execute(m.insert(), [_match_row(row.id, r) for r in played])
             conn.execute(
@@ -394,59 +503,94 @@ class Store:
             )
         return True
 
-    def store_done(self, block: Block, played: Sequence[StoredMatch], finished: float) -> bool:
-        """An imported block: stored done at once unless a block at its place exists."""
-        import sqlalchemy as sa
-
+    def import_blocks(
+        self,
+        new: Sequence[tuple[str, str, str, dict[str, Any]]],
+        known: dict[str, int],
+        groups: dict[tuple[str, str, int], list[tuple[str, StoredMatch]]],
+        finished: float,
+    ) -> tuple[int, int]:
+        """An import, in one transaction: the `new` entrants (name, spec, fingerprint,
+        described), then each group's matches (by the specs of entrants a and b, blue's spec
+        beside each match, whose a, b and swap are filled in here) as one done block of
+        pairs 0..N-1, unless the league has any block of that pairing on that map. Each
+        spec's entrant id is in `known` or among `new`. (matches stored, groups left)."""
         from arena_cli.league import schema
 
-        t, m = schema.blocks, schema.matches
+        t, m, e = schema.blocks, schema.matches, schema.entrants
+        stored = left = 0
         with self.transaction() as conn:
-            try:
-                with conn.begin_nested():
-                    row = conn.execute(
-                        t.insert().values(
-                            a=block.a,
-                            b=block.b,
-                            map=block.map,
-                            start=block.start,
-                            stop=block.stop,
-                            state="done",
-                            owner="import",
-                            expires=0.0,
-                            finished=finished,
-                        )
+            ids = dict(known)
+            for name, spec, print_, described in new:
+                _check_name(name, spec)
+                row = conn.execute(
+                    e.insert().values(
+                        name=name,
+                        spec=spec,
+                        fingerprint=print_,
+                        described=json.dumps(described, sort_keys=True),
+                        added=finished,
                     )
-                    id_ = int(row.inserted_primary_key[0])
-                    conn.execute(m.insert(), [_match_row(id_, r) for r in played])
-            except sa.exc.IntegrityError:
-                return False
-        return True
+                )
+                ids[spec] = int(row.inserted_primary_key[0])
+            for (spec_a, spec_b, map_), played in sorted(groups.items()):
+                a, b = sorted((ids[spec_a], ids[spec_b]))
+                there = conn.execute(
+                    t.select().where(t.c.a == a, t.c.b == b, t.c.map == map_)
+                ).first()
+                if there is not None:
+                    left += 1
+                    continue
+                row = conn.execute(
+                    t.insert().values(
+                        a=a,
+                        b=b,
+                        map=map_,
+                        start=0,
+                        stop=len(played) // 2,
+                        state="done",
+                        owner="import",
+                        expires=0.0,
+                        finished=finished,
+                    )
+                )
+                block = int(row.inserted_primary_key[0])
+                rows = []
+                for blue, r in played:
+                    swap = 0 if ids[blue] == a else 1
+                    rows.append(_match_row(block, replace(r, a=a, b=b, swap=swap)))
+                conn.execute(m.insert(), rows)
+                stored += len(rows)
+        return stored, left
 
     def matches(self) -> list[StoredMatch]:
-        """Every stored match, in the order they were stored."""
+        """Every stored match, in the order they were stored (tables.check_matches checks
+        them against the league)."""
         from arena_cli.league import schema
 
         m = schema.matches
         with self.transaction() as conn:
             rows = conn.execute(m.select().order_by(m.c.id)).all()
-        return [
-            StoredMatch(
-                r.a,
-                r.b,
-                r.map,
-                r.pair,
-                r.swap,
-                int(r.seed),
-                r.outcome,
-                r.steps,
-                bool(r.blue_success),
-                bool(r.red_success),
-                r.failure,
-                r.id,
-            )
-            for r in rows
-        ]
+        try:
+            return [
+                StoredMatch(
+                    int(r.a),
+                    int(r.b),
+                    int(r.map),
+                    int(r.pair),
+                    int(r.swap),
+                    int(r.seed),
+                    str(r.outcome),
+                    int(r.steps),
+                    bool(r.blue_success),
+                    bool(r.red_success),
+                    None if r.failure is None else str(r.failure),
+                    int(r.id),
+                )
+                for r in rows
+            ]
+        except (TypeError, ValueError):
+            raise LeagueError(f"league {self.shown}: its match records are damaged") from None
 
     def finished_times(self) -> dict[int, float]:
         """Each match id's block's finish time (for the rating history)."""
@@ -494,15 +638,47 @@ def _reason(exc: Exception) -> str:
     return text.split(" [SQL:")[0][:200] or type(exc).__name__
 
 
-def _engine(url: str, shown: str) -> Any:
+def _check_name(name: str, spec: str) -> None:
+    for what, text in (("name", name), ("spec", spec)):
+        try:
+            text.encode("utf-8")
+        except UnicodeError:
+            raise LeagueError(
+                f"an entrant's {what} must be text (it has bytes that are not)"
+            ) from None
+        if not text or len(text) > MAX_NAME or not text.isprintable():
+            raise LeagueError(
+                f"an entrant's {what} must be 1 to {MAX_NAME} printable characters, got "
+                f"{text[:40]!r}"
+            )
+
+
+def _check_file(path: Path, where: str, create: bool) -> None:
+    """A SQLite league's file: new for `create`, else an existing SQLite database; checked
+    before anything opens it, so that opening never changes another program's file."""
+    if create:
+        if path.exists() or path.is_symlink():
+            raise LeagueError(f"league {where}: the file exists; give a new file")
+        if not path.parent.is_dir():
+            raise LeagueError(f"league {where}: no folder {path.parent}")
+        return
+    if not path.is_file():
+        what = "a folder, not a file" if path.is_dir() else "no such file"
+        raise LeagueError(f"league {where}: {what}; make one with arena league create")
     try:
-        import sqlalchemy as sa
-        from sqlalchemy import event
-    except ImportError:
-        raise LeagueError(
-            "arena league needs SQLAlchemy: pip install sqlalchemy (it comes with arena)"
-        ) from None
-    if url.startswith("sqlite"):
+        with open(path, "rb") as handle:
+            head = handle.read(len(SQLITE_HEADER))
+    except OSError as exc:
+        raise LeagueError(f"league {where}: cannot be read ({exc.strerror})") from None
+    if head != SQLITE_HEADER:
+        raise LeagueError(f"league {where}: not a database arena can read (not a SQLite file)")
+
+
+def _engine(url: Any, shown: str, wal: bool) -> Any:
+    import sqlalchemy as sa
+    from sqlalchemy import event
+
+    if url.drivername.startswith("sqlite"):
         engine = sa.create_engine(url, connect_args={"timeout": SQLITE_WAIT_MS / 1000})
 
         @event.listens_for(engine, "connect")
@@ -510,7 +686,8 @@ def _engine(url: str, shown: str) -> Any:
             dbapi.isolation_level = None  # transactions begun below, not by the driver
             cursor = dbapi.cursor()
             cursor.execute(f"PRAGMA busy_timeout={SQLITE_WAIT_MS}")
-            cursor.execute("PRAGMA journal_mode=WAL")
+            if wal:  # a new league's file: WAL is a property of the file, set once
+                cursor.execute("PRAGMA journal_mode=WAL")
             cursor.execute("PRAGMA foreign_keys=ON")
             cursor.close()
 
@@ -523,9 +700,9 @@ def _engine(url: str, shown: str) -> Any:
         return engine
     try:
         return sa.create_engine(url, pool_pre_ping=True)
-    except ModuleNotFoundError:
+    except ImportError:
         raise LeagueError(
             f"league {shown}: PostgreSQL needs psycopg: pip install 'arena-cli[postgres]'"
         ) from None
-    except sa.exc.ArgumentError as exc:
+    except (sa.exc.ArgumentError, ValueError, TypeError) as exc:
         raise LeagueError(f"league {shown}: {_reason(exc)}") from None

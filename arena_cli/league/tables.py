@@ -14,7 +14,7 @@ from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.standings import PairingTally, Standing, missing_intervals, standings
 from arena_cli.league.settings import LeagueSettings
-from arena_cli.league.store import Entrant, StoredMatch
+from arena_cli.league.store import Entrant, LeagueError, StoredMatch
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,25 @@ def map_labels(settings: LeagueSettings) -> list[str]:
     from arena_cli.jobs.runner import map_labels as labels
 
     return labels([MapName(n, s) for n, s in zip(settings.maps, settings.map_sha256, strict=True)])
+
+
+def check_matches(
+    settings: LeagueSettings, entrants: Sequence[Entrant], played: Sequence[StoredMatch], where: str
+) -> None:
+    """Every stored match names two entrants, one of the league's maps, a colour and an
+    outcome (LeagueError with one line otherwise: a database edited by hand)."""
+    ids = {e.id for e in entrants}
+    n = len(settings.maps)
+    for r in played:
+        if (
+            r.a not in ids
+            or r.b not in ids
+            or not r.a < r.b
+            or not 0 <= r.map < n
+            or r.swap not in (0, 1)
+            or r.outcome not in ("blue", "red", "draw", "timeout")
+        ):
+            raise LeagueError(f"league {where}: its match records are damaged (match {r.id})")
 
 
 def as_tournament(settings: LeagueSettings, entrants: Sequence[Entrant]) -> TournamentSettings:
@@ -103,8 +122,9 @@ def history(
     played: Sequence[StoredMatch],
     finished: dict[int, float],
 ) -> list[HistoryPoint]:
-    """The ratings as entrants arrived: before each entrant's arrival (from the second on),
-    the fit of what had been played by then; and now. Point estimates only (no bootstrap)."""
+    """The ratings as entrants arrived: before each entrant's arrival (from the third on,
+    once some match was played), the fit of what had been played by then; and now. Point
+    estimates only (no bootstrap)."""
     points = []
     for k, joined in [*((k, e) for k, e in enumerate(entrants) if k >= 2), (len(entrants), None)]:
         known = entrants[:k]
@@ -116,6 +136,8 @@ def history(
             and r.b in ids
             and (joined is None or finished.get(r.id, 0.0) <= joined.added)
         ]
+        if not upto:
+            continue  # nothing played yet: no ratings to draw
         rows = league_table(settings, known, upto, intervals=False).standings
         points.append(
             HistoryPoint(

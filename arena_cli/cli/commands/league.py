@@ -229,7 +229,7 @@ def league_play(
                 "the blocks not finished were given back",
                 130,
             ) from None
-    for line in played.crashes:
+    for line in [*played.skipped, *played.crashes]:
         tell(f"warning: {line}")
     if played.lost:
         tell(f"note: {played.lost} block(s) were taken over by another process; not stored")
@@ -253,12 +253,14 @@ def league_show(
     --per-map, each map's."""
     from arena_cli.cli.tables import after, emit
     from arena_cli.jobs.map_standings import spread_line
-    from arena_cli.league.tables import league_table
+    from arena_cli.league.tables import check_matches, league_table
 
     store, settings = _open(league)
     with store:
         entrants = store.entrants()
-        table = league_table(settings, entrants, store.matches())
+        played = store.matches()
+    check_matches(settings, entrants, played, store.shown)
+    table = league_table(settings, entrants, played)
     fmt = table_format(as_json, as_csv)
     if per_map and table.by_map:
         emit(_per_map_table(store.shown, table), fmt)
@@ -346,13 +348,15 @@ def league_export(
     from arena_cli.base import atomic
     from arena_cli.base.console import say
     from arena_cli.cli.outputs import check_outputs
-    from arena_cli.league.tables import map_labels
+    from arena_cli.league.tables import check_matches, map_labels
 
     check_outputs([("--out", out)], [], overwrite=overwrite)
     store, settings = _open(league)
     with store:
-        names = {e.id: e.name for e in store.entrants()}
+        entrants = store.entrants()
         played = store.matches()
+    check_matches(settings, entrants, played, store.shown)
+    names = {e.id: e.name for e in entrants}
     labels = map_labels(settings)
     rows = []
     for r in played:
@@ -400,6 +404,19 @@ def league_import(
     )
 
 
+def _settings_rows(settings: Any) -> list[tuple[str, str]]:
+    """A league's settings as a report lists them."""
+    return [
+        ("maps", ", ".join(settings.maps)),
+        ("pairs a block", str(settings.pairs)),
+        ("seed", str(settings.seed)),
+        ("max steps", "each map's" if settings.max_steps is None else str(settings.max_steps)),
+        ("observability", str(settings.observability)),
+        *([("lidar", settings.lidar)] if settings.lidar else []),
+        ("bootstrap resamples", str(settings.bootstrap)),
+    ]
+
+
 def league_report(
     league: LeagueArgument,
     out: Annotated[Path, typer.Option("--out", help="The HTML file to write.")],
@@ -410,7 +427,7 @@ def league_report(
     from arena_cli.base import atomic
     from arena_cli.base.console import say
     from arena_cli.cli.outputs import check_outputs
-    from arena_cli.league.tables import history, league_table
+    from arena_cli.league.tables import check_matches, history, league_table
     from arena_cli.output.report_pages import league_report_html
 
     check_outputs([("--out", out)], [], overwrite=overwrite)
@@ -419,6 +436,7 @@ def league_report(
         entrants = store.entrants()
         played = store.matches()
         finished = store.finished_times()
+    check_matches(settings, entrants, played, store.shown)
     table = league_table(settings, entrants, played)
     points = history(settings, entrants, played, finished)
     by_map: dict[str, list[Any]] = {}
@@ -426,7 +444,7 @@ def league_report(
         by_map.setdefault(row.map, []).append(row.standing)
     page = league_report_html(
         f"league {store.shown}",
-        [(k, str(v)) for k, v in settings.to_json().items() if k != "map_sha256"],
+        _settings_rows(settings),
         [
             (e.name, e.spec, e.fingerprint[:16], "active" if e.active else "retired")
             for e in entrants
