@@ -151,6 +151,8 @@ def test_bad_leagues_and_entrants_are_one_line_and_keep_what_is_stored(tmp_path)
         (("league", "show", str(tmp_path / "none.db")), "no such file"),
         (("league", "create", db), "the file exists"),
         (("league", "play", db), "--matches N or --until"),
+        (("league", "play", db, "--matches", "0"), "--matches must be from 1"),
+        (("league", "play", db, "--until", "-1"), "--until must be a positive width"),
         (("league", "show", "mysql://x@y/z"), "not a database this arena uses"),
     ):
         done = invoke(*args)
@@ -541,3 +543,41 @@ def test_a_claim_lost_to_another_process_is_not_committed_and_a_heartbeat_renews
             conn.execute("update arena_blocks set owner = 'elsewhere|x|y|1|2|3'")
         assert not store.commit(block, played)  # taken over meanwhile: nothing stored
     assert _count(db) == (0, 0)
+
+
+def test_a_policy_that_cannot_be_made_is_blamed_but_a_file_that_changed_is_not(plugins):
+    from arena_cli.engine.prepare import read_map
+    from arena_cli.jobs.chunks import Chunk, Job, Matchup, play_chunk
+
+    source = read_map("icra2019")
+    shipped = "ppo:ppo-league.pt"
+
+    def outcome(blue: str, red: str, pinned: dict):
+        matchup = Matchup(blue, red, source.sha256, 20)
+        job = Job({source.sha256: source}, (matchup,), 5.0, pinned)
+        return play_chunk(job, Chunk(0, 0, 0, 2, 0))
+
+    made_badly = outcome("stop", "broken", {})
+    assert made_badly.failure and made_badly.culprit == "red"
+    changed = outcome(shipped, "stop", {shipped: "0" * 64})
+    assert "its file changed" in changed.failure and changed.culprit is None
+
+
+def test_damaged_block_records_are_one_line(tmp_path):
+    db = league(tmp_path, "stop", "random", pairs=2)
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    for change in (
+        "update arena_blocks set start = 'x' where id = 1",
+        "update arena_blocks set stop = -5 where id = 1",
+        "update arena_blocks set state = 'claimed', owner = 'q', expires = 'abc' where id = 1",
+    ):
+        bad = tmp_path / "bad.db"
+        bad.write_bytes(Path(db).read_bytes())
+        with sqlite3.connect(bad) as conn:
+            conn.execute(change)
+        done = invoke("league", "play", str(bad), "--matches", "8", "--quiet")
+        assert done.exit_code == 2 and "its block records are damaged" in one_error_line(done)
+    with sqlite3.connect(bad) as conn:
+        conn.execute("update arena_blocks set finished = 'x'")
+    done = invoke("league", "report", str(bad), "--out", str(tmp_path / "r.html"))
+    assert done.exit_code == 2 and "damaged" in one_error_line(done), done.output

@@ -201,6 +201,7 @@ def test_a_ppo_training_resumes_to_its_total_and_refuses_other_settings(tmp_path
             (["--actor", "mlp"], "trained with --actor moves, not mlp"),
             (["--no-still"], "trained with the standing counts; resume it with --still"),
             (["--clock"], "trained without the clock; resume it with --no-clock"),
+            (["--unmoved"], "trained without the unmoved flags; resume it with --no-unmoved"),
         ]
     ):
         other = invoke(
@@ -396,6 +397,29 @@ def test_an_enemy_out_of_sight_has_stood_for_no_step():
         shown = memory.show(rows, now, cells, np.array([sees]))
         memory.remember()
         assert (shown[0, -2:] * STILL_HORIZON).round().tolist() == expect
+
+
+def test_an_enemy_is_unmoved_once_seen_until_it_is_seen_anywhere_else():
+    from arena_cli.learn.ppo.memory import Inputs
+    from arena_cli.learn.views import View
+
+    memory = Inputs(View.parse("tactical"), unmoved=True).memory(1)
+    rows, now = np.array([0]), np.zeros((1, memory.history.shape[2]))
+    flags = []
+    for cells, sees in (
+        ([5, 9], [False, False]),  # not seen yet: not known to stand
+        ([5, 9], [True, False]),
+        ([5, 7], [True, True]),  # enemy 2 first seen on 7
+        ([5, 8], [False, True]),  # enemy 2 moved; enemy 1 out of sight keeps its flag
+        ([5, 7], [True, True]),  # back on its first cell: it has moved all the same
+    ):
+        flags.append(memory.show(rows, now, np.array([cells]), np.array([sees]))[0, -2:].tolist())
+        memory.remember()
+    assert flags == [[0, 0], [1, 0], [1, 1], [1, 0], [1, 0]]
+    memory.reset(rows)
+    assert memory.show(rows, now, np.array([[5, 7]]), np.array([[False, False]]))[
+        0, -2:
+    ].tolist() == [0, 0]
 
 
 def test_the_clock_counts_each_match_s_steps_left_down_from_the_horizon(monkeypatch):

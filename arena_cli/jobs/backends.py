@@ -104,17 +104,27 @@ class LocalProcesses:
             initializer=start_worker,
             initargs=(job, os.getpid()),
         )
-        finished = False
-        try:
+        finished, early = False, []
+
+        def run(chunks: Iterable[Chunk]) -> Iterator[ChunkOutcome]:
             # each worker holds the job from its start: a chunk travels alone (a league's
             # job, every pairing on every map, is megabytes)
-            yield lambda chunks: in_order(
-                lambda c: pool.submit(play_worker_chunk, c), chunks, 2 * self.workers, job
-            )
+            whole = False
+            try:
+                yield from in_order(
+                    lambda c: pool.submit(play_worker_chunk, c), chunks, 2 * self.workers, job
+                )
+                whole = True
+            finally:
+                if not whole:  # its caller stopped early: chunks may still be running
+                    early.append(True)
+
+        try:
+            yield run
             finished = True
         finally:
-            if finished:
-                pool.shutdown(wait=True, cancel_futures=True)
+            if finished and not early:
+                pool.shutdown(wait=True)
             else:  # Ctrl-C, a failure, or a caller that stopped early: do not wait for anyone
                 kill_pool(pool)
 

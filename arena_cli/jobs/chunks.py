@@ -123,10 +123,13 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
         spot = f"pair {match}" if m.paired else f"round {chunk.round}, match {match}"
         return f"{m.label}: {spot}" if m.label else spot
 
-    culprit = None  # a policy that cannot be made (a changed file) has no match to lose
+    culprit = None
     try:
+        culprit = Team.BLUE.value
         blue = _fresh(m.blue, job)
+        culprit = Team.RED.value
         red = _fresh(m.red, job)
+        culprit = None
         result = play_batch(
             arena,
             blue,
@@ -139,7 +142,9 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
             timeout=job.timeout,
         )
     except _CreateFailed as exc:
-        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})")
+        # a file that changed is no match the policy lost: nobody is to blame
+        blamed = None if isinstance(exc, FileChanged) else culprit
+        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})", blamed)
     except MapError as exc:  # a spawn that no draw could find, found only now
         return ChunkOutcome(chunk, [], f"{exc} (in {at(0)}, seed {seeds[0]})")
     except PolicyCrash as crash:
@@ -171,6 +176,10 @@ class _CreateFailed(Exception):
     pass
 
 
+class FileChanged(_CreateFailed):
+    """A pinned policy's file changed while the job was played."""
+
+
 def _fresh(spec: str, job: Job):
     """A new policy object for this chunk: nothing one chunk's play leaves in it can reach
     another's, so results do not depend on how chunks are shared among workers. A policy
@@ -182,7 +191,7 @@ def _fresh(spec: str, job: Job):
         if spec in job.pinned:
             now = describe_policy(spec, policy, job.timeout).get("sha256")
             if now != job.pinned[spec]:
-                raise _CreateFailed(
+                raise FileChanged(
                     f"policy {spec}: its file changed while the job was played "
                     "(its sha256 differs); the finished matches used the old "
                     "one: start again to play the new one"

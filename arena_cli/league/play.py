@@ -7,6 +7,7 @@ kill, taken over by the next play)."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
@@ -22,6 +23,7 @@ from arena_cli.league.store import Block, Entrant, LeagueError, Store, StoredMat
 from arena_cli.league.tables import check_matches
 
 ROUND_BLOCKS = 8  # blocks a round: the schedule's unit, the same on any number of workers
+MAX_IDLE_ROUNDS = 100  # rounds in a row that could claim nothing before a play gives up
 
 
 class OnCrash(StrEnum):
@@ -115,6 +117,7 @@ def play(
     job, index = _job(settings, sources, playable, execution.policy_timeout, pinned)
     ids = {e.id for e in playable}
     rated = {e.id for e in known}  # every entrant's matches count in the fit
+    idle = 0  # rounds in a row in which nothing could be claimed
     with backend_for(execution, 2).session(job) as run, store.heartbeat():
         while True:
             # only the playable are scheduled (one retired since the play began is not)
@@ -154,13 +157,28 @@ def play(
                     if store.claim(b):
                         mine.append(b)
                 if not mine:
-                    continue  # others took them since the schedule was made: choose again
+                    # others took them since the schedule was made: choose again, unless
+                    # the blocks chosen can never be claimed (records edited by hand)
+                    idle += 1
+                    if idle > MAX_IDLE_ROUNDS:
+                        raise LeagueError(
+                            f"league {store.shown}: the blocks its schedule chooses cannot be "
+                            f"claimed ({MAX_IDLE_ROUNDS} rounds in a row): its block records "
+                            "are damaged"
+                        )
+                    time.sleep(0.01 * idle)
+                    continue
+                idle = 0
                 chunks = [
                     Chunk(index[(b.a, b.b, b.map, swap)], 0, b.start, b.stop, settings.seed)
                     for b in mine
                     for swap in (0, 1)
                 ]
-                _play_blocks(store, run(chunks), mine, known, done, on_crash, progress)
+                outcomes = run(chunks)
+                try:
+                    _play_blocks(store, outcomes, mine, known, done, on_crash, progress)
+                finally:
+                    outcomes.close()  # stopped early: the backend stops what still runs
             finally:
                 for b in mine:  # what was not committed is free again
                     store.release(b)

@@ -116,7 +116,18 @@ def _alive_here(owner: str) -> bool | None:
     if len(parts) != 6 or "|".join(parts[:3]) != _here() or not parts[1] or not parts[4]:
         return None
     pid, started = parts[3], parts[4]
-    return bool(pid.isdigit()) and _started(pid) == started
+    if not pid.isdigit():
+        return False
+    now = _started(pid)
+    if now:
+        return now == started
+    try:  # its /proc entry cannot be read (hidepid): ask the kernel whether it runs at all
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return None
+    return None  # it runs, but whether it is the same process cannot be seen: the lease
 
 
 def gone(owner: str, expires: float, now: float) -> bool:
@@ -195,12 +206,16 @@ class Store:
         self.close()
 
     @contextmanager
-    def transaction(self) -> Iterator[Any]:
+    def transaction(self, read: bool = False) -> Iterator[Any]:
+        """One transaction; `read`: it only reads (on SQLite it then takes no write lock, and
+        WAL gives it a snapshot: a large read never holds up another process's commit)."""
         import sqlalchemy as sa
 
         try:
-            with self.engine.begin() as conn:
-                yield conn
+            with self.engine.connect() as conn:
+                conn.info["read"] = read
+                with conn.begin():
+                    yield conn
         except sa.exc.IntegrityError as exc:
             raise LeagueError(
                 f"league {self.shown}: another process changed the same rows at once; "
@@ -226,7 +241,7 @@ class Store:
             return time.time()
         import sqlalchemy as sa
 
-        with self.transaction() as conn:
+        with self.transaction(read=True) as conn:
             return float(conn.execute(sa.text("select extract(epoch from now())")).scalar())
 
     @contextmanager
@@ -332,7 +347,7 @@ class Store:
     def entrants(self) -> list[Entrant]:
         from arena_cli.league import schema
 
-        with self.transaction() as conn:
+        with self.transaction(read=True) as conn:
             rows = conn.execute(schema.entrants.select().order_by(schema.entrants.c.id)).all()
         out = []
         for r in rows:
@@ -359,6 +374,7 @@ class Store:
         from arena_cli.league import schema
 
         _check_name(name, spec)
+        added = self.clock()  # the clock the blocks' times come from
         with self.transaction() as conn:
             t = schema.entrants
             same = conn.execute(
@@ -371,7 +387,6 @@ class Store:
                 )
             if conn.execute(t.select().where(t.c.name == name)).first() is not None:
                 raise LeagueError(f"an entrant is already named {name}: give another --name")
-            added = time.time()
             row = conn.execute(
                 t.insert().values(
                     name=name,
@@ -388,13 +403,14 @@ class Store:
         from arena_cli.league import schema
 
         t = schema.entrants
+        now = self.clock()
         with self.transaction() as conn:
             row = conn.execute(t.select().where(t.c.name == name)).first()
             if row is None:
                 raise LeagueError(f"no entrant named {name} (arena league show lists them)")
             if row.retired is not None:
                 raise LeagueError(f"{name} is retired already")
-            conn.execute(t.update().where(t.c.id == row.id).values(retired=time.time()))
+            conn.execute(t.update().where(t.c.id == row.id).values(retired=now))
         return next(e for e in self.entrants() if e.id == row.id)
 
     # -- blocks -----------------------------------------------------------------------------
@@ -404,11 +420,25 @@ class Store:
         from arena_cli.league import schema
 
         t = schema.blocks
-        with self.transaction() as conn:
+        with self.transaction(read=True) as conn:
             rows = conn.execute(t.select().order_by(t.c.id)).all()
-        return [
-            (Block(r.a, r.b, r.map, r.start, r.stop), r.state, r.owner, r.expires) for r in rows
-        ]
+        out = []
+        for r in rows:
+            try:
+                block = Block(int(r.a), int(r.b), int(r.map), int(r.start), int(r.stop))
+                row = (block, str(r.state), str(r.owner), float(r.expires))
+            except (TypeError, ValueError):
+                row = None
+            if (
+                row is None
+                or not block.a < block.b
+                or not 0 <= block.start < block.stop
+                or block.map < 0
+                or row[1] not in ("claimed", "done")
+            ):
+                raise LeagueError(f"league {self.shown}: its block records are damaged")
+            out.append(row)
+        return out
 
     def claim(self, block: Block) -> bool:
         """Take `block` for this process: a new row, or one whose owner is gone. Whether this
@@ -468,8 +498,9 @@ class Store:
             )
 
     def commit(self, block: Block, played: Sequence[StoredMatch]) -> bool:
-        """Store a claimed block's matches and mark it done, in one transaction; renew this
-        process's other claims. False (nothing stored) if the claim was lost meanwhile."""
+        """Store a claimed block's matches and mark it done, in one transaction (the other
+        claims are the heartbeat's to renew: two updates of the same rows in one order only).
+        False (nothing stored) if the claim was lost meanwhile."""
         from arena_cli.league import schema
 
         t, m = schema.blocks, schema.matches
@@ -496,11 +527,6 @@ class Store:
                 return False
             if played:
                 conn.execute(m.insert(), [_match_row(row.id, r) for r in played])
-            conn.execute(
-                t.update()
-                .where(t.c.owner == self.owner, t.c.state == "claimed")
-                .values(expires=now + LEASE_S)
-            )
         return True
 
     def import_blocks(
@@ -569,7 +595,7 @@ class Store:
         from arena_cli.league import schema
 
         m = schema.matches
-        with self.transaction() as conn:
+        with self.transaction(read=True) as conn:
             rows = conn.execute(m.select().order_by(m.c.id)).all()
         try:
             return [
@@ -597,11 +623,14 @@ class Store:
         from arena_cli.league import schema
 
         t, m = schema.blocks, schema.matches
-        with self.transaction() as conn:
+        with self.transaction(read=True) as conn:
             rows = conn.execute(
                 sa_select(m.c.id, t.c.finished).select_from(m.join(t, m.c.block == t.c.id))
             ).all()
-        return {int(i): float(f or 0.0) for i, f in rows}
+        try:
+            return {int(i): float(f or 0.0) for i, f in rows}
+        except (TypeError, ValueError):
+            raise LeagueError(f"league {self.shown}: its block records are damaged") from None
 
 
 def sa_select(*columns: Any) -> Any:
@@ -695,7 +724,7 @@ def _engine(url: Any, shown: str, wal: bool) -> Any:
         def _on_begin(conn: Any) -> None:
             # IMMEDIATE: a transaction takes the write lock when it begins, so two processes
             # never both read and then both fail to write
-            conn.exec_driver_sql("BEGIN IMMEDIATE")
+            conn.exec_driver_sql("BEGIN" if conn.info.get("read") else "BEGIN IMMEDIATE")
 
         return engine
     try:

@@ -190,14 +190,15 @@ def league_play(
     whose result would most narrow the ratings. Each finished block is stored at once."""
     from arena_cli.base.console import say, tell
     from arena_cli.base.errors import UsageError
+    from arena_cli.base.limits import MAX_TOTAL_MATCHES
     from arena_cli.cli.commands.options import execution
     from arena_cli.cli.commands.progress import progress_bar
     from arena_cli.league.play import Played, play
 
     if matches is None and until is None:
         raise UsageError("say how much to play: --matches N or --until ELO")
-    if matches is not None and matches < 1:
-        raise UsageError(f"--matches must be at least 1, got {matches}")
+    if matches is not None and not 1 <= matches <= MAX_TOTAL_MATCHES:
+        raise UsageError(f"--matches must be from 1 to {MAX_TOTAL_MATCHES:,}, got {matches}")
     if until is not None and not until > 0:
         raise UsageError(f"--until must be a positive width in Elo, got {until}")
     done = execution(workers, policy_timeout, backend, scheduler)

@@ -141,6 +141,7 @@ def train_command(
     frames: Annotated[int, _opt("frames")] = _d("frames"),
     still: Annotated[bool, _opt("still", "--still/--no-still")] = _d("still"),
     clock: Annotated[bool, _opt("clock", "--clock/--no-clock")] = _d("clock"),
+    unmoved: Annotated[bool, _opt("unmoved", "--unmoved/--no-unmoved")] = _d("unmoved"),
     snapshot_every: Annotated[int, _opt("snapshot_every")] = _d("snapshot_every"),
     groups: Annotated[int, _opt("groups")] = _d("groups"),
     rollout: Annotated[int, _opt("rollout")] = _d("rollout"),

@@ -65,7 +65,10 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     clock = meta.get("clock", False)  # checkpoints from before --clock: without
     if type(clock) is not bool:
         raise CheckpointError(f"{where}: its metadata's clock must be true or false")
-    inputs = Inputs(view, frames, still, clock)
+    unmoved = meta.get("unmoved", False)  # checkpoints from before --unmoved: without
+    if type(unmoved) is not bool:
+        raise CheckpointError(f"{where}: its metadata's unmoved must be true or false")
+    inputs = Inputs(view, frames, still, clock, unmoved)
     width = inputs.width
     hidden = hidden_layers(meta, width, where)
     actor = meta.get("actor", "mlp")  # checkpoints from before --actor: mlp
@@ -81,7 +84,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
         wrong = next(n for n in [*claimed, *stored] if claimed.get(n) != stored.get(n))
         raise CheckpointError(
             f"{where}: its metadata (observation {view} x {frames}, still {still}, clock "
-            f"{clock}, hidden "
+            f"{clock}, unmoved {unmoved}, hidden "
             f"{','.join(map(str, hidden))}, actor {actor}) "
             f"does not match its stored weights ({wrong[:60]})"
         )
@@ -98,10 +101,11 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
 def inputs_of(meta: dict[str, Any]) -> Inputs:
     """What a loaded checkpoint's network reads (its metadata, checked by `load`)."""
     view = View.parse(meta["observation"])
-    frames, still, clock = (
-        meta.get(k, d) for k, d in (("frames", 1), ("still", False), ("clock", False))
+    frames, still, clock, unmoved = (
+        meta.get(k, d)
+        for k, d in (("frames", 1), ("still", False), ("clock", False), ("unmoved", False))
     )
-    return Inputs(view, int(frames), bool(still), bool(clock))
+    return Inputs(view, int(frames), bool(still), bool(clock), bool(unmoved))
 
 
 _LOADED: dict[str, tuple[dict[str, Any], ActorCritic]] = {}

@@ -89,6 +89,11 @@ class PPOConfig:
         "The learner also reads the steps its match has left (counted down from 64), and a "
         "timeout ends its episode instead of being bootstrapped.",
     )
+    unmoved: bool = param(
+        False,
+        "The learner also reads, for each enemy, whether it has been seen only ever on the "
+        "cell it was first seen on (a team that has not moved since the match began).",
+    )
     observability: Observability = param(
         Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
     )
@@ -162,8 +167,9 @@ class PPOConfig:
         return self.actor
 
     def inputs(self) -> Inputs:
-        """What the network reads: `frames` team views, the standing counts, the clock."""
-        return Inputs(self.view(), self.frames, self.still, self.clock)
+        """What the network reads: `frames` team views, the standing counts, the clock, the
+        unmoved flags."""
+        return Inputs(self.view(), self.frames, self.still, self.clock, self.unmoved)
 
     def obs_dim(self) -> int:
         return self.inputs().width

@@ -29,6 +29,7 @@ class Inputs:
     frames: int = 1
     still: bool = False
     clock: bool = False
+    unmoved: bool = False
 
     @property
     def view_size(self) -> int:
@@ -37,10 +38,11 @@ class Inputs:
 
     @property
     def width(self) -> int:
-        return self.frames * self.view_size + (2 if self.still else 0) + (1 if self.clock else 0)
+        extra = (2 if self.still else 0) + (1 if self.clock else 0) + (2 if self.unmoved else 0)
+        return self.frames * self.view_size + extra
 
     def memory(self, n: int) -> Memory:
-        return Memory(n, self.frames, self.view_size, self.still, self.clock)
+        return Memory(n, self.frames, self.view_size, self.still, self.clock, self.unmoved)
 
 
 class Memory:
@@ -48,10 +50,22 @@ class Memory:
     with `still`, 2 numbers: the steps each enemy has been seen on the same cell as the step
     before, in a row (0 when it moved or was not seen), over STILL_HORIZON, capped at 1;
     with `clock`, 1 number: the steps the match has left, over the views' HORIZON (the
-    scale of their path distances), capped at 1."""
+    scale of their path distances), capped at 1; with `unmoved`, 2 numbers: 1 for an enemy
+    seen at least once and only ever on the cell it was first seen on, else 0."""
 
-    def __init__(self, n: int, frames: int, view_size: int, still: bool, clock: bool) -> None:
-        self.frames, self.still, self.clock = frames, still, clock
+    def __init__(
+        self,
+        n: int,
+        frames: int,
+        view_size: int,
+        still: bool,
+        clock: bool = False,
+        unmoved: bool = False,
+    ) -> None:
+        self.frames, self.still, self.clock, self.unmoved = frames, still, clock, unmoved
+        self.first = np.zeros((n, 2), dtype=np.int64)  # each enemy's cell when first seen
+        self.ever = np.zeros((n, 2), dtype=bool)  # seen at least once
+        self.moved = np.zeros((n, 2), dtype=bool)  # seen on another cell since
         self.history = np.zeros((n, frames - 1, view_size), dtype=np.float32)
         self.cells = np.zeros((n, 2), dtype=np.int64)  # the enemies' cells as last remembered
         self.seen = np.zeros((n, 2), dtype=bool)
@@ -64,6 +78,8 @@ class Memory:
         self.history[rows] = 0.0
         self.seen[rows] = False
         self.count[rows] = 0
+        self.ever[rows] = False
+        self.moved[rows] = False
 
     def show(
         self,
@@ -87,6 +103,13 @@ class Memory:
                 raise ValueError("a learner with the clock needs each match's steps left")
             clock = np.clip(np.asarray(left, dtype=np.float64), 0, HORIZON) / HORIZON
             parts.append(clock.astype(np.float32)[:, None])
+        if self.unmoved:
+            ever = self.ever[rows]
+            first = np.where(ever, self.first[rows], cells)
+            moved = self.moved[rows] | (seen & ever & (cells != first))
+            ever = ever | seen
+            parts.append((ever & ~moved).astype(np.float32))
+            self._unmoved = (first, ever, moved)
         self._shown = (rows, now, cells, seen, count)
         return np.concatenate(parts, axis=1) if len(parts) > 1 else now
 
@@ -98,4 +121,6 @@ class Memory:
         if self.frames > 1:
             self.history[rows] = np.concatenate([self.history[rows, 1:], now[:, None]], axis=1)
         self.cells[rows], self.seen[rows], self.count[rows] = cells, seen, count
+        if self.unmoved:
+            self.first[rows], self.ever[rows], self.moved[rows] = self._unmoved
         self._shown = None

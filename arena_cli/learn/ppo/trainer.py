@@ -170,6 +170,7 @@ class PPOTrainer:
                     "frames": cfg.frames,
                     "still": cfg.still,
                     "clock": cfg.clock,
+                    "unmoved": cfg.unmoved,
                     "hidden": list(cfg.hidden_sizes()),
                     "actor": cfg.actor_kind().value,
                     "map": cfg.map,
@@ -207,6 +208,7 @@ class PPOTrainer:
         for flag, was, now, what in (
             ("still", built.still, cfg.still, "standing counts"),
             ("clock", built.clock, cfg.clock, "clock"),
+            ("unmoved", built.unmoved, cfg.unmoved, "unmoved flags"),
         ):
             if was != now:
                 raise UsageError(
