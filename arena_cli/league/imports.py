@@ -15,22 +15,11 @@ from typing import Any
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.jobs.settings import TournamentSettings
+from arena_cli.jobs.tournament import MATCH_COLUMNS
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
 from arena_cli.league.store import LeagueError, Store, StoredMatch
 
-MATCH_HEADER = (
-    "map",
-    "pairing",
-    "pair",
-    "swap",
-    "seed",
-    "blue",
-    "red",
-    "outcome",
-    "steps",
-    "blue_success",
-    "red_success",
-)
+MATCH_HEADER = MATCH_COLUMNS  # a tournament's matches.csv
 OUTCOMES = ("blue", "red", "draw", "timeout")
 MAX_IMPORT_BYTES = 2**30
 

@@ -387,16 +387,7 @@ class Store:
                 )
             if conn.execute(t.select().where(t.c.name == name)).first() is not None:
                 raise LeagueError(f"an entrant is already named {name}: give another --name")
-            row = conn.execute(
-                t.insert().values(
-                    name=name,
-                    spec=spec,
-                    fingerprint=fingerprint,
-                    described=json.dumps(described, sort_keys=True),
-                    added=added,
-                )
-            )
-            id_ = int(row.inserted_primary_key[0])
+            id_ = _insert_entrant(conn, name, spec, fingerprint, described, added)
         return Entrant(id_, name, spec, fingerprint, described, added, None)
 
     def retire(self, name: str) -> Entrant:
@@ -543,22 +534,13 @@ class Store:
         spec's entrant id is in `known` or among `new`. (matches stored, groups left)."""
         from arena_cli.league import schema
 
-        t, m, e = schema.blocks, schema.matches, schema.entrants
+        t, m = schema.blocks, schema.matches
         stored = left = 0
         with self.transaction() as conn:
             ids = dict(known)
             for name, spec, print_, described in new:
                 _check_name(name, spec)
-                row = conn.execute(
-                    e.insert().values(
-                        name=name,
-                        spec=spec,
-                        fingerprint=print_,
-                        described=json.dumps(described, sort_keys=True),
-                        added=finished,
-                    )
-                )
-                ids[spec] = int(row.inserted_primary_key[0])
+                ids[spec] = _insert_entrant(conn, name, spec, print_, described, finished)
             for (spec_a, spec_b, map_), played in sorted(groups.items()):
                 a, b = sorted((ids[spec_a], ids[spec_b]))
                 there = conn.execute(
@@ -665,6 +647,24 @@ def _tables(conn: Any) -> list[str]:
 def _reason(exc: Exception) -> str:
     text = " ".join(str(getattr(exc, "orig", exc)).split())
     return text.split(" [SQL:")[0][:200] or type(exc).__name__
+
+
+def _insert_entrant(
+    conn: Any, name: str, spec: str, fingerprint: str, described: dict, added: float
+) -> int:
+    """A new entrant's row; its id."""
+    from arena_cli.league import schema
+
+    row = conn.execute(
+        schema.entrants.insert().values(
+            name=name,
+            spec=spec,
+            fingerprint=fingerprint,
+            described=json.dumps(described, sort_keys=True),
+            added=added,
+        )
+    )
+    return int(row.inserted_primary_key[0])
 
 
 def _check_name(name: str, spec: str) -> None:

@@ -322,21 +322,12 @@ def _entrants_table(shown: str, settings: Any, entrants: list[Any], table: Any) 
     return out
 
 
-EXPORT_COLUMNS = (
-    "map",
-    "a",
-    "b",
-    "pair",
-    "swap",
-    "seed",
-    "blue",
-    "red",
-    "outcome",
-    "steps",
-    "blue_success",
-    "red_success",
-    "failure",
-)
+def _export_columns() -> tuple[str, ...]:
+    """A tournament's matches.csv columns, entrants a and b for its pairing, then why a
+    policy failed."""
+    from arena_cli.jobs.tournament import MATCH_COLUMNS
+
+    return ("map", "a", "b", *MATCH_COLUMNS[2:], "failure")
 
 
 def league_export(
@@ -380,7 +371,7 @@ def league_export(
                 r.failure or "",
             ]
         )
-    atomic.write_csv(out, EXPORT_COLUMNS, rows)
+    atomic.write_csv(out, _export_columns(), rows)
     say(f"wrote {len(rows):,} matches to {out}")
 
 
