@@ -399,6 +399,48 @@ def test_an_enemy_out_of_sight_has_stood_for_no_step():
         assert (shown[0, -2:] * STILL_HORIZON).round().tolist() == expect
 
 
+def test_init_starts_a_new_training_from_another_s_weights_and_refuses_another_network(
+    tmp_path, monkeypatch
+):
+    from arena_cli.learn.ppo import trainer
+
+    first = tmp_path / "a.pt"
+    made = invoke(*SHORT, "--steps", "512", "--out", str(first), "--no-tensorboard")
+    assert made.exit_code == 0, made.output
+    _, network, _, sha = checkpoint.load(first)
+    began = []
+    real = trainer.PPOTrainer._init
+
+    def seen(self, init):
+        real(self, init)
+        began.append({k: v.clone() for k, v in self.network.state_dict().items()})
+
+    monkeypatch.setattr(trainer.PPOTrainer, "_init", seen)
+    second = tmp_path / "b.pt"
+    other_pool = [*SHORT]
+    other_pool[other_pool.index("--opponents") + 1] = "stop:1"
+    done = invoke(
+        *other_pool, "--steps", "512", "--init", str(first), "--out", str(second),
+        "--no-tensorboard",
+    )  # fmt: skip
+    assert done.exit_code == 0, done.output
+    assert all(torch.equal(began[0][k], v) for k, v in network.state_dict().items())
+    meta = checkpoint.load(second)[0]
+    assert meta["init"]["sha256"] == sha and meta["steps_trained"] == 512
+    narrower = [*SHORT]
+    narrower[narrower.index("--hidden") + 1] = "8"
+    for args, needle in (
+        ([*narrower], "is not this training's"),
+        ([*SHORT, "--resume", str(first)], "give one"),
+    ):
+        refused = invoke(
+            *args, "--steps", "512", "--init", str(first), "--out", str(tmp_path / "c.pt")
+        )
+        assert refused.exit_code == 2 and needle in one_error_line(refused), refused.output
+    dqn = invoke("train", "--init", str(first), "--steps", "10", "--out", str(tmp_path / "d.pt"))
+    assert "is a PPO option" in one_error_line(dqn)
+
+
 def test_an_enemy_is_unmoved_once_seen_until_it_is_seen_anywhere_else():
     from arena_cli.learn.ppo.memory import Inputs
     from arena_cli.learn.views import View

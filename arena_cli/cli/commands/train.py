@@ -97,6 +97,13 @@ def train_command(
             "buffer starts empty, PPO's pool and generators go on)."
         ),
     ] = None,
+    init: Annotated[
+        Path | None,
+        typer.Option(
+            help="(ppo) Start from this PPO checkpoint's weights (the same inputs and "
+            "network), as a new training: its own pool, steps, optimizer and seed."
+        ),
+    ] = None,
     log: Annotated[
         Path | None, typer.Option(help="CSV log [default: the checkpoint's name with .csv].")
     ] = None,
@@ -168,7 +175,7 @@ def train_command(
     if algo is Algo.PPO:
         _train_ppo(ctx, values)
         return
-    wrong = given_on_command_line(ctx, [n for n in _PPO if n not in _DQN] + ["tensorboard"])
+    wrong = given_on_command_line(ctx, [n for n in _PPO if n not in _DQN] + ["tensorboard", "init"])
     if wrong:
         raise UsageError(f"{wrong[0]} is a PPO option: give it with --algo ppo")
     names = [f.name for f in fields(TrainConfig)]
@@ -234,9 +241,13 @@ def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
     out = values["out"] or Path("results") / "train" / f"ppo__{cfg.seed}__{stamp}" / "model.pt"
     if out.suffix != ".pt":
         raise UsageError(f"--out {out}: a checkpoint file is named something.pt")
-    resume = values["resume"]
+    resume, init = values["resume"], values["init"]
     if resume is not None and not resume.is_file():
         raise UsageError(f"--resume {resume}: no such checkpoint")
+    if init is not None and resume is not None:
+        raise UsageError("--init starts a new training from weights; --resume goes on: give one")
+    if init is not None and not init.is_file():
+        raise UsageError(f"--init {init}: no such checkpoint")
     log = values["log"] or out.with_suffix(".csv")
     pool = parse_pool(cfg.opponents)
     own = []  # a resumed training goes on in its checkpoint, and in its log if that is one
@@ -251,6 +262,7 @@ def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
             *map_files([cfg.map, cfg.eval_maps]),
             *spec_files(named),
             *([resume] if resume else []),
+            *([init] if init else []),
         ],
         overwrite=values["overwrite"],
         own=own,
@@ -259,7 +271,7 @@ def _train_ppo(ctx: typer.Context, values: dict[str, Any]) -> None:
     from arena_cli.learn.ppo.trainer import PPOTrainer, train_to_end
 
     board = out.with_name(out.stem + "-tb") if values["tensorboard"] else None
-    trainer = PPOTrainer(cfg, log, out, resume, values["policy_timeout"], board)
+    trainer = PPOTrainer(cfg, log, out, resume, values["policy_timeout"], board, init)
     with _training_bar(cfg, values["quiet"], "ppo", cfg.reward, "ent") as progress:
         try:
             meta = train_to_end(trainer, progress)

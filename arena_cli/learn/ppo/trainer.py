@@ -101,6 +101,7 @@ class PPOTrainer:
         resume: Path | None = None,
         timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         tensorboard: Path | None = None,
+        init: Path | None = None,
     ) -> None:
         cfg.check()
         self.cfg, self.log, self.out, self.timeout = cfg, log, out, timeout
@@ -132,6 +133,9 @@ class PPOTrainer:
         self.scores: dict[str, Score] = {}
         self.pool_dir = out.with_name(out.stem + "-pool")
         self.resumed_from = 0
+        self.init: dict[str, Any] | None = None  # the checkpoint whose weights it began with
+        if init is not None:
+            self._init(init)
         self.recent: list[float] = []
         self.step_s = self.learn_s = 0.0  # this session's time stepping, and learning
         if resume is not None:
@@ -182,6 +186,7 @@ class PPOTrainer:
                     "episodes": self.episodes,
                     "updates": self.updates,
                     "resumed_from": self.resumed_from,
+                    "init": self.init,
                     "seed": cfg.seed,
                     "config": asdict(cfg),
                     "arena_version": __version__,
@@ -198,6 +203,24 @@ class PPOTrainer:
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_rng": self.generator.get_state(),
         }
+
+    def _init(self, init: Path) -> None:
+        """Begin with another training's weights: the network must read the same inputs and
+        have the same shape; nothing else of that training carries over."""
+        meta, loaded, _, sha = checkpoint.load(init)
+        cfg = self.cfg
+        built = checkpoint.inputs_of(meta)
+        hidden = tuple(int(h) for h in meta["hidden"])
+        actor = str(meta.get("actor", Actor.MLP))
+        if (built, hidden, actor) != (cfg.inputs(), cfg.hidden_sizes(), str(cfg.actor_kind())):
+            raise UsageError(
+                f"--init {init}: its network (observation {built.view} x {built.frames}, still "
+                f"{built.still}, clock {built.clock}, unmoved {built.unmoved}, hidden "
+                f"{','.join(map(str, hidden))}, actor {actor}) is not this training's: give "
+                "the options it was trained with"
+            )
+        self.network.load_state_dict(loaded.state_dict())
+        self.init = {"path": str(init), "sha256": sha, "steps_trained": meta.get("steps_trained")}
 
     def _load(self, resume: Path) -> None:
         meta, loaded, data, _ = checkpoint.load(resume)
