@@ -437,7 +437,11 @@ def learning_compute() -> str:
     rows = [
         ("astar", None, "100-match round, astar vs scripted:focus"),
         ("search", None, "100-match round, search vs astar"),
-        ("ppo:ppo-league.pt", "ppo-league", "100-match round, ppo:ppo-league.pt vs scripted:focus"),
+        (
+            "ppo:ppo-league.pt",
+            ("ppo-league-stop", "ppo-league"),  # its two stages (scripts/train-ppo-league.sh)
+            "100-match round, ppo:ppo-league.pt vs scripted:focus",
+        ),
         ("dqn:model1-terminal.pt", "model1-terminal", "100-match round, astar vs dqn:model1.pt"),
     ]
     lines = [
@@ -448,11 +452,18 @@ def learning_compute() -> str:
     for spec, log, measure in rows:
         trained = "none"
         if log:
-            last = read_csv(PAPER / "training" / f"{log}.csv")[-1]
-            trained = f"{int(last['steps']):,} steps, {float(last['elapsed_s']):,.0f} s"
+            stages = [read_csv(PAPER / "training" / f"{name}.csv")[-1] for name in _names(log)]
+            steps = sum(int(last["steps"]) for last in stages)
+            seconds = sum(float(last["elapsed_s"]) for last in stages)
+            trained = f"{steps:,} steps, {seconds:,.0f} s"
         played = measure.removeprefix("100-match round, ")
         lines.append(f"| `{spec}` | {trained} | {bench_value(measure):.2f} s ({played}) |")
     return "\n".join(lines) + "\n"
+
+
+def _names(log: str | tuple[str, ...]) -> tuple[str, ...]:
+    """A training's logs: one, or a curriculum's stages in order."""
+    return (log,) if isinstance(log, str) else log
 
 
 @dataclass(frozen=True)

@@ -588,7 +588,7 @@ def test_train_has_one_option_per_config_field_with_its_default_and_help():
     params = inspect.signature(train_command).parameters
     dqn = {f.name: f for f in fields(TrainConfig)}
     ppo = {f.name: f for f in fields(PPOConfig)}
-    extra = {"ctx", "algo", "tensorboard", "preset", "out", "resume", "log", "quiet"}
+    extra = {"ctx", "algo", "tensorboard", "preset", "out", "resume", "init", "log", "quiet"}
     extra |= {"overwrite", "policy_timeout"}
     assert sorted(set(params) - extra) == sorted(set(dqn) | set(ppo))
     for name, f in {**ppo, **dqn}.items():  # a shared field shows DQN's default
