@@ -2,15 +2,19 @@
 no training log holds, on training-suite maps only (the test suite is for published figures).
 
     python scripts/ppo_probes.py greedy         # a fixed rule on the tactical view vs stop
-    python scripts/ppo_probes.py temperature    # ppo-league.pt with its logits halved vs stop
+    python scripts/ppo_probes.py temperature [FILE]   # a learner with its logits halved vs stop
     python scripts/ppo_probes.py timeouts RUN   # the shape of the timeouts in a --trace run
+    python scripts/ppo_probes.py heldout FILE   # a learner vs stop, focus, astar, unseen maps
 
 `greedy`: each robot takes the move that brings it closest to a free cell of the enemy the
 team reaches sooner (ties: the one closer to that enemy), never a move that the view says
 both enemies attack; with the view's
 free distances, and with its plain path distances instead (the view before them), on the
-held-out gen:1980..1999, 10 spawns a map, both colours. `temperature`: the shipped learner
-as shipped and with its logits halved on gen:1000..1019, 10 spawns a map, both colours.
+held-out gen:1980..1999, 10 spawns a map, both colours. `temperature`: a learner (FILE, or
+the shipped one) as it is and with its logits halved on gen:1000..1019, 10 spawns a map,
+both colours. `heldout`: a learner's points against stop, scripted:focus and astar on the
+training suite's gen:1900..1979, which no training learns on (5 colour-swapped pairs a map,
+800 matches a pairing): the figures the shipped learner was chosen by.
 `timeouts`: for each timed-out match of RUN (`arena run ... --trace`), the team's race to a
 2 vs 1 at the start, the middle and the end, and the share of the last 50 steps it moved.
 """
@@ -106,10 +110,59 @@ def timeouts(run: Path) -> None:
         )
 
 
+def heldout(checkpoint: Path) -> None:
+    """The gauntlet tournament behind the choice, through the real CLI; points by opponent."""
+    import csv
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "t"
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arena_cli",
+                "tournament",
+                f"ppo:{checkpoint}",
+                "stop",
+                "scripted:focus",
+                "astar",
+                "--format",
+                "gauntlet",
+                "--map",
+                "gen:1900..1979",
+                "--pairs",
+                "5",
+                "--bootstrap",
+                "100",
+                "--workers",
+                "2",
+                "--out",
+                str(out),
+                "--quiet",
+            ],  # fmt: skip
+            check=True,
+        )
+        totals: dict[str, list[float]] = {}
+        with open(out / "pairings.csv") as handle:
+            for row in csv.DictReader(handle):
+                points, matches = totals.setdefault(row["b"], [0.0, 0.0])
+                totals[row["b"]] = [points + float(row["a_score"]), matches + int(row["matches"])]
+    for opponent, (points, matches) in totals.items():
+        print(f"{opponent}: {points / matches:.1%} of the points in {matches:.0f} matches")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("probe", choices=("greedy", "temperature", "timeouts"))
-    parser.add_argument("run", nargs="?", type=Path, help="timeouts: a run folder with --trace")
+    parser.add_argument("probe", choices=("greedy", "temperature", "timeouts", "heldout"))
+    parser.add_argument(
+        "run",
+        nargs="?",
+        type=Path,
+        help="timeouts: a run folder with --trace; temperature and heldout: a PPO checkpoint",
+    )
     args = parser.parse_args()
     if args.probe == "greedy":
         held_out = range(1980, 2000)
@@ -122,12 +175,17 @@ def main() -> None:
         from arena_cli.learn.ppo.checkpoint import inputs_of, load_cached
 
         torch.set_num_threads(1)
-        meta, network, _ = load_cached(resolve_checkpoint("ppo-league.pt", door="ppo"))
+        where = args.run or resolve_checkpoint("ppo-league.pt", door="ppo")
+        meta, network, _ = load_cached(where)
         training = range(1000, 1020)
         for t in (1.0, 0.5):
             player = Tempered(network, t)
             score = points(lambda p=player: Actor(p, inputs_of(meta)), training)
             print(f"temperature {t:g}: {score:.4f}")
+    elif args.probe == "heldout":
+        if args.run is None:
+            parser.error("heldout needs a PPO checkpoint")
+        heldout(args.run)
     else:
         if args.run is None:
             parser.error("timeouts needs a run folder")

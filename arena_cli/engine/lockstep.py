@@ -268,6 +268,7 @@ class Lockstep:
         """The cells (and, if `active`, the rows still playing) changed: the read-only copies
         handed to policies are made again when next asked for, once for both teams."""
         self._shown_cells: np.ndarray | None = None
+        self._shown_left: np.ndarray | None = None
         if active:
             self._shown_active: np.ndarray | None = None
             self._everyone_plays = bool(self.active.all())
@@ -286,6 +287,8 @@ class Lockstep:
             self._shown_cells = read_only(halves)
         if self._shown_active is None:
             self._shown_active = read_only(self.active)
+        if self._shown_left is None:  # once a step, for both teams
+            self._shown_left = read_only(self.max_steps - self.t)
         own, other = (0, 1) if team is Team.BLUE else (1, 0)
         observer = self.observers[team]
         if observer.exact:
@@ -302,7 +305,7 @@ class Lockstep:
             self.arena,
             None if visible is None else read_only(visible),
             None if known is None else read_only(known),
-            read_only(self.max_steps - self.t),
+            self._shown_left,
         )
 
     def step(self, actions: np.ndarray) -> StepResult:

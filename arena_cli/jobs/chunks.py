@@ -100,6 +100,7 @@ class ChunkOutcome:
     records: list[MatchRecord]  # every match, or on failure the ones finished before it
     failure: str | None = None
     culprit: str | None = None  # on failure, the team whose policy failed ("blue", "red")
+    file_changed: bool = False  # the failure: a pinned policy's file changed (nobody's fault)
 
 
 def play_chunk(
@@ -143,8 +144,9 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
         )
     except _CreateFailed as exc:
         # a file that changed is no match the policy lost: nobody is to blame
-        blamed = None if isinstance(exc, FileChanged) else culprit
-        return ChunkOutcome(chunk, [], f"{exc} in {at(0)} (seed {seeds[0]})", blamed)
+        changed = isinstance(exc, FileChanged)
+        where = f"{exc} in {at(0)} (seed {seeds[0]})"
+        return ChunkOutcome(chunk, [], where, None if changed else culprit, changed)
     except MapError as exc:  # a spawn that no draw could find, found only now
         return ChunkOutcome(chunk, [], f"{exc} (in {at(0)}, seed {seeds[0]})")
     except PolicyCrash as crash:

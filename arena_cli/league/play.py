@@ -152,6 +152,7 @@ def play(
                 entrants, played, coverage(rows), len(settings.maps), settings.pairs, want
             )
             mine: list[Block] = []
+            stored: list[Block] = []
             try:
                 for b in planned:  # one at a time: a Ctrl-C between gives back what it took
                     if store.claim(b):
@@ -176,12 +177,11 @@ def play(
                 ]
                 outcomes = run(chunks)
                 try:
-                    _play_blocks(store, outcomes, mine, known, done, on_crash, progress)
+                    _play_blocks(store, outcomes, mine, known, done, on_crash, progress, stored)
                 finally:
                     outcomes.close()  # stopped early: the backend stops what still runs
-            finally:
-                for b in mine:  # what was not committed is free again
-                    store.release(b)
+            finally:  # what was not stored is free again
+                store.release([b for b in mine if b not in stored])
             if done.stopped:
                 return done
 
@@ -229,8 +229,10 @@ def _play_blocks(
     done: Played,
     on_crash: OnCrash,
     progress: Callable[[int], None] | None,
+    stored: list[Block],
 ) -> None:
-    """Store each block once both its colours are played (chunks come in plan order)."""
+    """Store each block once both its colours are played (chunks come in plan order); the
+    blocks stored go into `stored`."""
     by_id = {e.id: e for e in entrants}
     held: list[StoredMatch] = []
     for k, outcome in enumerate(outcomes):
@@ -241,7 +243,7 @@ def _play_blocks(
                 hint = (
                     " (a checkpoint that changed: add it again as a new entrant, and retire "
                     "the old one)"
-                    if "its file changed" in outcome.failure
+                    if outcome.file_changed
                     else ""
                 )
                 raise PolicyFailure(f"{outcome.failure}; nothing of that block was stored{hint}")
@@ -250,6 +252,7 @@ def _play_blocks(
         if swap == 0:
             continue
         if store.commit(block, held):
+            stored.append(block)
             done.blocks += 1
             done.matches += len(held)
             if progress is not None:

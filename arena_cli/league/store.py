@@ -5,8 +5,9 @@ finished block with all its matches, so a killed process loses only what it had 
 committed, and a block's matches are stored once or not at all.
 
 A block is claimed before it is played: a row that a unique key gives to one process only.
-A claim lasts LEASE_S seconds, renewed with every block its owner commits; one whose owner
-is gone (a process on this machine that no longer runs, or a lease run out) is taken over.
+A claim lasts LEASE_S seconds by the database's clock, renewed by its owner's heartbeat
+while it plays; one whose owner is gone (a process seen from here that no longer runs, or
+a lease run out) is taken over.
 """
 
 from __future__ import annotations
@@ -246,15 +247,15 @@ class Store:
 
     @contextmanager
     def heartbeat(self, every: float = LEASE_S / 10) -> Iterator[None]:
-        """While the block runs, renew this process's claims every `every` seconds, so a
-        block that plays for longer than a lease is never taken over."""
+        """While the block of code runs (a play), renew this process's claims every `every`
+        seconds, so a block that plays for longer than a lease is never taken over."""
         import threading
 
         stop = threading.Event()
 
         def beat() -> None:
             while not stop.wait(every):
-                with contextlib.suppress(Exception):  # the next beat, or the commit, renews
+                with contextlib.suppress(Exception):  # a missed beat: the next one renews
                     self.renew()
 
         thread = threading.Thread(target=beat, name="league-heartbeat", daemon=True)
@@ -317,7 +318,7 @@ class Store:
             try:
                 version = int(rows.get("schema_version", ""))
                 settings = json.loads(rows["settings"])
-            except (ValueError, KeyError, TypeError):
+            except (ValueError, KeyError, TypeError, RecursionError):
                 raise LeagueError(f"league {self.shown}: its schema record is damaged") from None
             if version > schema.SCHEMA_VERSION:
                 raise LeagueError(
@@ -440,9 +441,8 @@ class Store:
 
         t = schema.blocks
         now = self.clock()
-        key = (t.c.a == block.a, t.c.b == block.b, t.c.map == block.map, t.c.start == block.start)
         with self.transaction() as conn:
-            row = conn.execute(t.select().where(*key)).first()
+            row = conn.execute(t.select().where(*_key(t, block))).first()
             if row is None:
                 try:
                     with conn.begin_nested():
@@ -471,18 +471,20 @@ class Store:
             )
             return taken.rowcount == 1
 
-    def release(self, block: Block) -> None:
-        """Give up a claimed block (its play failed before it finished): it is free again."""
+    def release(self, blocks: Sequence[Block]) -> None:
+        """Give up claimed blocks (their play stopped before they were stored): they are
+        free again. One transaction."""
+        import sqlalchemy as sa
+
         from arena_cli.league import schema
 
         t = schema.blocks
+        if not blocks:
+            return
         with self.transaction() as conn:
             conn.execute(
                 t.delete().where(
-                    t.c.a == block.a,
-                    t.c.b == block.b,
-                    t.c.map == block.map,
-                    t.c.start == block.start,
+                    sa.or_(*(sa.and_(*_key(t, b)) for b in blocks)),
                     t.c.owner == self.owner,
                     t.c.state == "claimed",
                 )
@@ -497,14 +499,7 @@ class Store:
         t, m = schema.blocks, schema.matches
         now = self.clock()
         with self.transaction() as conn:
-            row = conn.execute(
-                t.select().where(
-                    t.c.a == block.a,
-                    t.c.b == block.b,
-                    t.c.map == block.map,
-                    t.c.start == block.start,
-                )
-            ).first()
+            row = conn.execute(t.select().where(*_key(t, block))).first()
             if row is None:
                 return False
             # the owner and state are checked in the update itself: a takeover between the
@@ -647,6 +642,11 @@ def _tables(conn: Any) -> list[str]:
 def _reason(exc: Exception) -> str:
     text = " ".join(str(getattr(exc, "orig", exc)).split())
     return text.split(" [SQL:")[0][:200] or type(exc).__name__
+
+
+def _key(t: Any, block: Block) -> tuple[Any, ...]:
+    """The conditions that find a block's row: its pairing, map and first pair (unique)."""
+    return (t.c.a == block.a, t.c.b == block.b, t.c.map == block.map, t.c.start == block.start)
 
 
 def _insert_entrant(

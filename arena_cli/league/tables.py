@@ -96,8 +96,8 @@ def league_table(
     intervals: bool = True,
 ) -> LeagueTable:
     """The pooled standings and each map's (several maps), from every stored match."""
-    if len(entrants) < 2:
-        return LeagueTable([], [], "n/a: fewer than two entrants", len(played))
+    if not entrants:
+        return LeagueTable([], [], "n/a: no entrants yet", 0)
     t = as_tournament(settings, entrants)
     tally = tallies(settings, entrants, played)
     rows, _ = standings(t, tally, intervals)

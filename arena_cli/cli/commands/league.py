@@ -296,29 +296,10 @@ def _entrants_table(shown: str, settings: Any, entrants: list[Any], table: Any) 
     out = rating_table(title, table.standings, "entrant")
     by_name = {e.name: e for e in entrants}
     for row in out.rows:
-        e = by_name.get(row["policy"])
-        row["spec"] = e.spec if e else ""
-        row["state"] = "retired" if e and not e.active else "active"
+        e = by_name[row["policy"]]
+        row["spec"] = e.spec
+        row["state"] = "active" if e.active else "retired"
     out.columns.append(Column("state", lambda r: r["state"], right=False))
-    rated = {r["policy"] for r in out.rows}
-    for e in entrants:  # those without a complete pair yet
-        if e.name not in rated:
-            out.rows.append(
-                {
-                    "rank": "",
-                    "policy": e.name,
-                    "rating": None,
-                    "ci_low": None,
-                    "ci_high": None,
-                    "score": 0,
-                    "matches": 0,
-                    "2v1_rate": 0.0,
-                    "los_next": None,
-                    "bound": "",
-                    "spec": e.spec,
-                    "state": "retired" if not e.active else "active",
-                }
-            )
     return out
 
 
