@@ -135,8 +135,13 @@ class AStarPolicy(BasePolicy):
         # an enemy not located yet is planned against where the search would look for it
         own, enemies = obs.own_cells[rows], self.search.targets(obs, rows)
         index = self.choose_stag(own, enemies, self.stag[rows])
+        # under combat rules an enemy that is out is a wreck: the other is the stag, and a
+        # wreck, which attacks nobody, is no hare to keep clear of
+        out = obs.enemy_out[rows]
+        index = np.where(out[:, 0], 1, np.where(out[:, 1], 0, index))
         self.stag[rows] = index
         stag, hare = stag_and_hare(enemies, index)
+        safe = np.where(out.any(axis=1), 0.0, self.safe)  # (M,)
         # A robot already in range holds its cell, so its ally must plan around it.
         holds = self.arena.goal_path[stag[:, None], own] == 0  # (M, 2)
         came, heading = self.came[rows], self.heading[rows]
@@ -148,8 +153,11 @@ class AStarPolicy(BasePolicy):
             np.where(holds[:, 1], own[:, 1], -1),
             came[:, 0],
             heading[:, 0],
+            safe,
         )
-        second = self.next_cells(own[:, 1], stag, hare, enemies, first, came[:, 1], heading[:, 1])
+        second = self.next_cells(
+            own[:, 1], stag, hare, enemies, first, came[:, 1], heading[:, 1], safe
+        )
         # A robot holding its goal cell makes room when its ally cannot move towards its own
         # (a dead-end corridor): without this, both wait for ever.
         if holds.any():
@@ -159,11 +167,13 @@ class AStarPolicy(BasePolicy):
                 if len(rows_):
                     r = rows_
                     nxt[r] = self.make_room(
-                        own[r, holder], own[r, ally], stag[r], hare[r], enemies[r]
+                        own[r, holder], own[r, ally], stag[r], hare[r], enemies[r], safe[r]
                     )
         plan = np.stack([self.action_to(own[:, 0], first), self.action_to(own[:, 1], second)], 1)
         if self.look:
-            plan = self.tactics(rows, own, enemies, stag, plan)
+            # with an enemy out, none can make a 2 vs 1 on us: no reply to look out for
+            two = ~out.any(axis=1)
+            plan[two] = self.tactics(rows[two], own[two], enemies[two], stag[two], plan[two])
         actions[rows] = plan
         self.came[rows], self.heading[rows] = own, plan
         return actions
@@ -243,13 +253,15 @@ class AStarPolicy(BasePolicy):
         stag: np.ndarray,
         hare: np.ndarray,
         enemies: np.ndarray,
+        safe: np.ndarray,
     ) -> np.ndarray:
-        """A neighbouring goal cell for the holder, away from its ally (or its own cell)."""
+        """A neighbouring goal cell for the holder, away from its ally (or its own cell);
+        `safe` (M,): each row's safe distance from the hare."""
         arena = self.arena
         options = arena.move[holder]  # (M, 5); option 0 is the holder's own cell
         ok = (arena.goal_path[stag[:, None], options] == 0) & (options != ally[:, None])
         ok &= (options != enemies[:, :1]) & (options != enemies[:, 1:])
-        danger = arena.dist[hare[:, None], options] < self.safe
+        danger = arena.dist[hare[:, None], options] < safe[:, None]
         # prefer safe cells, then cells farther from the ally; staying is the last resort
         score = np.where(
             ok,
@@ -272,11 +284,13 @@ class AStarPolicy(BasePolicy):
         ally_next: np.ndarray,
         came_from: np.ndarray,
         heading: np.ndarray,
+        safe: np.ndarray,
     ) -> np.ndarray:
         """Each robot's next cell on its plan, for (M,) starts; batched where it can be.
 
         `ally_next` (M,): a cell this robot must not plan into, or -1; `came_from` and
-        `heading` (M,): the robot's cell and action one step ago (-1 and 0 at first).
+        `heading` (M,): the robot's cell and action one step ago (-1 and 0 at first); `safe`
+        (M,): each row's safe distance from the hare.
         """
         arena = self.arena
         goal = arena.goal_path[stag]  # (M, N) steps to the goal set
@@ -284,7 +298,7 @@ class AStarPolicy(BasePolicy):
         here = goal[m, start]
         forbid = np.zeros_like(goal, dtype=bool)
         if self.safe > 0:
-            forbid |= arena.dist[hare] < self.safe
+            forbid |= arena.dist[hare] < safe[:, None]
         forbid[m, enemies[:, 0]] = forbid[m, enemies[:, 1]] = True
         has_ally = ally_next >= 0
         forbid[m[has_ally], ally_next[has_ally]] = True
@@ -301,6 +315,6 @@ class AStarPolicy(BasePolicy):
         nxt = np.where(here == 0, start, options[m, rank.argmin(axis=1)])
         for i in np.flatnonzero(~clear & (here > 0)):
             blocked = (int(ally_next[i]),) if ally_next[i] >= 0 else ()
-            path = plan(arena, int(start[i]), int(stag[i]), int(hare[i]), self.safe, blocked)
+            path = plan(arena, int(start[i]), int(stag[i]), int(hare[i]), float(safe[i]), blocked)
             nxt[i] = path[1] if len(path) > 1 else start[i]
         return nxt

@@ -97,6 +97,8 @@ class ScriptedPolicy(BasePolicy):
         # an enemy not located yet is walked to where the search would look for it
         own, enemy = obs.own_cells, self.search.targets(obs, np.arange(obs.batch))
         d = path[own[:, :, None], enemy[:, None, :]]  # (B, robot, enemy)
+        # under combat rules an enemy that is out is a wreck: walk to one that is still in
+        d = np.where(obs.enemy_out[:, None, :], d + path.shape[0] * 4, d)
         if self.arg == "chase":
             target = np.take_along_axis(enemy, d.argmin(axis=2), axis=1)
         else:

@@ -18,6 +18,7 @@ from arena_cli.engine.minimax import PLY, best_moves, races, widths
 from arena_cli.engine.policy import BasePolicy, Observation, parse_options
 from arena_cli.engine.search import EnemySearch
 from arena_cli.world.arena import Arena
+from arena_cli.world.goals import close_in
 
 DEPTH, NODES = 2, 16_000  # the default budget: depth 2, five moves against five replies
 MAX_DEPTH, MAX_NODES = 4, 10_000_000
@@ -108,6 +109,17 @@ class SearchPolicy(BasePolicy):
         if obs.known is not None:
             observed = (obs.enemy_known[rows] & obs.enemy_visible[rows]).all(axis=1)
         trusted = self.believed_still(rows, enemies, observed)
-        moves = best_moves(self.arena, states, self.depth, self.nodes, waits, trusted)
-        actions[rows] = split_joint(moves)
+        # under combat rules, once a robot is out no 2 vs 1 is left for the tree to weigh
+        # (the engine's 2 vs 1 it searches for would count a wreck): both close in on the
+        # enemy still in with the least health
+        out = obs.enemy_out[rows].any(axis=1) | obs.own_out[rows].any(axis=1)
+        tree = ~out
+        moves = best_moves(
+            self.arena, states[tree], self.depth, self.nodes, waits[tree], trusted[tree]
+        )
+        actions[rows[tree]] = split_joint(moves)
+        if out.any():
+            health = np.where(obs.enemy_out[rows[out]], np.inf, obs.enemy_health[rows[out]])
+            stag = enemies[out][np.arange(out.sum()), health.argmin(axis=1)]
+            actions[rows[out]] = close_in(self.arena, states[out, :2], stag)
         return actions

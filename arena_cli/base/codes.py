@@ -37,6 +37,22 @@ class Outcome(IntEnum):
 OUTCOME_LABELS = tuple(o.label for o in Outcome)
 
 
+class FirstTwoVsOne(IntEnum):
+    """Under combat rules, which team had the match's first 2 vs 1 (both: at the same step)."""
+
+    NONE = 0
+    BLUE = 1
+    RED = 2
+    BOTH = 3
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+FIRST_2V1_LABELS = tuple(f.label for f in FirstTwoVsOne)
+
+
 class Team(StrEnum):
     BLUE = "blue"
     RED = "red"

@@ -22,6 +22,7 @@ class SeedChild(IntEnum):
     BLUE = 1  # the blue policy's generator
     RED = 2
     SENSING = 3  # the lidar noise
+    COMBAT = 4  # the combat rules' hits
 
 
 def child_sequence(seed: int, child: SeedChild) -> np.random.SeedSequence:

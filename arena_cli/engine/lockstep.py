@@ -14,12 +14,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arena_cli.base.codes import ATTACK_PAIRS, N_ACTIONS, ROBOT_TEAMS, Observability, Outcome, Team
+from arena_cli.base.codes import (
+    ATTACK_PAIRS,
+    N_ACTIONS,
+    ROBOT_TEAMS,
+    FirstTwoVsOne,
+    Observability,
+    Outcome,
+    Team,
+)
 from arena_cli.base.errors import MapError
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.base.readonly import read_only
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import LazyGenerators, SeedChild, match_sequences
-from arena_cli.engine import guard
+from arena_cli.engine import combat, guard
 from arena_cli.engine.observers import make_observers
 from arena_cli.engine.policy import Observation, Policy
 from arena_cli.world.arena import Arena
@@ -33,18 +42,30 @@ _FEW_ROWS = 16
 
 @dataclass
 class BatchResult:
-    """Outcomes of a batch of matches; `trace[t]` holds every match's cells after step t."""
+    """Outcomes of a batch of matches; `trace[t]` holds every match's cells after step t.
+
+    Under combat rules also each robot's final health and the first 2 vs 1 (FirstTwoVsOne
+    codes, and its step: 0 for none), and with a trace each step's health."""
 
     outcome: np.ndarray  # (B,) Outcome codes
     steps: np.ndarray  # (B,) steps played
-    blue_success: np.ndarray  # (B,) bool: blue had 2 vs 1 at the final step
+    blue_success: np.ndarray  # (B,) bool: blue had 2 vs 1 at the final step (combat: won)
     red_success: np.ndarray
     trace: np.ndarray | None  # (T + 1, B, 4) cell ids, or None
+    health: np.ndarray | None = None  # (B, 4) int at the end; None under stag-hunt
+    first_2v1: np.ndarray | None = None  # (B,) FirstTwoVsOne codes
+    first_2v1_step: np.ndarray | None = None  # (B,) int
+    health_trace: np.ndarray | None = None  # (T + 1, B, 4) int
 
     def positions(self, arena: Arena, row: int) -> np.ndarray:
         """(steps + 1, 4, 2) cells of one match, spawn first."""
         assert self.trace is not None
         return arena.cells[self.trace[: self.steps[row] + 1, row]]
+
+    def healths(self, row: int) -> np.ndarray:
+        """(steps + 1, 4) health of one match's robots, the spawn first (combat, traced)."""
+        assert self.health_trace is not None
+        return self.health_trace[: self.steps[row] + 1, row]
 
 
 class PolicyCrash(Exception):
@@ -239,8 +260,10 @@ class Lockstep:
         observability: Observability | str = Observability.FULL,
         trace: bool = False,
         seeds: np.ndarray | None = None,
+        rules: Rules = STAG_HUNT,
     ) -> None:
-        """`seeds` (B,): the match seeds, which `lidar` observability draws its noise from."""
+        """`seeds` (B,): the match seeds, which `lidar` observability draws its noise from
+        (and combat its hits, when they may miss)."""
         n = len(cells)
         self.arena, self.max_steps = arena, int(max_steps)
         self.cells = np.array(cells, dtype=np.int64).reshape(n, 4)
@@ -253,6 +276,14 @@ class Lockstep:
         self.red_success = np.zeros(n, dtype=bool)
         self.observers = make_observers(observability, arena, n, seeds)
         self.history: list[np.ndarray] | None = [self.cells] if trace else None
+        self.rules = rules
+        self.health: np.ndarray | None = None
+        if rules.combat:
+            self.health = np.full((n, 4), rules.health, dtype=np.int64)
+            self.first_2v1 = np.zeros(n, dtype=np.int64)  # FirstTwoVsOne.NONE
+            self.first_2v1_step = np.zeros(n, dtype=np.int64)
+            self.rolls = combat.HitRolls(rules, seeds, n)
+            self.health_history = [self.health] if trace else None
         self._changed(active=True)
 
     @property
@@ -269,6 +300,7 @@ class Lockstep:
         handed to policies are made again when next asked for, once for both teams."""
         self._shown_cells: np.ndarray | None = None
         self._shown_left: np.ndarray | None = None
+        self._shown_health: np.ndarray | None = None
         if active:
             self._shown_active: np.ndarray | None = None
             self._everyone_plays = bool(self.active.all())
@@ -289,6 +321,9 @@ class Lockstep:
             self._shown_active = read_only(self.active)
         if self._shown_left is None:  # once a step, for both teams
             self._shown_left = read_only(self.max_steps - self.t)
+        if self._shown_health is None and self.health is not None:
+            halves = self.health.reshape(len(self.health), 2, 2).transpose(1, 0, 2)
+            self._shown_health = read_only(halves)
         own, other = (0, 1) if team is Team.BLUE else (1, 0)
         observer = self.observers[team]
         if observer.exact:
@@ -306,10 +341,14 @@ class Lockstep:
             None if visible is None else read_only(visible),
             None if known is None else read_only(known),
             self._shown_left,
+            None if self._shown_health is None else self._shown_health[own],
+            None if self._shown_health is None else self._shown_health[other],
         )
 
     def step(self, actions: np.ndarray) -> StepResult:
         """Advance every active match by one joint move, (B, 4) actions; end matches."""
+        if self.health is not None:
+            return self._combat_step(actions)
         moved = resolve_moves(self.arena.move, self.cells, actions)
         everyone = self._everyone_plays  # then the masks by `active` below change nothing
         self.cells = moved if everyone else np.where(self.active[:, None], moved, self.cells)
@@ -334,6 +373,54 @@ class Lockstep:
             self.history.append(self.cells)
         return StepResult(blue, red, ended, timed_out)
 
+    def _combat_step(self, actions: np.ndarray) -> StepResult:
+        """One step under combat (docs/rules.md section 12): an out robot stands still, a 2 vs
+        1 is noted, every robot in shoots, and a team out or the last step ends the match."""
+        assert self.health is not None
+        health, active = self.health, self.active
+        alive = health > 0
+        actions = np.where(alive, actions, 0)  # an out robot stays where it is, a wreck
+        moved = resolve_moves(self.arena.move, self.cells, actions)
+        self.cells = np.where(active[:, None], moved, self.cells)
+        self.t += active
+        self.clock += 1
+        attacks = combat.pair_attacks(self.arena.attack, self.cells)
+        live = attacks & alive[:, :, None] & alive[:, None, :]
+        blue = active & ((live[:, 0, 2] & live[:, 1, 2]) | (live[:, 0, 3] & live[:, 1, 3]))
+        red = active & ((live[:, 2, 0] & live[:, 3, 0]) | (live[:, 2, 1] & live[:, 3, 1]))
+        first = (self.first_2v1 == FirstTwoVsOne.NONE) & (blue | red)
+        self.first_2v1[first] = (blue * FirstTwoVsOne.BLUE + red * FirstTwoVsOne.RED)[first]
+        self.first_2v1_step[first] = self.t[first]
+        shots = combat.targets(attacks, health)
+        lost = combat.damage(shots, self.rolls.draw(active), self.rules.damage)
+        health = np.where(active[:, None], np.maximum(health - lost, 0), health)
+        self.health = health
+        blue_out, red_out = (health[:, :2] == 0).all(axis=1), (health[:, 2:] == 0).all(axis=1)
+        ended = active & (blue_out | red_out)
+        late = active & (self.t >= self.max_steps)
+        finished = ended | late
+        if finished.any():
+            blue_total, red_total = health[:, :2].sum(axis=1), health[:, 2:].sum(axis=1)
+            by_health = np.where(
+                blue_total > red_total,
+                Outcome.BLUE,
+                np.where(blue_total < red_total, Outcome.RED, Outcome.DRAW),
+            )
+            by_out = np.where(
+                blue_out & red_out, Outcome.DRAW, np.where(red_out, Outcome.BLUE, Outcome.RED)
+            )
+            code = np.where(ended, by_out, by_health)
+            self.outcome[finished] = code[finished]
+            self.blue_success |= finished & (code == Outcome.BLUE)
+            self.red_success |= finished & (code == Outcome.RED)
+            self.steps[finished] = self.t[finished]
+            self.active &= ~finished
+        self._changed(active=bool(finished.any()))
+        if self.history is not None:
+            self.history.append(self.cells)
+            self.health_history.append(health)
+        return StepResult(blue, red, ended, late & ~ended)
+
     def restart(self, rows: np.ndarray, cells: np.ndarray, seeds: np.ndarray | None = None) -> None:
         """Begin new matches in `rows` from (len(rows), 4) spawn cells (and their seeds)."""
         self.cells = self.cells.copy()
@@ -345,17 +432,30 @@ class Lockstep:
         self.blue_success[rows] = self.red_success[rows] = False
         for observer in self.observers.values():
             observer.restart(rows, cells, seeds)
+        if self.health is not None:
+            self.health = self.health.copy()
+            self.health[rows] = self.rules.health
+            self.first_2v1[rows] = FirstTwoVsOne.NONE
+            self.first_2v1_step[rows] = 0
+            self.rolls.restart(rows, seeds)
         self._changed(active=True)
 
     def result(self) -> BatchResult:
         trace = np.stack(self.history) if self.history is not None else None
-        return BatchResult(
+        result = BatchResult(
             self.outcome.copy(),
             self.steps.copy(),
             self.blue_success.copy(),
             self.red_success.copy(),
             trace,
         )
+        if self.health is not None:
+            result.health = self.health.copy()
+            result.first_2v1 = self.first_2v1.copy()
+            result.first_2v1_step = self.first_2v1_step.copy()
+            if self.history is not None:
+                result.health_trace = np.stack(self.health_history)
+        return result
 
 
 def play_batch(
@@ -370,6 +470,7 @@ def play_batch(
     spawns: np.ndarray | None = None,
     on_step: Callable[[int], None] | None = None,
     timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+    rules: Rules = STAG_HUNT,
 ) -> BatchResult:
     """Play one match per seed, all in lockstep, and return their outcomes.
 
@@ -394,6 +495,7 @@ def play_batch(
         observability=observability,
         trace=trace,
         seeds=np.asarray(seeds, dtype=np.uint64),
+        rules=rules,
     )
     policies = ((Team.BLUE, blue), (Team.RED, red))
     with guard.interrupt_handlers(only_default=True):

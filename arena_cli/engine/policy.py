@@ -43,6 +43,10 @@ class Observation:
     # (B,) int: steps each match has left before it times out (max_steps minus its steps
     # played; a real match's clock is in sight of both teams); None: not given
     steps_left: np.ndarray | None = None
+    # (B, 2) int: each robot's health under combat rules (0: out, a wreck that stays on its
+    # cell); known to both teams, as a referee system shows it; None under stag-hunt
+    own_health: np.ndarray | None = None
+    enemy_health: np.ndarray | None = None
 
     @property
     def batch(self) -> int:
@@ -57,6 +61,20 @@ class Observation:
     def enemies(self) -> np.ndarray:
         """(B, 2, 2) int (x, y) of the enemies as known."""
         return self.arena.cells[self.enemy_cells]
+
+    @property
+    def own_out(self) -> np.ndarray:
+        """(B, 2) bool: our robot is out (combat rules; never under stag-hunt)."""
+        if self.own_health is None:
+            return np.zeros(self.own_cells.shape, dtype=bool)
+        return self.own_health <= 0
+
+    @property
+    def enemy_out(self) -> np.ndarray:
+        """(B, 2) bool: that enemy is out (combat rules; never under stag-hunt)."""
+        if self.enemy_health is None:
+            return np.zeros(self.enemy_cells.shape, dtype=bool)
+        return self.enemy_health <= 0
 
     @property
     def enemy_known(self) -> np.ndarray:

@@ -239,6 +239,7 @@ def play_matchups(
                 s.max_steps,
                 s.observability,
                 label=f"matchup {m.name}" + (f" on {label}" if s.maps else ""),
+                rules=s.rule_set,
             )
             for source, label in zip(sources, labels, strict=True)
         )

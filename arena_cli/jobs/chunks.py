@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
-from arena_cli.base.codes import Observability, Outcome, Team
+from arena_cli.base.codes import FirstTwoVsOne, Observability, Outcome, Team
 from arena_cli.base.errors import ArenaError, ArenaWarning, MapError
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
-from arena_cli.engine.lockstep import PolicyCrash, play_batch
+from arena_cli.engine.lockstep import BatchResult, PolicyCrash, play_batch
 from arena_cli.engine.prepare import MapSource
 from arena_cli.engine.registry import make_policy
 from arena_cli.jobs.results import MatchRecord
+from arena_cli.world.arena import Arena
 
 
 @dataclass(frozen=True)
@@ -33,6 +35,7 @@ class Matchup:
     trace: bool = False
     label: str = ""  # how failures name it ("astar vs stop on icra2019, colours swapped")
     paired: bool = False  # a tournament's: failures name the spawn pair, not round and match
+    rules: Rules = STAG_HUNT
 
 
 @dataclass(frozen=True)
@@ -141,6 +144,7 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
             trace=m.trace,
             on_step=on_step,
             timeout=job.timeout,
+            rules=m.rules,
         )
     except _CreateFailed as exc:
         # a file that changed is no match the policy lost: nobody is to blame
@@ -159,19 +163,36 @@ def _play(job: Job, chunk: Chunk, on_step: Callable[[int], None] | None) -> Chun
     for row, seed in enumerate(seeds):
         if done is not None and not done[row]:
             continue
-        records.append(
-            MatchRecord(
-                round=chunk.round,
-                match=chunk.start + row,
-                seed=seed,
-                outcome=Outcome(int(result.outcome[row])).label,
-                steps=int(result.steps[row]),
-                blue_success=bool(result.blue_success[row]),
-                red_success=bool(result.red_success[row]),
-                positions=result.positions(arena, row).tolist() if m.trace else None,
-            )
-        )
+        records.append(match_record(result, arena, row, chunk.round, chunk.start + row, seed))
     return ChunkOutcome(chunk, records, failure, culprit if failure else None)
+
+
+def match_record(
+    result: BatchResult, arena: Arena, row: int, round: int, match: int, seed: int
+) -> MatchRecord:
+    """One match of a batch as the files record it (with positions if it was traced, and
+    health and the first 2 vs 1 under combat rules)."""
+    traced = result.trace is not None
+    record = MatchRecord(
+        round=round,
+        match=match,
+        seed=seed,
+        outcome=Outcome(int(result.outcome[row])).label,
+        steps=int(result.steps[row]),
+        blue_success=bool(result.blue_success[row]),
+        red_success=bool(result.red_success[row]),
+        positions=result.positions(arena, row).tolist() if traced else None,
+    )
+    if result.health is None:
+        return record
+    assert result.first_2v1 is not None and result.first_2v1_step is not None
+    return replace(
+        record,
+        health=result.health[row].tolist(),
+        first_2v1=FirstTwoVsOne(int(result.first_2v1[row])).label,
+        first_2v1_step=int(result.first_2v1_step[row]),
+        healths=result.healths(row).tolist() if traced else None,
+    )
 
 
 class _CreateFailed(Exception):

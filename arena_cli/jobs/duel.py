@@ -23,7 +23,7 @@ from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.runner import POOLED, chunk_fingerprint
 from arena_cli.jobs.settings import DuelSettings, Execution
 from arena_cli.jobs.standings import OUTCOME_COLUMNS, PairingTally
-from arena_cli.jobs.tournament import MATCH_COLUMNS, Tournament
+from arena_cli.jobs.tournament import Tournament, tournament_columns
 
 EXIT_CODES = {"H1": 0, "H0": 1, "inconclusive": 3, None: 0}
 
@@ -111,7 +111,7 @@ class Duel(Tournament):
     def write_outputs(self, finished: Iterable[tuple[Chunk, list[MatchRecord]]]) -> Look | None:
         with atomic.open_text(self.dir.path / "matches.csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(MATCH_COLUMNS)
+            writer.writerow(tournament_columns(self.settings.rule_set))
             self._tally = self.tallies(finished, writer)
         look = self.look(at_end=False)
         if len(self.sources) > 1:

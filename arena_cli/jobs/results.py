@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from arena_cli.base import atomic
-from arena_cli.base.codes import OUTCOME_LABELS, ROBOTS
+from arena_cli.base.codes import FIRST_2V1_LABELS, OUTCOME_LABELS, ROBOTS
 from arena_cli.base.errors import RunDirError
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.jobs.files import read_table
 from arena_cli.stats.intervals import wilson
 
@@ -46,7 +47,23 @@ SUMMARY_COLUMNS = (
     "mean_steps",
 )
 RECORD_KEYS = ("round", "match", "seed", "outcome", "steps", "blue_success", "red_success")
+# under combat rules a match also records each robot's health at the end and the first 2 vs 1
+HEALTH_COLUMNS = tuple(f"{robot}_health" for robot in ROBOTS)
+COMBAT_COLUMNS = (*HEALTH_COLUMNS, "first_2v1", "first_2v1_step")
+COMBAT_KEYS = ("health", "first_2v1", "first_2v1_step")
 TRACE_KEYS = ("round", "match", "seed", "outcome", "positions")  # a trace.jsonl line's
+
+
+def match_columns(rules: Rules = STAG_HUNT) -> tuple[str, ...]:
+    """matches.csv's columns under these rules (combat adds health and the first 2 vs 1)."""
+    return (*MATCH_COLUMNS, *COMBAT_COLUMNS) if rules.combat else MATCH_COLUMNS
+
+
+def trace_keys(rules: Rules = STAG_HUNT) -> tuple[str, ...]:
+    """A trace.jsonl line's keys (combat adds each step's health)."""
+    return (*TRACE_KEYS, "healths") if rules.combat else TRACE_KEYS
+
+
 TRACE_LINE_LIMIT = 256 << 20  # one trace line: a 100,000-step match is about 4 MB
 OUTCOME_WORDS = {"blue": "blue won", "red": "red won", "draw": "a draw", "timeout": "a timeout"}
 
@@ -67,12 +84,22 @@ class MatchRecord:
     seed: int
     outcome: str  # blue | red | draw | timeout
     steps: int
-    blue_success: bool
+    blue_success: bool  # stag-hunt: had 2 vs 1 at the end; combat: won
     red_success: bool
     positions: list | None = None  # [[[x, y] x 4] x (steps + 1)] when traced
+    # combat rules: each robot's health at the end, which team made the first 2 vs 1
+    # (FIRST_2V1_LABELS) and at which step (0: none), and with a trace each step's health
+    health: list[int] | None = None
+    first_2v1: str | None = None
+    first_2v1_step: int | None = None
+    healths: list | None = None  # [[h x 4] x (steps + 1)] when traced
+
+    @property
+    def combat(self) -> bool:
+        return self.health is not None
 
     def row(self) -> list[Any]:
-        return [
+        row = [
             self.round,
             self.match,
             self.seed,
@@ -81,17 +108,25 @@ class MatchRecord:
             int(self.blue_success),
             int(self.red_success),
         ]
+        return row + self.combat_cells()
+
+    def combat_cells(self) -> list[Any]:
+        """The cells of COMBAT_COLUMNS (none under stag-hunt)."""
+        if self.health is None:
+            return []
+        return [*self.health, self.first_2v1, self.first_2v1_step]
 
     @classmethod
-    def from_row(cls, row: Sequence[str], max_steps: int) -> MatchRecord:
+    def from_row(cls, row: Sequence[str], max_steps: int, rules: Rules = STAG_HUNT) -> MatchRecord:
         """A matches.csv row read back, checked as from_json checks it; RecordError if not."""
-        if len(row) != len(MATCH_COLUMNS):
-            raise RecordError(f"{len(row)} cells, matches.csv has {len(MATCH_COLUMNS)}")
+        columns = match_columns(rules)
+        if len(row) != len(columns):
+            raise RecordError(f"{len(row)} cells, matches.csv has {len(columns)}")
         numbers = {}
         for key, text in zip(("round", "match", "seed"), row[:3], strict=True):
             numbers[key] = _natural(text, key)
         flags = []
-        for key, text in zip(("blue_success", "red_success"), row[5:], strict=True):
+        for key, text in zip(("blue_success", "red_success"), row[5:7], strict=True):
             if text not in ("0", "1"):
                 raise RecordError(f"{key} is not 0 or 1")
             flags.append(text == "1")
@@ -102,24 +137,40 @@ class MatchRecord:
             "blue_success": flags[0],
             "red_success": flags[1],
         }
-        return cls.from_json(data, max_steps)
+        if rules.combat:
+            cells = dict(zip(COMBAT_COLUMNS, row[7:], strict=True))
+            data["health"] = [_natural(cells[k], k) for k in HEALTH_COLUMNS]
+            data["first_2v1"] = cells["first_2v1"]
+            data["first_2v1_step"] = _natural(cells["first_2v1_step"], "first_2v1_step")
+        return cls.from_json(data, max_steps, rules=rules)
 
     def to_json(self) -> dict[str, Any]:
         data = {k: getattr(self, k) for k in RECORD_KEYS}
+        if self.health is not None:
+            data.update({k: getattr(self, k) for k in COMBAT_KEYS})
         if self.positions is not None:
             data["positions"] = self.positions
+        if self.healths is not None:
+            data["healths"] = self.healths
         return data
 
     @classmethod
-    def from_json(cls, data: Any, max_steps: int, walls: Any = None) -> MatchRecord:
+    def from_json(
+        cls, data: Any, max_steps: int, walls: Any = None, rules: Rules = STAG_HUNT
+    ) -> MatchRecord:
         """A record read back, checked field by field against the rules; RecordError if not.
 
         `walls` (H, W): positions are expected (a traced run) and must lie on free cells.
         """
         if not isinstance(data, dict):
             raise RecordError("a record is not a mapping")
-        extra = set(data) - set(RECORD_KEYS) - {"positions"}
-        if extra or any(k not in data for k in RECORD_KEYS):
+        keys = {*RECORD_KEYS, *(COMBAT_KEYS if rules.combat else ())}
+        extra = set(data) - keys - {"positions", "healths"}
+        if (
+            extra
+            or any(k not in data for k in keys)
+            or ("healths" in data) != (rules.combat and "positions" in data)
+        ):
             raise RecordError("a record's keys are not those of a match")
         for key in ("round", "match", "seed", "steps"):
             if type(data[key]) is not int or data[key] < 0:
@@ -132,9 +183,13 @@ class MatchRecord:
             raise RecordError(f"unknown outcome {outcome!r}")
         if not 1 <= steps <= max_steps:
             raise RecordError(f"{steps} steps do not fit a match of at most {max_steps}")
-        if outcome == "timeout" and steps != max_steps:
-            raise RecordError("a timeout ends at max_steps")
-        expect = (outcome in ("blue", "draw"), outcome in ("red", "draw"))
+        if rules.combat:
+            _check_combat(data, max_steps, rules)
+            expect = (outcome == "blue", outcome == "red")
+        else:
+            if outcome == "timeout" and steps != max_steps:
+                raise RecordError("a timeout ends at max_steps")
+            expect = (outcome in ("blue", "draw"), outcome in ("red", "draw"))
         if (data["blue_success"], data["red_success"]) != expect:
             raise RecordError(f"the successes do not fit the outcome {outcome}")
         positions = data.get("positions")
@@ -144,7 +199,56 @@ class MatchRecord:
             )
         if positions is not None:
             _check_positions(positions, steps, walls)
+            if rules.combat:
+                _check_healths(data["healths"], data["health"], steps, rules)
         return cls(**data)
+
+
+def _check_combat(data: dict[str, Any], max_steps: int, rules: Rules) -> None:
+    """A combat record's health and first 2 vs 1 fit each other, the outcome and the rules."""
+    health, outcome, steps = data["health"], data["outcome"], data["steps"]
+    if (
+        not isinstance(health, list)
+        or len(health) != len(ROBOTS)
+        or not all(type(h) is int and 0 <= h <= rules.health for h in health)
+    ):
+        raise RecordError(f"health is not four numbers from 0 to {rules.health}")
+    first, at = data["first_2v1"], data["first_2v1_step"]
+    if first not in FIRST_2V1_LABELS:
+        raise RecordError(
+            f"first_2v1 {str(first)[:20]!r} is not one of {', '.join(FIRST_2V1_LABELS)}"
+        )
+    if type(at) is not int or not (at == 0 if first == "none" else 1 <= at <= steps):
+        raise RecordError("first_2v1_step does not fit first_2v1 and the steps")
+    if outcome == "timeout":
+        raise RecordError("under combat rules a match is won, lost or drawn, never a timeout")
+    blue_out, red_out = health[0] == health[1] == 0, health[2] == health[3] == 0
+    if blue_out or red_out:
+        expect = "draw" if blue_out and red_out else ("red" if blue_out else "blue")
+    elif steps != max_steps:
+        raise RecordError("a combat match ends when a team is out or at max_steps")
+    else:
+        blue, red = health[0] + health[1], health[2] + health[3]
+        expect = "blue" if blue > red else ("red" if red > blue else "draw")
+    if outcome != expect:
+        raise RecordError(f"the outcome {outcome} does not fit the health {health}")
+
+
+def _check_healths(healths: Any, health: list[int], steps: int, rules: Rules) -> None:
+    """A traced combat match's health, step by step: full at the spawn, never rising, and
+    the last row the record's health."""
+    import numpy as np
+
+    try:
+        h = np.asarray(healths)
+    except (ValueError, TypeError):
+        raise RecordError("healths are not a table of numbers") from None
+    if h.shape != (steps + 1, len(ROBOTS)) or h.dtype.kind not in "iu":
+        raise RecordError("healths do not have steps + 1 rows of 4 numbers")
+    if (h[0] != rules.health).any() or (np.diff(h, axis=0) > 0).any() or h.min() < 0:
+        raise RecordError("healths must start full and never rise")
+    if h[-1].tolist() != health:
+        raise RecordError("the last healths are not the match's health")
 
 
 def _natural(text: str, key: str) -> int:
@@ -247,12 +351,13 @@ def _fmt(x: float) -> str:
 
 
 def write_outputs(
-    out: Path, chunks: Iterable[Sequence[MatchRecord]], trace: bool
+    out: Path, chunks: Iterable[Sequence[MatchRecord]], trace: bool, rules: Rules = STAG_HUNT
 ) -> list[SummaryRow]:
     """matches.csv, summary.csv and (with trace) trace.jsonl, streamed and written atomically.
 
     `chunks` must come in (round, match) order, as a run's plan orders them.
     """
+    keys = trace_keys(rules)
     rounds: dict[int, SummaryRow] = {}
     pooled = SummaryRow("all")
     with (
@@ -260,14 +365,14 @@ def write_outputs(
         atomic.open_text(out / "trace.jsonl") if trace else Nowhere() as traces,
     ):
         writer = csv.writer(matches, lineterminator="\n")
-        writer.writerow(MATCH_COLUMNS)
+        writer.writerow(match_columns(rules))
         for records in chunks:
             for r in sorted(records, key=lambda r: (r.round, r.match)):
                 writer.writerow(r.row())
                 rounds.setdefault(r.round, SummaryRow(r.round)).add(r)
                 pooled.add(r)
                 if trace:
-                    entry = {k: getattr(r, k) for k in TRACE_KEYS}
+                    entry = {k: getattr(r, k) for k in keys}
                     traces.write(json.dumps(entry, separators=(",", ":")) + "\n")
     summary = [rounds[k] for k in sorted(rounds)] + [pooled]
     atomic.write_csv(out / "summary.csv", SUMMARY_COLUMNS, (s.row() for s in summary))
@@ -291,7 +396,12 @@ class Nowhere:
 
 
 def read_matches(
-    path: Path, max_steps: int, rounds: int, matches: int, maps: Sequence[str] = ()
+    path: Path,
+    max_steps: int,
+    rounds: int,
+    matches: int,
+    maps: Sequence[str] = (),
+    rules: Rules = STAG_HUNT,
 ) -> Iterator[tuple[int, str, MatchRecord]]:
     """Every matches.csv row of a run of `rounds` x `matches` (on each of `maps`, the labels of
     a run over several maps in play order, whose rows have the map first), with its place among
@@ -300,7 +410,7 @@ def read_matches(
     as the writers write them. RunDirError names the line."""
     if not path.is_file():
         raise RunDirError(f"{path} is missing: the run has written no results yet")
-    columns = SUITE_MATCH_COLUMNS if maps else MATCH_COLUMNS
+    columns = ("map", *match_columns(rules)) if maps else match_columns(rules)
     place = {label: k for k, label in enumerate(maps)}
     try:
         with open(path, encoding="utf-8", newline="") as handle:
@@ -312,9 +422,9 @@ def read_matches(
             last: tuple[int, ...] | None = None
             for k, row in enumerate(reader):
                 line = f"{path}, line {k + 2}"
-                label = _row_map(row, place, line) if maps else ""
+                label = _row_map(row, place, line, len(columns)) if maps else ""
                 try:
-                    rec = MatchRecord.from_row(row[1:] if maps else row, max_steps)
+                    rec = MatchRecord.from_row(row[1:] if maps else row, max_steps, rules)
                 except RecordError as exc:
                     raise RunDirError(f"{line}: {exc}") from None
                 if rec.round >= rounds or rec.match >= matches:
@@ -334,14 +444,15 @@ def read_matches(
         raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
 
 
-def _row_map(row: list[str], place: Mapping[str, int], line: str) -> str:
-    """A row's map, its first cell, checked: one of this run's, and the row of the right size."""
+def _row_map(row: list[str], place: Mapping[str, int], line: str, width: int) -> str:
+    """A row's map, its first cell, checked: one of this run's, and the row of the right size
+    (`width` cells)."""
     if not row:
         raise RunDirError(f"{line}: an empty row; arena writes none")
-    if len(row) != len(SUITE_MATCH_COLUMNS):
-        hint = ": is its map, the first column, missing?" if len(row) == len(MATCH_COLUMNS) else ""
+    if len(row) != width:
+        hint = ": is its map, the first column, missing?" if len(row) == width - 1 else ""
         raise RunDirError(
-            f"{line}: {len(row)} cells, not the {len(SUITE_MATCH_COLUMNS)} of a run over "
+            f"{line}: {len(row)} cells, not the {width} of a run over "
             f"several maps ({', '.join(SUITE_MATCH_COLUMNS[:3])}, ...){hint}"
         )
     if not row[0]:
@@ -354,18 +465,21 @@ def _row_map(row: list[str], place: Mapping[str, int], line: str) -> str:
 
 
 def read_trace(
-    path: Path, index: int, record: MatchRecord, walls: np.ndarray, map: str | None = None
-) -> np.ndarray:
-    """(steps + 1, 4, 2) positions from trace.jsonl's line `index + 1` (the trace has a line
-    per matches.csv row, in the same order), which must be `record`'s match (on `map`, in a
-    run over several maps) and stand on the free cells of a map with these `walls`. Reads up
-    to that line only; RunDirError if not."""
-    import numpy as np
-
+    path: Path,
+    index: int,
+    record: MatchRecord,
+    walls: np.ndarray,
+    map: str | None = None,
+    rules: Rules = STAG_HUNT,
+) -> MatchRecord:
+    """`record` with its positions (and under combat its healths) from trace.jsonl's line
+    `index + 1` (the trace has a line per matches.csv row, in the same order), which must be
+    `record`'s match (on `map`, in a run over several maps) and stand on the free cells of a
+    map with these `walls`. Reads up to that line only; RunDirError if not."""
     line_no = index + 1
     where = f"{path}, line {line_no}"
     entry = _trace_line(path, line_no)
-    keys = {*TRACE_KEYS, *(["map"] if map is not None else [])}
+    keys = {*trace_keys(rules), *(["map"] if map is not None else [])}
     if not isinstance(entry, dict) or set(entry) != keys:
         raise RunDirError(f"{where}: not a trace line arena wrote")
     if map is not None and entry["map"] != map:
@@ -381,11 +495,13 @@ def read_trace(
             "the trace does not fit matches.csv"
         )
     data = {**record.to_json(), "positions": entry["positions"]}
+    if rules.combat:
+        data["healths"] = entry["healths"]
     try:
-        checked = MatchRecord.from_json(data, record.steps, walls)
+        # a timeout in the file ends at its own steps: record.steps is its max_steps here
+        return MatchRecord.from_json(data, record.steps, walls, rules)
     except RecordError as exc:
         raise RunDirError(f"{where}: {exc}") from None
-    return np.asarray(checked.positions, dtype=np.int64)
 
 
 def _trace_line(path: Path, line_no: int) -> Any:

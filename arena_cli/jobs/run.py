@@ -58,6 +58,7 @@ class Run(FolderJob):
                 settings.trace,
                 # a run on one map names no map in its failures, as it always did
                 label=f"{settings.blue} vs {settings.red} on {shown}" if settings.maps else "",
+                rules=settings.rule_set,
             )
             for source, shown in zip(sources, self.labels, strict=True)
         )
@@ -124,9 +125,14 @@ class Run(FolderJob):
     ) -> list[SummaryRow]:
         if self.several:
             labelled = ((self.labels[c.matchup], records) for c, records in finished)
-            return write_suite_outputs(self.dir.path, labelled, self.settings.trace)
+            return write_suite_outputs(
+                self.dir.path, labelled, self.settings.trace, self.settings.rule_set
+            )
         return write_outputs(
-            self.dir.path, (records for _, records in finished), self.settings.trace
+            self.dir.path,
+            (records for _, records in finished),
+            self.settings.trace,
+            self.settings.rule_set,
         )
 
 

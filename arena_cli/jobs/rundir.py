@@ -25,6 +25,7 @@ except ImportError:  # not on POSIX: no lock, as before
 from arena_cli.base import atomic
 from arena_cli.base.errors import RunDirError, UsageError
 from arena_cli.base.limits import MAX_CHUNK_FILE_BYTES, MAX_FILE_BYTES
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
 from arena_cli.jobs.chunks import Chunk, ChunkOutcome
 from arena_cli.jobs.files import read_json
@@ -138,7 +139,12 @@ class RunDir:
         return {p.stem for p in self.chunks_dir.glob("*.json") if not p.is_symlink()}
 
     def load(
-        self, chunk: Chunk, fingerprint: str, max_steps: int, walls: Any = None
+        self,
+        chunk: Chunk,
+        fingerprint: str,
+        max_steps: int,
+        walls: Any = None,
+        rules: Rules = STAG_HUNT,
     ) -> list[MatchRecord] | None:
         """The saved records of exactly this chunk, or None (absent, or not fitting the plan)."""
         path = self.chunk_file(chunk)
@@ -148,7 +154,7 @@ class RunDir:
             data = read_json(path, MAX_CHUNK_FILE_BYTES)
         except RunDirError:
             return None
-        return chunk_records(data, chunk, fingerprint, max_steps, walls)
+        return chunk_records(data, chunk, fingerprint, max_steps, walls, rules)
 
     def drop_chunks(self, chunks: Iterable[Chunk]) -> None:
         """Delete the planned chunk files (and their temporaries), then the folder if empty."""
@@ -164,7 +170,12 @@ class RunDir:
 
 
 def chunk_records(
-    data: Any, chunk: Chunk, fingerprint: str, max_steps: int, walls: Any = None
+    data: Any,
+    chunk: Chunk,
+    fingerprint: str,
+    max_steps: int,
+    walls: Any = None,
+    rules: Rules = STAG_HUNT,
 ) -> list[MatchRecord] | None:
     """The records of a chunk file if it is exactly `chunk` of this run, else None."""
     if not isinstance(data, dict) or data.get("format") != CHUNK_FORMAT:
@@ -185,7 +196,7 @@ def chunk_records(
     records = []
     try:
         for i, item in enumerate(raw):
-            r = MatchRecord.from_json(item, max_steps, walls)
+            r = MatchRecord.from_json(item, max_steps, walls, rules)
             m = chunk.start + i
             if (r.round, r.match, r.seed) != (
                 chunk.round,

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from arena_cli import __version__
 from arena_cli.base.errors import ArenaError, RunDirError
+from arena_cli.base.rules import Rules
 from arena_cli.jobs.results import MatchRecord, outcome_words, read_matches, read_trace
 from arena_cli.jobs.rundir import checked_folder, not_a_folder, read_info_json
 from arena_cli.world.mapfile import valid_name
@@ -242,7 +243,7 @@ class RunFolder:
         assert s.max_steps is not None
         maps = self.labels if self.several else ()
         for k, label, rec in read_matches(
-            self.path / "matches.csv", s.max_steps, s.rounds, s.matches, maps
+            self.path / "matches.csv", s.max_steps, s.rounds, s.matches, maps, s.rule_set
         ):
             yield Found(k, rec, label)
 
@@ -275,25 +276,37 @@ class RunFolder:
         shown = label or self.map_name
         return f"{shown} · round {rec.round} · match {rec.match} · seed {rec.seed}"
 
-    def load_match(self, found: Found, arena: Arena) -> tuple[np.ndarray, bool]:
-        """The match's (steps + 1, 4, 2) positions: from trace.jsonl, or replayed from its
-        seed (then True)."""
+    def load_match(self, found: Found, arena: Arena) -> tuple[np.ndarray, np.ndarray | None, bool]:
+        """The match's (steps + 1, 4, 2) positions and, under combat rules, (steps + 1, 4)
+        healths: from trace.jsonl, or replayed from its seed (then True)."""
         trace = self.path / "trace.jsonl"
         if trace.is_file():
-            return self.traced(trace, found, arena), False
-        return self.replay(found, arena), True
+            return *self.traced(trace, found, arena), False
+        return *self.replay(found, arena), True
 
-    def traced(self, trace: Path, found: Found, arena: Arena) -> np.ndarray:
-        """Positions from trace line `found.index`, checked against the row and the rules."""
+    def traced(
+        self, trace: Path, found: Found, arena: Arena
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Positions (and healths) from trace line `found.index`, checked against the row and
+        the rules."""
+        import numpy as np
+
         label = found.map if self.several else None
-        positions = read_trace(trace, found.index, found.record, arena.spec.walls, label)
-        problem = rules_problem(arena, positions, found.record.outcome)
+        rules = self.settings.rule_set
+        rec = read_trace(trace, found.index, found.record, arena.spec.walls, label, rules)
+        positions = np.asarray(rec.positions, dtype=np.int64)
+        healths = None if rec.healths is None else np.asarray(rec.healths, dtype=np.int64)
+        if healths is None:
+            problem = rules_problem(arena, positions, rec.outcome)
+        else:
+            assert self.settings.max_steps is not None
+            problem = combat_problem(arena, positions, healths, rec, rules, self.settings.max_steps)
         if problem:
             where = f"{trace}, line {found.index + 1}"
             raise RunDirError(f"{where}: these positions break the rules ({problem})")
-        return positions
+        return positions, healths
 
-    def replay(self, found: Found, arena: Arena) -> np.ndarray:
+    def replay(self, found: Found, arena: Arena) -> tuple[np.ndarray, np.ndarray | None]:
         """Play the match again from its seed with fresh policies; it must end as recorded."""
         from arena_cli.base.codes import Outcome
         from arena_cli.base.errors import PolicyFailure
@@ -323,6 +336,7 @@ class RunFolder:
                     max_steps=s.max_steps,
                     trace=True,
                     timeout=timeout,
+                    rules=s.rule_set,
                 )
             except PolicyCrash as crash:
                 spec = s.blue if crash.team == "blue" else s.red
@@ -338,7 +352,8 @@ class RunFolder:
                 f"{outcome_words(rec.outcome)} after {rec.steps}: a policy is not "
                 "deterministic or changed since the run (run with --trace to record positions)"
             )
-        return result.positions(arena, 0)
+        healths = None if result.health_trace is None else result.healths(0)
+        return result.positions(arena, 0), healths
 
     def specs(self) -> list[tuple[str, str]]:
         return [("blue", self.settings.blue), ("red", self.settings.red)]
@@ -406,4 +421,72 @@ def rules_problem(arena: Arena, positions: np.ndarray, outcome: str) -> str | No
     )
     if final != outcome:
         return f"the last step shows {outcome_words(final)}, not {outcome_words(outcome)}"
+    return None
+
+
+def combat_problem(
+    arena: Arena,
+    positions: np.ndarray,
+    healths: np.ndarray,
+    record: MatchRecord,
+    rules: Rules,
+    max_steps: int,
+) -> str | None:
+    """What is wrong with a traced combat match, or None: the referee, step by step and
+    robot by robot (docs/rules.md section 12), written apart from the engine's batched step
+    so that each checks the other. Hits are drawn again from the match's seed."""
+    import numpy as np
+
+    from arena_cli.base.seeds import SeedChild, child_sequence
+
+    rng = None
+    if rules.hit < 1:
+        rng = np.random.default_rng(child_sequence(record.seed, SeedChild.COMBAT))
+    ids = arena.ids(positions).tolist()
+    health = [rules.health] * 4
+    if healths[0].tolist() != health:
+        return "the robots do not start with full health"
+    first, first_at = "none", 0
+    steps = len(ids) - 1
+    blue_out = red_out = False
+    for t in range(1, steps + 1):
+        now = ids[t]
+        for robot in range(4):
+            if positions[t, robot].tolist() != positions[t - 1, robot].tolist():
+                if health[robot] == 0:
+                    return f"robot {robot + 1} moves at step {t} while out"
+                if abs(positions[t, robot] - positions[t - 1, robot]).sum() > 1:
+                    return f"robot {robot + 1} jumps more than one cell at step {t}"
+        if len(set(now)) < 4:
+            return f"two robots share a cell at step {t}"
+
+        attacks = [
+            [
+                bool(health[i] > 0 and health[j] > 0 and arena.attack[now[i], now[j]])
+                for j in range(4)
+            ]
+            for i in range(4)
+        ]
+        blue = any(attacks[0][e] and attacks[1][e] for e in (2, 3))
+        red = any(attacks[2][e] and attacks[3][e] for e in (0, 1))
+        if first == "none" and (blue or red):
+            first, first_at = ("both" if blue and red else "blue" if blue else "red"), t
+        hits = rng.random(4) < rules.hit if rng is not None else [True] * 4
+        lost = [0] * 4
+        for robot in range(4):
+            enemies = (2, 3) if robot < 2 else (0, 1)
+            aimed = [e for e in enemies if attacks[robot][e]]
+            if aimed and hits[robot]:
+                target = min(aimed, key=lambda e: (health[e], e))
+                lost[target] += rules.damage
+        health = [max(h - d, 0) for h, d in zip(health, lost, strict=True)]
+        if healths[t].tolist() != health:
+            return f"the health after step {t} is {healths[t].tolist()}, the rules give {health}"
+        blue_out, red_out = health[0] == health[1] == 0, health[2] == health[3] == 0
+        if (blue_out or red_out) and t < steps:
+            return f"a team is out at step {t}, but the match goes on"
+    if steps != max_steps and not (blue_out or red_out):
+        return f"the match ends after {steps} steps with both teams in"
+    if (first, first_at) != (record.first_2v1, record.first_2v1_step):
+        return f"the first 2 vs 1 is {first} at step {first_at}, not as recorded"
     return None

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, ClassVar, Protocol, Self
 
 from arena_cli.base.errors import RunDirError, UsageError
+from arena_cli.base.rules import Rules
 from arena_cli.engine import guard
 from arena_cli.engine.prepare import MapSource, describe_specs, read_map, read_map_at
 from arena_cli.jobs import stops
@@ -150,10 +151,11 @@ class FolderJob:
 
     # what every job shares
 
-    def expect(self, chunk: Chunk) -> tuple[int, Any]:
-        """(max_steps, the map's walls if records carry positions) of a chunk's matches."""
+    def expect(self, chunk: Chunk) -> tuple[int, Any, Rules]:
+        """(max_steps, the map's walls if records carry positions, the rules) of a chunk's
+        matches."""
         m = self.job.matchups[chunk.matchup]
-        return m.max_steps, (self.job.maps[m.map].spec().walls if m.trace else None)
+        return m.max_steps, (self.job.maps[m.map].spec().walls if m.trace else None), m.rules
 
     def load(self, chunk: Chunk) -> list[MatchRecord] | None:
         return self.dir.load(chunk, self.fingerprint, *self.expect(chunk))

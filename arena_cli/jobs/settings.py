@@ -36,6 +36,7 @@ from arena_cli.base.limits import (
     MAX_WORKERS,
     MIN_POLICY_TIMEOUT_S,
 )
+from arena_cli.base.rules import STAG_HUNT, Rules, canonical_rules, parse_rules
 
 DEFAULT_MAP = "icra2019"  # the map every command plays when given none
 BATCH = 100  # matches (a tournament's: spawn pairs) per chunk: the unit of work and of resuming
@@ -94,6 +95,8 @@ class Settings:
                     ) from None
             elif f.name == "lidar":
                 object.__setattr__(self, f.name, canonical_lidar(value))
+            elif f.name == "rules":
+                object.__setattr__(self, f.name, canonical_rules(value))
 
     def check(self) -> None:
         """Raise UsageError naming the option of the first value that breaks its limits."""
@@ -113,7 +116,7 @@ class Settings:
             elif isinstance(value, tuple):
                 value = list(value)
             data[f.name] = value
-        return without_unset_lidar(data)
+        return without_defaults(data)
 
     def fingerprint(self) -> str:
         """sha256 of the settings: chunks and the info file carry it, so an edit is noticed."""
@@ -139,7 +142,15 @@ class Settings:
         return settings
 
 
-class JobSettings(Settings):
+class RulesField:
+    """The `rules` field's value as Rules (the settings keep its one spelling)."""
+
+    @property
+    def rule_set(self) -> Rules:
+        return parse_rules(getattr(self, "rules"))  # noqa: B009 - a mixin's field
+
+
+class JobSettings(Settings, RulesField):
     """Settings of a job that plays policies on maps (run, tournament, duel): what the one job
     lifecycle (arena_cli.jobs.runner.FolderJob) asks of them. Each has `lidar` and
     `observability` fields."""
@@ -170,6 +181,17 @@ OBSERVABILITY_HELP = (
     "simulated lidar and its fusion estimate them; camera: as seen in each robot's forward "
     "90-degree cone."
 )
+RULES_HELP = (
+    "stag-hunt: a match ends at the first 2 vs 1 (the paper's game); combat: robots have "
+    "health and shoot, and a match is played until a team is out or time runs out, won on "
+    "health; options combat:health=N,damage=N,hit=P."
+)
+
+
+def _rules() -> Any:
+    return setting(RULES_HELP, STAG_HUNT.text)
+
+
 LIDAR_HELP = (
     "Lidar settings over the map's, NAME=VALUE pairs: beams, range, robot_radius, "
     "noise_scale, dropout (e.g. beams=400,dropout=0.05); used by lidar observability."
@@ -193,6 +215,7 @@ class RunSettings(JobSettings):
     max_steps: int | None = _max_steps("Steps before a timeout [default: the map's].")
     observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
     lidar: str = setting(LIDAR_HELP, "")
+    rules: str = _rules()
     trace: bool = setting("Also write trace.jsonl.", False)
     batch: int = setting("Matches per chunk.", BATCH, low=1, high=MAX_BATCH)
     # a suite's maps, written out (`map` then holds the suite as given); empty for one map,
@@ -260,6 +283,7 @@ class TournamentSettings(JobSettings):
     max_steps: int | None = _max_steps("Steps before a timeout [default: each map's].")
     observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
     lidar: str = setting(LIDAR_HELP, "")
+    rules: str = _rules()
     batch: int = setting("Spawn pairs per chunk.", BATCH, low=1, high=MAX_BATCH)
     bootstrap: int = setting(
         "Bootstrap resamples for the rating intervals.", BOOTSTRAP, low=1, high=MAX_BOOTSTRAP
@@ -315,6 +339,7 @@ class DuelSettings(JobSettings):
     max_steps: int | None = _max_steps("Steps before a timeout [default: each map's].")
     observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)
     lidar: str = setting(LIDAR_HELP, "")
+    rules: str = _rules()
     batch: int = setting("Spawn pairs per chunk.", BATCH, low=1, high=MAX_BATCH)
 
     def check_together(self) -> None:
@@ -348,6 +373,7 @@ class DuelSettings(JobSettings):
             max_steps=self.max_steps,
             observability=self.observability,
             lidar=self.lidar,
+            rules=self.rules,
             batch=self.batch,
             bootstrap=1,
         )
@@ -465,6 +491,11 @@ def _check_field(settings: Settings, f: Field[Any], kind: _Kind) -> None:
     value, flag, meta = getattr(settings, f.name), flag_of(f), f.metadata
     if f.name == "lidar":
         check_lidar(value, getattr(settings, "observability", None))
+    elif f.name == "rules":
+        try:
+            parse_rules(value, flag)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     elif kind.enum is not None or (kind.optional and value is None):
         return  # an enum was checked as it was made
     elif kind.sequence and typing.get_args(kind.base) == (str, Ellipsis):
@@ -537,11 +568,14 @@ def fingerprint_of(settings: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def without_unset_lidar(settings: dict[str, Any]) -> dict[str, Any]:
-    """The settings without an empty `lidar`, so that jobs from before `--lidar` existed, and
-    jobs without it, keep their fingerprints."""
+def without_defaults(settings: dict[str, Any]) -> dict[str, Any]:
+    """The settings without an empty `lidar` and without stag-hunt `rules`, so that jobs from
+    before `--lidar` and `--rules` existed, and jobs without them, keep their files and
+    fingerprints."""
     if not settings.get("lidar"):
         settings.pop("lidar", None)
+    if settings.get("rules") == STAG_HUNT.text:
+        settings.pop("rules")
     return settings
 
 

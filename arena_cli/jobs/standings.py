@@ -56,6 +56,14 @@ def score_of(outcome: str, team: str) -> float:
     return 1.0 if outcome == team else 0.0
 
 
+def made_2v1(r: MatchRecord) -> tuple[bool, bool]:
+    """(blue, red) made the match's 2 vs 1: under stag-hunt had it at the final step, under
+    combat had the first one (alone, or at the same step as the other team)."""
+    if r.first_2v1 is not None:
+        return r.first_2v1 in ("blue", "both"), r.first_2v1 in ("red", "both")
+    return r.blue_success, r.red_success
+
+
 @dataclass
 class PairingTally:
     """What the finished matches of one pairing on one map add up to."""
@@ -78,8 +86,9 @@ class PairingTally:
         (self.score2 if swap else self.score1)[r.match] = s
         self.matches += 1
         self.a_points += s
-        self.a_success += r.red_success if swap else r.blue_success
-        self.b_success += r.blue_success if swap else r.red_success
+        blue, red = made_2v1(r)
+        self.a_success += red if swap else blue
+        self.b_success += blue if swap else red
         self.draws += r.outcome == "draw"
         self.timeouts += r.outcome == "timeout"
 

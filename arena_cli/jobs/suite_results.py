@@ -14,13 +14,14 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from arena_cli.base import atomic
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.jobs.results import (
-    SUITE_MATCH_COLUMNS,
     SUMMARY_COLUMNS,
-    TRACE_KEYS,
     MatchRecord,
     Nowhere,
     SummaryRow,
+    match_columns,
+    trace_keys,
 )
 from arena_cli.jobs.runner import POOLED
 
@@ -29,7 +30,10 @@ ALL = POOLED  # the pooled rows' map and round
 
 
 def write_suite_outputs(
-    out: Path, chunks: Iterable[tuple[str, Sequence[MatchRecord]]], trace: bool
+    out: Path,
+    chunks: Iterable[tuple[str, Sequence[MatchRecord]]],
+    trace: bool,
+    rules: Rules = STAG_HUNT,
 ) -> list[SummaryRow]:
     """matches.csv, summary.csv and (with trace) trace.jsonl of a run over several maps,
     streamed and written atomically; the summary rows, each with its `map`.
@@ -39,12 +43,13 @@ def write_suite_outputs(
     rounds: dict[tuple[str, int], SummaryRow] = {}
     per_map: dict[str, SummaryRow] = {}
     pooled = SummaryRow(ALL, map=ALL)
+    keys = trace_keys(rules)
     with (
         atomic.open_text(out / "matches.csv") as matches,
         atomic.open_text(out / "trace.jsonl") if trace else Nowhere() as traces,
     ):
         writer = csv.writer(matches, lineterminator="\n")
-        writer.writerow(SUITE_MATCH_COLUMNS)
+        writer.writerow(("map", *match_columns(rules)))
         for label, records in chunks:
             for r in sorted(records, key=lambda r: (r.round, r.match)):
                 writer.writerow([label, *r.row()])
@@ -52,7 +57,7 @@ def write_suite_outputs(
                 per_map.setdefault(label, SummaryRow(ALL, map=label)).add(r)
                 pooled.add(r)
                 if trace:
-                    entry = {"map": label, **{k: getattr(r, k) for k in TRACE_KEYS}}
+                    entry = {"map": label, **{k: getattr(r, k) for k in keys}}
                     traces.write(json.dumps(entry, separators=(",", ":")) + "\n")
     summary = []
     for label, whole in per_map.items():  # in play order: dicts keep it

@@ -13,10 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from arena_cli.base import atomic
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.engine.prepare import MapSource
 from arena_cli.jobs.chunks import Chunk, Job, Matchup
 from arena_cli.jobs.map_standings import MapStanding, write_map_tables
-from arena_cli.jobs.results import MatchRecord
+from arena_cli.jobs.results import COMBAT_COLUMNS, MatchRecord
 from arena_cli.jobs.runner import FolderJob, map_labels, pinned
 from arena_cli.jobs.settings import Execution, TournamentSettings
 from arena_cli.jobs.standings import (
@@ -39,6 +40,14 @@ MATCH_COLUMNS = (
     "blue_success",
     "red_success",
 )
+
+
+def tournament_columns(rules: Rules = STAG_HUNT) -> tuple[str, ...]:
+    """A tournament's (and a duel's) matches.csv columns: combat adds health and the first
+    2 vs 1, as a run's do."""
+    return (*MATCH_COLUMNS, *COMBAT_COLUMNS) if rules.combat else MATCH_COLUMNS
+
+
 TABLES = ("matches.csv", "pairings.csv", "standings.csv", "crosstable.csv")
 
 
@@ -82,6 +91,7 @@ class Tournament(FolderJob):
                             settings.observability,
                             label=label,
                             paired=True,
+                            rules=settings.rule_set,
                         )
                     )
         job = Job(
@@ -145,6 +155,7 @@ class Tournament(FolderJob):
                             r.steps,
                             int(r.blue_success),
                             int(r.red_success),
+                            *r.combat_cells(),
                         ]
                     )
             held.clear()
@@ -164,7 +175,7 @@ class Tournament(FolderJob):
         out = self.dir.path
         with atomic.open_text(out / "matches.csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(MATCH_COLUMNS)
+            writer.writerow(tournament_columns(self.settings.rule_set))
             tallies = self.tallies(finished, writer)
         # a stopped tournament writes only what is quick: with many policies or resamples the
         # bootstrap and the heat map take many seconds, and a stop must take few

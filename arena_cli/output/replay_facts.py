@@ -67,7 +67,7 @@ class ReplayMatch:
 
 def load_replay(folder: RunFolder, found: Found, arena: Arena) -> tuple[ReplayMatch, bool]:
     """A run's match to watch: from trace.jsonl, or replayed from its seed (then True)."""
-    positions, replayed = folder.load_match(found, arena)
+    positions, _healths, replayed = folder.load_match(found, arena)
     rec, s = found.record, folder.settings
     title = folder.match_title(rec, found.map)
     return ReplayMatch(positions, rec.outcome, s.blue, s.red, title), replayed

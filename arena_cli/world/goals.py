@@ -68,3 +68,10 @@ def stag_and_hare(enemies: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, n
     """(stag cells, hare cells), each (B,), for stag indices from `choose_stag`."""
     rows = np.arange(len(enemies))
     return enemies[rows, index], enemies[rows, 1 - index]
+
+
+def close_in(arena: Arena, own: np.ndarray, stag: np.ndarray) -> np.ndarray:
+    """(M, 2) actions: each robot's first step (in action order, stop first) on a shortest
+    path into attack range of the stag, for (M, 2) own cells and (M,) stag cells."""
+    options = arena.move[own]  # (M, 2, 5)
+    return arena.goal_path[stag[:, None, None], options].argmin(axis=2)

@@ -53,6 +53,7 @@ SuiteMapOption = Annotated[
 ]
 ObservabilityOption = Annotated[Observability, run_option("observability")]
 LidarOption = Annotated[str, run_option("lidar", metavar="NAME=VALUE,...")]
+RulesOption = Annotated[str, run_option("rules", "--rules", metavar="stag-hunt|combat[:...]")]
 WorkersOption = Annotated[int, execution_option("workers")]
 PolicyTimeoutOption = Annotated[float, execution_option("policy_timeout")]
 BackendOption = Annotated[Backend, execution_option("backend")]

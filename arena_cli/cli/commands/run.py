@@ -14,6 +14,7 @@ from arena_cli.cli.commands.options import (
     LidarOption,
     ObservabilityOption,
     PolicyTimeoutOption,
+    RulesOption,
     SchedulerOption,
     WorkersOption,
     default,
@@ -41,6 +42,7 @@ def run(
     max_steps: Annotated[int | None, run_option("max_steps")] = None,
     observability: ObservabilityOption = default(RunSettings, "observability"),
     lidar: LidarOption = default(RunSettings, "lidar"),
+    rules: RulesOption = default(RunSettings, "rules"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -88,6 +90,7 @@ def run(
             max_steps=max_steps,
             observability=Observability(observability),
             lidar=lidar,
+            rules=rules,
             trace=trace,
         )
         job = Run.start(settings, execution, out_dir, ["arena", *sys.argv[1:]])
@@ -122,6 +125,9 @@ def summary_table(job: Any, summary: list[Any], fmt: Format = Format.TABLE) -> A
         f"{s.blue} (blue) vs {s.red} (red) on {where}, seed {s.seed}, "
         f"{s.observability} observability"
     )
+    combat = s.rule_set.combat
+    if combat:
+        title += f", {s.rules} rules"
     if job.several and fmt is Format.TABLE:
         # a row a map (its pooled row) and the pooled row of all: summary.csv has the rounds
         summary = [row for row in summary if row.round == "all"]
@@ -143,15 +149,20 @@ def summary_table(job: Any, summary: list[Any], fmt: Format = Format.TABLE) -> A
         pct("red_success_rate"),
         ci("red"),
         Column("draws", lambda r: str(r["draws"])),
-        Column("timeouts", lambda r: str(r["timeouts"])),
+        *([] if combat else [Column("timeouts", lambda r: str(r["timeouts"]))]),
         Column("steps", lambda r: f"{r['mean_steps']:.1f}"),
     ]
+    success = (
+        "success: a win (the other team out, or more health at max_steps)"
+        if combat
+        else "success: 2 vs 1 at the final step"
+    )
     return Table(
         title,
         columns,
         [row.record() for row in summary],
         notes=[
-            "success: 2 vs 1 at the final step, with 95% Wilson intervals"
+            f"{success}, with 95% Wilson intervals"
             + ("; each map's rounds are in summary.csv" if job.several else "")
         ],
         bold=lambda r: r.get("map", "all") == "all" and r["round"] == "all",

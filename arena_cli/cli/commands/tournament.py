@@ -16,6 +16,7 @@ from arena_cli.cli.commands.options import (
     OutOption,
     PolicyTimeoutOption,
     ResumeOption,
+    RulesOption,
     SchedulerOption,
     WorkersOption,
     default,
@@ -48,6 +49,7 @@ def tournament_command(
     max_steps: Annotated[int | None, setting_option(T, "max_steps")] = None,
     observability: ObservabilityOption = default(T, "observability"),
     lidar: LidarOption = default(T, "lidar"),
+    rules: RulesOption = default(T, "rules"),
     bootstrap: Annotated[int, setting_option(T, "bootstrap")] = default(T, "bootstrap"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
@@ -91,6 +93,7 @@ def tournament_command(
             max_steps,
             Observability(observability),
             lidar=lidar,
+            rules=rules,
             bootstrap=bootstrap,
         )
         job = Tournament.start(settings, done, out_dir, ["arena", *sys.argv[1:]])
@@ -227,6 +230,7 @@ def duel_command(
     max_steps: Annotated[int | None, setting_option(D, "max_steps")] = None,
     observability: ObservabilityOption = default(D, "observability"),
     lidar: LidarOption = default(D, "lidar"),
+    rules: RulesOption = default(D, "rules"),
     workers: WorkersOption = default(Execution, "workers"),
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     backend: BackendOption = default(Execution, "backend"),
@@ -265,6 +269,7 @@ def duel_command(
             max_steps,
             Observability(observability),
             lidar,
+            rules,
         )
         settings.check()  # a bad value first, then a combination that would be ignored
         _check_sprt_options(ctx, sprt)

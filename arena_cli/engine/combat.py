@@ -1,0 +1,83 @@
+"""The combat rules' step (docs/rules.md section 12): who each robot shoots, whether it hits,
+and the health it takes; batched over matches.
+
+Robots are in the order blue1, blue2, red1, red2; health is (B, 4) integers, 0 for a robot
+that is out. An out robot neither attacks nor is attacked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arena_cli.base.rules import Rules
+from arena_cli.base.seeds import SeedChild, child_sequence
+
+# each robot's two enemies, robot 1 first: a tie in health goes to the first
+_ENEMIES = ((2, 3), (2, 3), (0, 1), (0, 1))
+
+
+def pair_attacks(attack: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(B, 4, 4) bool: [b, i, j] robot i attacks robot j (of the other team)."""
+    cells = np.asarray(cells, dtype=np.int64)
+    out = np.zeros((len(cells), 4, 4), dtype=bool)
+    for i in (0, 1):
+        for j in (2, 3):
+            out[:, i, j] = out[:, j, i] = attack[cells[:, i], cells[:, j]]
+    return out
+
+
+def targets(attacks: np.ndarray, health: np.ndarray) -> np.ndarray:
+    """(B, 4) int: the enemy each robot shoots (the one it attacks with the lowest health,
+    then the lower robot number), or -1 where it attacks no enemy that is still in."""
+    alive = health > 0
+    live = attacks & alive[:, :, None] & alive[:, None, :]
+    out = np.full(health.shape, -1, dtype=np.int64)
+    for robot, (first, second) in enumerate(_ENEMIES):
+        a, b = live[:, robot, first], live[:, robot, second]
+        second_first = b & (~a | (health[:, second] < health[:, first]))
+        out[:, robot] = np.where(second_first, second, np.where(a, first, -1))
+    return out
+
+
+def damage(shoots: np.ndarray, hits: np.ndarray, damage_per_hit: int) -> np.ndarray:
+    """(B, 4) int: the health each robot loses this step, from every robot's target
+    (`targets`) and whether its shot hits, (B, 4) bool."""
+    lost = np.zeros(shoots.shape, dtype=np.int64)
+    for robot in range(4):
+        target = shoots[:, robot]
+        rows = np.flatnonzero((target >= 0) & hits[:, robot])
+        np.add.at(lost, (rows, target[rows]), damage_per_hit)
+    return lost
+
+
+class HitRolls:
+    """Each match's hits, drawn from the COMBAT child of its seed: four uniforms a step (one a
+    robot, in robot order, whether or not it shoots), so a match's draws depend on nothing but
+    its seed and its steps. With `hit` 1 nothing is drawn."""
+
+    def __init__(self, rules: Rules, seeds: np.ndarray | None, n: int) -> None:
+        self.p = rules.hit
+        self.seeds = None if seeds is None else np.asarray(seeds, dtype=np.uint64).copy()
+        self.generators: list[np.random.Generator | None] = [None] * n
+
+    def restart(self, rows: np.ndarray, seeds: np.ndarray | None) -> None:
+        if seeds is not None and self.seeds is not None:
+            self.seeds[rows] = seeds
+        for row in np.asarray(rows).tolist():
+            self.generators[row] = None
+
+    def draw(self, active: np.ndarray) -> np.ndarray:
+        """(B, 4) bool: which robots hit this step (rows not active draw nothing)."""
+        n = len(active)
+        if self.p >= 1.0:
+            return np.ones((n, 4), dtype=bool)
+        if self.seeds is None:
+            raise ValueError("combat with hit below 1 needs the match seeds")
+        out = np.zeros((n, 4), dtype=bool)
+        for row in np.flatnonzero(active).tolist():
+            rng = self.generators[row]
+            if rng is None:
+                rng = np.random.default_rng(child_sequence(int(self.seeds[row]), SeedChild.COMBAT))
+                self.generators[row] = rng
+            out[row] = rng.random(4) < self.p
+        return out

@@ -1,0 +1,323 @@
+"""docs/rules.md section 12, the combat rules: health, shooting, out robots, the end, and the
+referee that checks a traced match apart from the engine."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from arena_cli.policies.scripted import RandomPolicy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from arena_cli.base.codes import Action, FirstTwoVsOne, Outcome
+from arena_cli.base.rules import COMBAT, STAG_HUNT, Rules, parse_rules
+from arena_cli.base.seeds import match_seed
+from arena_cli.engine import combat
+from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.policy import BasePolicy
+from arena_cli.engine.prepare import read_map
+from arena_cli.jobs.chunks import match_record
+from arena_cli.jobs.results import COMBAT_COLUMNS, HEALTH_COLUMNS, MATCH_COLUMNS
+from arena_cli.jobs.runfolder import combat_problem
+from arena_cli.jobs.settings import RunSettings
+from arena_cli.jobs.tournament import MATCH_COLUMNS as TOURNAMENT_COLUMNS
+from tests.conftest import cells, make_arena
+from tests.helpers import invoke, one_error_line, small_run
+
+STOP, UP, DOWN, LEFT, RIGHT = Action
+STRIP = make_arena("......", attack_range=1.0)  # one row of six cells
+
+
+class Scripted(BasePolicy):
+    """Plays a fixed list of joint actions (the last one for ever), and keeps what it saw."""
+
+    def __init__(self, moves):
+        super().__init__(None)
+        self.moves, self.seen = moves, []
+
+    def act(self, obs):
+        self.seen.append((obs.own_health, obs.enemy_health, obs.own_out, obs.enemy_out))
+        step = min(obs.step, len(self.moves) - 1)
+        return np.tile(np.array(self.moves[step]), (obs.batch, 1))
+
+
+def play(start, blue_moves, red_moves, rules=COMBAT, max_steps=200, arena=STRIP):
+    blue, red = Scripted(blue_moves), Scripted(red_moves)
+    spawns = cells(arena, *start)[None, :]
+    r = play_batch(
+        arena, blue, red, [0], spawns=spawns, trace=True, rules=rules, max_steps=max_steps
+    )
+    return r, blue, red
+
+
+def test_rules12_rules_parse_to_one_spelling_and_refuse_bad_options_in_one_line():
+    assert parse_rules("stag-hunt") is STAG_HUNT
+    assert parse_rules("combat") == COMBAT == Rules(parse_rules("combat").kind)
+    assert parse_rules(" combat:hit=0.50, health=2000 ").text == "combat:hit=0.5"
+    assert parse_rules("combat:damage=100,health=1000").text == "combat:damage=100,health=1000"
+    for bad, said in [
+        ("chess", "unknown rules"),
+        ("stag-hunt:hit=1", "takes no options"),
+        ("combat:hit=0", "probability"),
+        ("combat:hit=nan", "probability"),
+        ("combat:hit=1.5", "probability"),
+        ("combat:health=0", "whole number"),
+        ("combat:damage=-5", "whole number"),
+        ("combat:health=99999999999", "whole number"),
+        ("combat:armour=3", "is not health=N"),
+        ("combat:hit=0.5,hit=0.6", "given twice"),
+    ]:
+        with pytest.raises(ValueError, match=said) as exc:
+            parse_rules(bad)
+        assert "\n" not in str(exc.value)
+
+
+def test_rules12_each_robot_shoots_the_enemy_it_attacks_with_least_health_then_robot_1():
+    attacks = np.zeros((3, 4, 4), dtype=bool)
+    attacks[:, 0, 2] = attacks[:, 2, 0] = True  # blue1 and red1 attack each other
+    attacks[:, 0, 3] = attacks[:, 3, 0] = True  # blue1 and red2 too
+    health = np.array([[100, 100, 100, 100], [100, 100, 100, 50], [100, 100, 0, 100]])
+    shots = combat.targets(attacks, health)
+    assert shots[0].tolist() == [2, -1, 0, 0]  # a tie: red1
+    assert shots[1].tolist() == [3, -1, 0, 0]  # red2 has less health
+    assert shots[2].tolist() == [3, -1, -1, 0]  # red1 is out: it neither shoots nor is shot
+    lost = combat.damage(shots, np.ones((3, 4), dtype=bool), 50)
+    assert lost[0].tolist() == [100, 0, 50, 0]  # both red robots shoot blue1
+
+
+def test_rules12_two_robots_put_one_out_in_20_steps_and_health_decides_at_max_steps():
+    # blue1 (0,0), red1 (1,0), blue2 (2,0): both blue robots attack red1; red2 far at (5,0)
+    r, blue, _ = play(
+        [(0, 0), (2, 0), (1, 0), (5, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=30
+    )
+    assert r.outcome[0] == Outcome.BLUE and r.steps[0] == 30
+    assert r.health[0].tolist() == [1000, 2000, 0, 2000]  # red1 shot blue1, the lower number
+    assert r.first_2v1[0] == FirstTwoVsOne.BLUE and r.first_2v1_step[0] == 1
+    assert r.blue_success[0] and not r.red_success[0]
+    healths = r.healths(0)
+    assert healths[20, 2] == 0 and healths[19, 2] == 100  # 100 a step: out at step 20
+    assert (healths[21:] == healths[20]).all()  # nobody attacks anybody any more
+    # every robot's health, known to both teams; blue sees red1 out after step 20
+    own, enemy, own_out, enemy_out = blue.seen[21]
+    assert own[0].tolist() == [1000, 2000] and enemy[0].tolist() == [0, 2000]
+    assert enemy_out[0].tolist() == [True, False] and not own_out.any()
+
+
+def test_rules12_equal_total_health_at_max_steps_is_a_draw():
+    # both teams have a 2 vs 1 at step 1; red1 goes out at 20, then blue2 and red2 trade
+    # shots until blue2 is out at 40; blue1 and red2 are left with 1,000 each
+    r, *_ = play([(0, 0), (2, 0), (1, 0), (3, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=50)
+    assert r.first_2v1[0] == FirstTwoVsOne.BOTH and r.first_2v1_step[0] == 1
+    assert r.health[0].tolist() == [1000, 0, 0, 1000]
+    assert r.outcome[0] == Outcome.DRAW and r.steps[0] == 50
+    assert not r.blue_success[0] and not r.red_success[0]
+
+
+def test_rules12_a_wreck_stays_blocks_its_cell_and_the_match_ends_when_a_team_is_out():
+    # red1 is out at step 20; then blue1 walks into the wreck's cell (and stays), blue2 walks
+    # to red2 and the two trade shots until both are out at once: red's team is out, blue
+    # keeps blue1, and blue wins before max_steps
+    wait = [[STOP, STOP]] * 20
+    r, *_ = play(
+        [(0, 0), (2, 0), (1, 0), (5, 0)],
+        wait + [[RIGHT, RIGHT]] * 2 + [[RIGHT, STOP]],
+        # red1 tries to move left (blocked by blue1), then, out, right after blue2
+        [[LEFT, STOP]] * 10 + [[STOP, STOP]] * 10 + [[RIGHT, STOP]],
+    )
+    pos = r.positions(STRIP, 0)
+    assert (pos[:, 0] == [0, 0]).all()  # blue1 never gets into the wreck's cell
+    assert (pos[:, 2] == [1, 0]).all()  # nor does the wreck move, though asked to
+    assert pos[22, 1].tolist() == [4, 0]
+    assert r.outcome[0] == Outcome.BLUE and r.steps[0] == 61  # 40 shots from step 22 on
+    assert r.health[0].tolist() == [1000, 0, 0, 0]
+
+
+def test_rules12_stag_hunt_matches_have_no_health_and_policies_see_none():
+    r, blue, _ = play([(0, 0), (2, 0), (1, 0), (5, 0)], [[STOP, STOP]], [[STOP, STOP]], STAG_HUNT)
+    assert r.outcome[0] == Outcome.BLUE and r.steps[0] == 1
+    assert r.health is None and r.first_2v1 is None and r.health_trace is None
+    own, enemy, own_out, enemy_out = blue.seen[0]
+    assert own is None and enemy is None and not own_out.any() and not enemy_out.any()
+    # the files and fingerprints of stag-hunt jobs are what they were before --rules
+    assert "rules" not in RunSettings("astar", "stop").to_json()
+    assert RunSettings("astar", "stop", rules="combat").to_json()["rules"] == "combat"
+
+
+ICRA = read_map("icra2019").arena()
+GEN = read_map("gen:3").arena()
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from(["combat", "combat:hit=0.6,damage=200"]))
+def test_rules12_the_referee_passes_every_match_the_engine_plays(seed, text):
+    rules = parse_rules(text)
+    for arena in (ICRA, GEN):
+        seeds = [match_seed(seed, 0, m) for m in range(3)]
+        r = play_batch(arena, RandomPolicy(), RandomPolicy(), seeds, trace=True, rules=rules)
+        for row, s in enumerate(seeds):
+            rec = match_record(r, arena, row, 0, row, s)
+            positions, healths = np.asarray(rec.positions), np.asarray(rec.healths)
+            max_steps = arena.spec.max_steps
+            assert combat_problem(arena, positions, healths, rec, rules, max_steps) is None
+
+
+def test_rules12_the_referee_finds_a_changed_health_a_moving_wreck_and_a_wrong_first_2v1():
+    rules = parse_rules("combat:hit=0.5")
+    seeds = [match_seed(1, 0, m) for m in range(8)]
+    blue, red = read_policy("astar"), read_policy("scripted:focus")
+    r = play_batch(ICRA, blue, red, seeds, trace=True, rules=rules)
+    row = int(np.flatnonzero(r.first_2v1 != FirstTwoVsOne.NONE)[0])
+    rec = match_record(r, ICRA, row, 0, row, seeds[row])
+    pos, hp = np.asarray(rec.positions), np.asarray(rec.healths)
+    steps = ICRA.spec.max_steps
+    assert combat_problem(ICRA, pos, hp, rec, rules, steps) is None
+    # another seed draws other hits
+    other = type(rec)(**{**rec.to_json(), "seed": rec.seed + 1})
+    assert "health after step" in combat_problem(ICRA, pos, hp, other, rules, steps)
+    changed = hp.copy()
+    changed[-1, 0] += 1
+    assert "health after step" in combat_problem(ICRA, pos, changed, rec, rules, steps)
+    first = type(rec)(**{**rec.to_json(), "first_2v1_step": rec.first_2v1_step + 1})
+    assert "first 2 vs 1" in combat_problem(ICRA, pos, hp, first, rules, steps)
+    # a robot out before the end, made to step aside afterwards
+    outs = [(int(np.flatnonzero(hp[:, k] == 0)[0]), k) for k in range(4) if hp[-1, k] == 0]
+    t, robot = min(outs)
+    assert t < len(pos) - 1, "a robot goes out before the match ends"
+    x, y = pos[t, robot]
+    taken = {tuple(c) for c in pos[t + 1].tolist()}
+    aside = next(
+        (c, r)
+        for c, r in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
+        if 0 <= c < ICRA.width
+        and 0 <= r < ICRA.height
+        and not ICRA.spec.walls[r, c]
+        and (c, r) not in taken
+    )
+    moved = pos.copy()
+    moved[t + 1 :, robot] = aside
+    said = combat_problem(ICRA, moved, hp, rec, rules, steps)
+    assert said == f"robot {robot + 1} moves at step {t + 1} while out"
+
+
+def read_policy(spec):
+    from arena_cli.engine.registry import make_policy
+
+    return make_policy(spec)
+
+
+def test_rules12_hits_depend_on_the_match_seed_alone():
+    rules = parse_rules("combat:hit=0.5")
+    seeds = [match_seed(2, 0, m) for m in range(6)]
+    batch = play_batch(ICRA, read_policy("astar"), read_policy("astar"), seeds, rules=rules)
+    alone = play_batch(ICRA, read_policy("astar"), read_policy("astar"), seeds[3:4], rules=rules)
+    assert alone.health[0].tolist() == batch.health[3].tolist()
+    assert alone.steps[0] == batch.steps[3]
+    # hits that may miss change the matches: some shot missed somewhere
+    sure = play_batch(ICRA, read_policy("astar"), read_policy("astar"), seeds, rules=COMBAT)
+    assert not np.array_equal(sure.health, batch.health)
+    # and they leave the spawn, which is the stag-hunt one
+    hunt = play_batch(ICRA, read_policy("random"), read_policy("random"), seeds, trace=True)
+    fight = play_batch(
+        ICRA, read_policy("random"), read_policy("random"), seeds, trace=True, rules=rules
+    )
+    assert np.array_equal(hunt.trace[0], fight.trace[0])
+
+
+# -- through the command line ---------------------------------------------------------------
+
+
+def test_rules12_a_combat_run_writes_health_and_the_first_2v1_the_same_on_any_workers(tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    args = ("--rules", "combat:hit=0.7", "--trace")
+    for out, workers in ((one, "1"), (two, "2")):
+        result = small_run(out, "astar", "scripted:focus", *args, "--workers", workers)
+        assert result.exit_code == 0, result.output
+    for name in ("matches.csv", "summary.csv", "trace.jsonl"):
+        assert (one / name).read_bytes() == (two / name).read_bytes()
+    with open(one / "matches.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == [*MATCH_COLUMNS, *COMBAT_COLUMNS]
+    assert {r["outcome"] for r in rows} <= {"blue", "red", "draw"}
+    for r in rows:  # the success is the win; the end is a team out or max_steps
+        assert r["blue_success"] == str(int(r["outcome"] == "blue"))
+        health = [int(r[k]) for k in HEALTH_COLUMNS]
+        if not (health[:2] == [0, 0] or health[2:] == [0, 0]):
+            assert r["steps"] == "200"
+    info = json.loads((one / "run.json").read_text())
+    assert info["settings"]["rules"] == "combat:hit=0.7"
+    line = json.loads((one / "trace.jsonl").read_text().splitlines()[0])
+    assert len(line["healths"]) == len(line["positions"]) == int(rows[0]["steps"]) + 1
+    # read back by arena replay, its referee passing every step
+    result = invoke("replay", str(one), "--match", "0:0", "--out", str(tmp_path / "r.gif"))
+    assert result.exit_code == 0, result.output
+
+
+def test_rules12_a_changed_health_in_a_trace_is_refused_with_one_line(tmp_path):
+    out = tmp_path / "run"
+    assert small_run(out, "astar", "scripted:focus", "--rules", "combat", "--trace").exit_code == 0
+    lines = (out / "trace.jsonl").read_text().splitlines()
+    entry = json.loads(lines[0])
+    h = entry["healths"]
+    # undo the match's first shot: still full health at the spawn, never rising, the same end
+    t, robot = next((t, k) for t in range(1, len(h)) for k in range(4) if h[t][k] < h[t - 1][k])
+    h[t][robot] = h[t - 1][robot]
+    lines[0] = json.dumps(entry)
+    (out / "trace.jsonl").write_text("\n".join(lines) + "\n")
+    result = invoke("replay", str(out), "--match", "0:0", "--out", str(tmp_path / "r.gif"))
+    assert result.exit_code == 2
+    said = one_error_line(result)
+    assert "break the rules" in said and f"the health after step {t} is" in said
+    assert not (tmp_path / "r.gif").exists()
+
+
+@pytest.mark.parametrize(
+    ("rules", "said"),
+    [("chess", "unknown rules"), ("combat:hit=2", "probability"), ("combat:x=1", "health=N")],
+)
+def test_rules12_bad_rules_are_one_line_and_exit_2_on_every_command(tmp_path, rules, said):
+    for args in (
+        ("run", "--blue", "stop", "--red", "stop", "--out", str(tmp_path / "r")),
+        ("tournament", "stop", "random", "--out", str(tmp_path / "t")),
+        ("duel", "stop", "random", "--out", str(tmp_path / "d")),
+    ):
+        result = invoke(*args, "--rules", rules)
+        assert result.exit_code == 2, result.output
+        assert said in one_error_line(result)
+    assert not list(tmp_path.iterdir())
+
+
+def test_rules12_tournaments_and_duels_score_combat_wins_and_rate_the_first_2v1(tmp_path):
+    out = tmp_path / "t"
+    result = invoke(
+        "tournament", "astar", "stop", "--pairs", "10", "--rules", "combat", "--out", str(out)
+    )
+    assert result.exit_code == 0, result.output
+    with open(out / "matches.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == [*TOURNAMENT_COLUMNS, *COMBAT_COLUMNS]
+    with open(out / "standings.csv", newline="") as handle:
+        standings = {r["policy"]: r for r in csv.DictReader(handle)}
+    astar_first = sum(
+        r["first_2v1"] in (r["blue"] == "astar" and "blue", r["red"] == "astar" and "red", "both")
+        for r in rows
+    )
+    assert float(standings["astar"]["2v1_rate"]) == pytest.approx(astar_first / len(rows))
+    points = sum(
+        1.0
+        if r["outcome"] == ("blue" if r["blue"] == "astar" else "red")
+        else 0.5 * (r["outcome"] == "draw")
+        for r in rows
+    )
+    assert float(standings["astar"]["score"]) == pytest.approx(points, abs=1e-6)
+    duel = tmp_path / "d"
+    result = invoke(
+        "duel", "astar", "stop", "--pairs", "10", "--rules", "combat", "--out", str(duel)
+    )
+    assert result.exit_code == 0, result.output
+    assert (duel / "matches.csv").read_text().splitlines()[1:] == (
+        (out / "matches.csv").read_text().splitlines()[1:]
+    )
+    assert json.loads((duel / "duel.json").read_text())["settings"]["rules"] == "combat"
