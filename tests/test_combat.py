@@ -24,6 +24,7 @@ from arena_cli.jobs.results import COMBAT_COLUMNS, HEALTH_COLUMNS, MATCH_COLUMNS
 from arena_cli.jobs.runfolder import combat_problem
 from arena_cli.jobs.settings import RunSettings
 from arena_cli.jobs.tournament import MATCH_COLUMNS as TOURNAMENT_COLUMNS
+from arena_cli.output.style import STYLE
 from tests.conftest import cells, make_arena
 from tests.helpers import invoke, one_error_line, small_run
 
@@ -321,3 +322,26 @@ def test_rules12_tournaments_and_duels_score_combat_wins_and_rate_the_first_2v1(
         (out / "matches.csv").read_text().splitlines()[1:]
     )
     assert json.loads((duel / "duel.json").read_text())["settings"]["rules"] == "combat"
+
+
+def test_rules12_replays_draw_health_bars_and_say_how_a_combat_match_was_won(tmp_path):
+    from arena_cli.output.replay_facts import ReplayMatch, combat_text, match_facts
+    from arena_cli.output.replay_gif import render_frame
+    from arena_cli.output.replay_player import player_data
+
+    r, *_ = play([(0, 0), (2, 0), (1, 0), (5, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=30)
+    match = ReplayMatch(r.positions(STRIP, 0), "blue", "a", "b", "", r.healths(0), 2000)
+    assert combat_text(match) == "blue wins on health, 3,000 to 2,000"
+    facts = match_facts(STRIP, match)
+    assert facts.catches[19] and not facts.catches[20]  # red1 is out after step 20: no 2 vs 1
+    assert facts.attack_pairs(20) == []  # and a wreck attacks nobody
+    # the bar above red1 empties as it loses health: fewer red pixels over it
+    before, after = (np.asarray(render_frame(STRIP, match, t)) for t in (0, 10))
+    red = np.array([int(STYLE["red"][k : k + 2], 16) for k in (1, 3, 5)])
+    assert (np.abs(after - red).sum(2) < 20).sum() < (np.abs(before - red).sum(2) < 20).sum()
+    data = player_data(STRIP, [match])["matches"][0]
+    assert data["healths"] == r.healths(0).tolist() and data["max_health"] == 2000
+    assert data["final"] == "blue wins on health, 3,000 to 2,000"
+    r, *_ = play([(0, 0), (2, 0), (1, 0), (3, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=50)
+    match = ReplayMatch(r.positions(STRIP, 0), "draw", "a", "b", "", r.healths(0), 2000)
+    assert combat_text(match) == "draw on health, 1,000 each"

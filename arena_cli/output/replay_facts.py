@@ -37,6 +37,9 @@ class ReplayMatch:
     blue: str  # the blue policy's spec
     red: str
     title: str = ""  # e.g. "icra2019 · round 0 · match 3 · seed 123"
+    # combat rules: (steps + 1, 4) health, and the health a robot starts with
+    healths: np.ndarray | None = None
+    max_health: int | None = None
 
     def __post_init__(self) -> None:
         pos = np.asarray(self.positions, dtype=np.int64)
@@ -44,6 +47,11 @@ class ReplayMatch:
             raise ValueError(
                 f"positions must have shape (steps + 1, 4, 2), got {np.shape(self.positions)}"
             )
+        if self.healths is not None:
+            hp = np.asarray(self.healths, dtype=np.int64)
+            if hp.shape != (len(pos), len(ROBOTS)) or not self.max_health:
+                raise ValueError("healths must have shape (steps + 1, 4), with a max_health")
+            object.__setattr__(self, "healths", hp)
         if self.outcome not in OUTCOME_LABELS:
             shown = ", ".join(OUTCOME_LABELS)
             raise ValueError(f"outcome must be one of {shown}, got {self.outcome!r}")
@@ -67,10 +75,11 @@ class ReplayMatch:
 
 def load_replay(folder: RunFolder, found: Found, arena: Arena) -> tuple[ReplayMatch, bool]:
     """A run's match to watch: from trace.jsonl, or replayed from its seed (then True)."""
-    positions, _healths, replayed = folder.load_match(found, arena)
+    positions, healths, replayed = folder.load_match(found, arena)
     rec, s = found.record, folder.settings
     title = folder.match_title(rec, found.map)
-    return ReplayMatch(positions, rec.outcome, s.blue, s.red, title), replayed
+    full = s.rule_set.health if healths is not None else None
+    return ReplayMatch(positions, rec.outcome, s.blue, s.red, title, healths, full), replayed
 
 
 @dataclass(frozen=True)
@@ -114,7 +123,15 @@ def match_facts(arena: Arena, match: ReplayMatch) -> MatchFacts:
         )
     ids = arena.ids(pos)  # (T + 1, 4)
     attacks = arena.attack[ids[:, :, None], ids[:, None, :]] & _ENEMIES
-    on = caught(arena.attack, ids)
+    if match.healths is None:
+        on = caught(arena.attack, ids)
+    else:  # combat rules: a robot that is out attacks nobody and is attacked by nobody
+        alive = match.healths > 0
+        attacks &= alive[:, :, None] & alive[:, None, :]
+        on = np.zeros(ids.shape, dtype=bool)
+        for robot, team in enumerate(ROBOT_TEAMS):
+            first, second = team.other.members
+            on[:, robot] = attacks[:, first, robot] & attacks[:, second, robot]
     # a frame's 2 vs 1s in one order: blue's (on red 1, then red 2), then red's
     order = [(team.value, e) for team in TEAMS for e in team.other.members]
     catches: list[tuple[Catch, ...]] = [()] * len(on)
@@ -124,7 +141,10 @@ def match_facts(arena: Arena, match: ReplayMatch) -> MatchFacts:
 
 
 def outcome_text(match: ReplayMatch, facts: MatchFacts) -> str:
-    """The final frame's verdict, e.g. "blue wins: 2 vs 1 on red 2"."""
+    """The final frame's verdict, e.g. "blue wins: 2 vs 1 on red 2" (combat: "blue wins: red
+    is out", "red wins on health, 2,950 to 1,200")."""
+    if match.healths is not None:
+        return combat_text(match)
     final = facts.catches[-1]
 
     def on(team: str) -> str:
@@ -138,6 +158,23 @@ def outcome_text(match: ReplayMatch, facts: MatchFacts) -> str:
     if match.outcome == "draw":
         return f"draw: {on('blue')}, {on('red')}"
     return f"timeout: no 2 vs 1 in {match.steps} steps"
+
+
+def combat_text(match: ReplayMatch) -> str:
+    """A combat match's verdict, from its last health."""
+    assert match.healths is not None
+    last = match.healths[-1]
+    blue, red = int(last[:2].sum()), int(last[2:].sum())
+    if blue == 0 and red == 0:
+        return "draw: both teams are out"
+    if red == 0:
+        return "blue wins: red is out"
+    if blue == 0:
+        return "red wins: blue is out"
+    if blue == red:
+        return f"draw on health, {blue:,} each"
+    winner = "blue" if blue > red else "red"
+    return f"{winner} wins on health, {max(blue, red):,} to {min(blue, red):,}"
 
 
 def caption_lines(match: ReplayMatch, facts: MatchFacts, step: int) -> tuple[str, str, str]:

@@ -338,18 +338,20 @@ class _Painter:
                     fill=rgb(STYLE[c.team]),
                     width=ring_w,
                 )
-        self._draw_robots(draw, pos)
+        self._draw_robots(draw, pos, step)
         self.last_caption = (*self.texts, self._draw_status(draw, step))
         return img.reduce(self.s)
 
-    def _draw_robots(self, draw: Any, pos: np.ndarray) -> None:
+    def _draw_robots(self, draw: Any, pos: np.ndarray, step: int) -> None:
         r = self.units("robot_radius")
         outline = max(1, round(r * 0.16))
         font = _font(max(6, round(r * 1.25)), bold=True)
+        health = None if self.match.healths is None else self.match.healths[step]
         for robot in range(len(ROBOTS)):
             cx, cy = self.centre(pos[robot])
             box = [cx - r, cy - r, cx + r, cy + r]
-            fill = rgb(STYLE[ROBOT_TEAMS[robot]])
+            out = health is not None and health[robot] <= 0
+            fill = rgb(STYLE["wreck" if out else ROBOT_TEAMS[robot]])
             if ROBOT_NUMBERS[robot] == 1:
                 draw.ellipse(box, fill=fill, outline=rgb(STYLE["label"]), width=outline)
             else:
@@ -364,6 +366,22 @@ class _Painter:
                 font=font,
                 anchor="mm",
             )
+        if health is not None:  # over every robot: a neighbour above must not hide one
+            for robot in range(len(ROBOTS)):
+                cx, cy = self.centre(pos[robot])
+                self._draw_health_bar(draw, cx, cy - r, robot, int(health[robot]))
+
+    def _draw_health_bar(self, draw: Any, cx: float, top: float, robot: int, health: int) -> None:
+        """A robot's health above it: the part left in its team's colour (combat rules)."""
+        assert self.match.max_health
+        r, h = self.units("robot_radius"), self.units("bar_height")
+        y1 = top - self.units("bar_gap")
+        x0, x1 = cx - r, cx + r
+        draw.rectangle([x0, y1 - h, x1, y1], fill=rgb(STYLE["health_empty"]))
+        left = min(1.0, health / self.match.max_health)
+        if left > 0:
+            colour = rgb(STYLE[ROBOT_TEAMS[robot]])
+            draw.rectangle([x0, y1 - h, x0 + (x1 - x0) * left, y1], fill=colour)
 
     def _draw_fixed_caption(self, draw: Any) -> None:
         """The caption lines that never change (title, policies), drawn once on the base."""

@@ -56,6 +56,9 @@ def player_data(arena: Arena, matches: Sequence[ReplayMatch], *, fps: float = 8.
                 "positions": m.positions.tolist(),
                 "attacks": attacks,
                 "catches": catches,
+                # combat rules: each frame's health, drawn as bars over the robots
+                "healths": None if m.healths is None else m.healths.tolist(),
+                "max_health": m.max_health,
             }
         )
     return out

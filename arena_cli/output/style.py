@@ -29,6 +29,8 @@ STYLE: dict[str, str] = {
     "label": "#ffffff",
     "text": "#222222",
     "muted": "#666666",
+    "wreck": "#a3a39b",  # a robot that is out (combat rules)
+    "health_empty": "#d6d6cf",  # the lost part of a health bar
 }
 TRAILS = ("trail_blue1", "trail_blue2", "trail_red1", "trail_red2")  # in ROBOTS order
 OUTCOME_COLOURS = {
@@ -48,6 +50,8 @@ GEOMETRY: dict[str, float] = {
     "ring_radius": 0.72,
     "ring_width": 0.12,
     "spawn_radius": 0.16,
+    "bar_height": 0.16,  # a robot's health bar (combat rules), above the robot
+    "bar_gap": 0.05,
 }
 
 

@@ -364,9 +364,10 @@
     // robots: robot 1 a disc, robot 2 a rounded square, each with its number
     var rad = geo.robot_radius * c;
     this.drawn = [];
+    var health = m.healths ? m.healths[t] : null;
     for (var i = 0; i < 4; i++) {
       var q = this.centre(now[i]);
-      ctx.fillStyle = st[TEAM[i]];
+      ctx.fillStyle = health && health[i] <= 0 ? st.wreck : st[TEAM[i]];
       ctx.strokeStyle = st.label;
       ctx.lineWidth = Math.max(1, rad * 0.16);
       ctx.beginPath();
@@ -384,8 +385,20 @@
       ctx.textAlign = "center";
       ctx.textBaseline = "middle";
       ctx.fillText(i % 2 === 0 ? "1" : "2", q[0], q[1] + rad * 0.06);
+
       // what was drawn, read back from the pixel centre: the self-test compares it with the trace
       this.drawn.push([Math.floor((q[0] - this.pad) / c), Math.floor((q[1] - this.pad) / c)]);
+    }
+    // combat rules: the health left, a bar above each robot in its team's colour, drawn over
+    // every robot so that a neighbour above hides none
+    for (var b = 0; health && b < 4; b++) {
+      var p = this.centre(now[b]);
+      var bh = geo.bar_height * c, y1 = p[1] - rad - geo.bar_gap * c;
+      ctx.fillStyle = st.health_empty;
+      ctx.fillRect(p[0] - rad, y1 - bh, 2 * rad, bh);
+      var left = Math.max(0, Math.min(1, health[b] / m.max_health));
+      ctx.fillStyle = st[TEAM[b]];
+      if (left > 0) ctx.fillRect(p[0] - rad, y1 - bh, 2 * rad * left, bh);
     }
   };
 
