@@ -22,9 +22,20 @@ from tests.helpers import invoke, one_error_line
 ARENA = [sys.executable, "-m", "arena_cli"]
 
 
-def league(tmp_path: Path, *entrants: str, maps=("icra2019",), pairs: int = 4) -> str:
+def league(
+    tmp_path: Path, *entrants: str, maps=("icra2019",), pairs: int = 4, rules: str = "stag-hunt"
+) -> str:
     db = str(tmp_path / "league.db")
-    made = invoke("league", "create", db, *(f"--map={m}" for m in maps), "--pairs", str(pairs))
+    made = invoke(
+        "league",
+        "create",
+        db,
+        *(f"--map={m}" for m in maps),
+        "--pairs",
+        str(pairs),
+        "--rules",
+        rules,
+    )
     assert made.exit_code == 0, made.output
     for spec in entrants:
         added = invoke("league", "add", db, spec)
@@ -374,8 +385,8 @@ def test_an_older_schema_is_migrated_forward_in_one_step_and_recorded(tmp_path, 
         ran.append(1)
         conn.execute(sa.text("create table arena_notes (note text)"))
 
-    monkeypatch.setattr(schema, "SCHEMA_VERSION", 2)
-    monkeypatch.setitem(schema.MIGRATIONS, 1, step)
+    monkeypatch.setattr(schema, "SCHEMA_VERSION", 3)
+    monkeypatch.setitem(schema.MIGRATIONS, 2, step)
     with Store(db) as store:
         store.open()
         store.open()  # once migrated, never again
@@ -383,11 +394,37 @@ def test_an_older_schema_is_migrated_forward_in_one_step_and_recorded(tmp_path, 
     with sqlite3.connect(db) as conn:
         assert conn.execute(
             "select value from arena_meta where key = 'schema_version'"
-        ).fetchone() == ("2",)
+        ).fetchone() == ("3",)
         assert conn.execute("select count(*) from arena_notes").fetchone() == (0,)
-    monkeypatch.setattr(schema, "SCHEMA_VERSION", 3)
-    with pytest.raises(Exception, match="schema 2 has no migration to 3"), Store(db) as store:
+    monkeypatch.setattr(schema, "SCHEMA_VERSION", 4)
+    with pytest.raises(Exception, match="schema 3 has no migration to 4"), Store(db) as store:
         store.open()
+
+
+def test_a_version_1_league_gains_the_combat_columns_and_keeps_its_matches(tmp_path):
+    db = league(tmp_path, "stop", "random", pairs=2)
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    before = invoke("league", "show", db, "--csv").stdout
+    with sqlite3.connect(db) as conn:  # the league as arena 1 of the schema made it
+        for column in ("blue1", "blue2", "red1", "red2"):
+            conn.execute(f"alter table arena_matches drop column {column}_health")
+        conn.execute("alter table arena_matches drop column first_2v1")
+        conn.execute("alter table arena_matches drop column first_2v1_step")
+        conn.execute("update arena_meta set value = '1' where key = 'schema_version'")
+    assert invoke("league", "show", db, "--csv").stdout == before
+    with sqlite3.connect(db) as conn:
+        columns = [row[1] for row in conn.execute("pragma table_info(arena_matches)")]
+        version = conn.execute("select value from arena_meta where key = 'schema_version'")
+        assert version.fetchone() == ("2",)
+    assert columns[-6:] == [
+        "blue1_health",
+        "blue2_health",
+        "red1_health",
+        "red2_health",
+        "first_2v1",
+        "first_2v1_step",
+    ]
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0  # plays on
 
 
 def test_ctrl_c_in_a_play_keeps_the_stored_blocks_and_gives_the_others_back(tmp_path, plugins):
@@ -581,3 +618,50 @@ def test_damaged_block_records_are_one_line(tmp_path):
         conn.execute("update arena_blocks set finished = 'x'")
     done = invoke("league", "report", str(bad), "--out", str(tmp_path / "r.html"))
     assert done.exit_code == 2 and "damaged" in one_error_line(done), done.output
+
+
+def test_rules12_a_combat_league_stores_health_and_matches_a_combat_tournament(tmp_path):
+    db = league(tmp_path, "astar", "scripted:focus", pairs=10, rules="combat")
+    assert invoke("league", "play", db, "--matches", "20", "--quiet").exit_code == 0
+    rows = exported(db, tmp_path)
+    folder = tmp_path / "t"
+    made = invoke(
+        "tournament",
+        "astar",
+        "scripted:focus",
+        "--pairs",
+        "10",
+        "--rules",
+        "combat",
+        "--out",
+        str(folder),
+        "--quiet",
+    )
+    assert made.exit_code == 0, made.output
+    with open(folder / "matches.csv") as handle:
+        played = list(csv.DictReader(handle))
+    keys = ("pair", "swap", "seed", "outcome", "steps", "blue1_health", "red2_health", "first_2v1")
+
+    def key(r):
+        return int(r["pair"]), int(r["swap"])
+
+    assert [{k: r[k] for k in keys} for r in sorted(rows, key=key)] == [
+        {k: r[k] for k in keys} for r in sorted(played, key=key)
+    ]
+    # the league's table is the tournament's: points and the first-2 vs 1 rate
+    shown = invoke("league", "show", db, "--csv")
+    table = {r["policy"]: r for r in csv.DictReader(shown.stdout.splitlines())}
+    with open(folder / "standings.csv") as handle:
+        standings = {r["policy"]: r for r in csv.DictReader(handle)}
+    for name in ("astar", "scripted:focus"):
+        for column in ("2v1_rate", "score", "rating"):
+            assert float(table[name][column]) == pytest.approx(float(standings[name][column]))
+    # a combat tournament goes into a combat league, never into a stag-hunt one
+    (tmp_path / "x").mkdir()
+    (tmp_path / "y").mkdir()
+    other = league(tmp_path / "x", "astar", "scripted:focus", pairs=10)
+    refused = invoke("league", "import", other, str(folder))
+    assert refused.exit_code != 0 and "rules" in one_error_line(refused)
+    fresh = league(tmp_path / "y", pairs=10, rules="combat")
+    assert invoke("league", "import", fresh, str(folder)).exit_code == 0
+    assert invoke("league", "show", fresh, "--csv").stdout == shown.stdout

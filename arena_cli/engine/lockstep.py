@@ -235,12 +235,15 @@ def _out_of_range(acts: np.ndarray) -> bool:
 
 @dataclass(frozen=True)
 class StepResult:
-    """What one step did, per row: `ended` by a 2 vs 1, `timed_out` at max_steps."""
+    """What one step did, per row: `ended` by a 2 vs 1 (combat: a team out), `timed_out` at
+    max_steps; under combat also which team won a match that finished this step."""
 
     blue_2v1: np.ndarray
     red_2v1: np.ndarray
     ended: np.ndarray
     timed_out: np.ndarray
+    blue_won: np.ndarray | None = None
+    red_won: np.ndarray | None = None
 
 
 class Lockstep:
@@ -343,6 +346,7 @@ class Lockstep:
             self._shown_left,
             None if self._shown_health is None else self._shown_health[own],
             None if self._shown_health is None else self._shown_health[other],
+            None if self.health is None else self.rules.health,
         )
 
     def step(self, actions: np.ndarray) -> StepResult:
@@ -399,6 +403,7 @@ class Lockstep:
         ended = active & (blue_out | red_out)
         late = active & (self.t >= self.max_steps)
         finished = ended | late
+        blue_won = red_won = np.zeros(len(finished), dtype=bool)
         if finished.any():
             blue_total, red_total = health[:, :2].sum(axis=1), health[:, 2:].sum(axis=1)
             by_health = np.where(
@@ -410,6 +415,7 @@ class Lockstep:
                 blue_out & red_out, Outcome.DRAW, np.where(red_out, Outcome.BLUE, Outcome.RED)
             )
             code = np.where(ended, by_out, by_health)
+            blue_won, red_won = finished & (code == Outcome.BLUE), finished & (code == Outcome.RED)
             self.outcome[finished] = code[finished]
             self.blue_success |= finished & (code == Outcome.BLUE)
             self.red_success |= finished & (code == Outcome.RED)
@@ -419,7 +425,7 @@ class Lockstep:
         if self.history is not None:
             self.history.append(self.cells)
             self.health_history.append(health)
-        return StepResult(blue, red, ended, late & ~ended)
+        return StepResult(blue, red, ended, late & ~ended, blue_won, red_won)
 
     def restart(self, rows: np.ndarray, cells: np.ndarray, seeds: np.ndarray | None = None) -> None:
         """Begin new matches in `rows` from (len(rows), 4) spawn cells (and their seeds)."""

@@ -47,6 +47,7 @@ class Observation:
     # cell); known to both teams, as a referee system shows it; None under stag-hunt
     own_health: np.ndarray | None = None
     enemy_health: np.ndarray | None = None
+    max_health: int | None = None  # the health a robot starts with (combat rules)
 
     @property
     def batch(self) -> int:

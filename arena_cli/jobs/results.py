@@ -138,10 +138,7 @@ class MatchRecord:
             "red_success": flags[1],
         }
         if rules.combat:
-            cells = dict(zip(COMBAT_COLUMNS, row[7:], strict=True))
-            data["health"] = [_natural(cells[k], k) for k in HEALTH_COLUMNS]
-            data["first_2v1"] = cells["first_2v1"]
-            data["first_2v1_step"] = _natural(cells["first_2v1_step"], "first_2v1_step")
+            data.update(combat_cells(dict(zip(COMBAT_COLUMNS, row[7:], strict=True))))
         return cls.from_json(data, max_steps, rules=rules)
 
     def to_json(self) -> dict[str, Any]:
@@ -249,6 +246,16 @@ def _check_healths(healths: Any, health: list[int], steps: int, rules: Rules) ->
         raise RecordError("healths must start full and never rise")
     if h[-1].tolist() != health:
         raise RecordError("the last healths are not the match's health")
+
+
+def combat_cells(cells: Mapping[str, str]) -> dict[str, Any]:
+    """A row's COMBAT_COLUMNS as a record's fields (health, first_2v1, first_2v1_step);
+    RecordError if a number is not one. (from_json checks they fit the rules.)"""
+    return {
+        "health": [_natural(cells[k], k) for k in HEALTH_COLUMNS],
+        "first_2v1": cells["first_2v1"],
+        "first_2v1_step": _natural(cells["first_2v1_step"], "first_2v1_step"),
+    }
 
 
 def _natural(text: str, key: str) -> int:

@@ -14,12 +14,12 @@ from typing import Any
 
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
+from arena_cli.jobs.results import MatchRecord, RecordError, combat_cells
 from arena_cli.jobs.settings import TournamentSettings
-from arena_cli.jobs.tournament import MATCH_COLUMNS
+from arena_cli.jobs.tournament import tournament_columns
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
 from arena_cli.league.store import LeagueError, Store, StoredMatch
 
-MATCH_HEADER = MATCH_COLUMNS  # a tournament's matches.csv
 OUTCOMES = ("blue", "red", "draw", "timeout")
 MAX_IMPORT_BYTES = 2**30
 
@@ -33,6 +33,7 @@ def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> t
         ("max_steps", settings.max_steps, t.max_steps),
         ("observability", str(settings.observability), str(t.observability)),
         ("lidar", settings.lidar, t.lidar),
+        ("rules", settings.rules, t.rules),
     ):
         if mine != theirs:
             raise LeagueError(
@@ -68,6 +69,9 @@ def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> t
             r["blue_success"],
             r["red_success"],
             None,
+            health=r.get("health"),
+            first_2v1=r.get("first_2v1"),
+            first_2v1_step=r.get("first_2v1_step"),
         )
         groups[(a, b, m)].append((blue, match))
     for (a, b, _), played in groups.items():
@@ -144,7 +148,7 @@ def _read_matches(path: Path, labels: list[str], settings: LeagueSettings) -> li
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)
-            if tuple(next(reader, ())) != MATCH_HEADER:
+            if tuple(next(reader, ())) != tournament_columns(settings.rule_set):
                 raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
             for n, row in enumerate(reader, start=2):
                 rows.append(_match(row, path, n, labels, settings))
@@ -157,9 +161,10 @@ def _match(
     row: list[str], path: Path, n: int, labels: list[str], settings: LeagueSettings
 ) -> dict[str, Any]:
     bad = LeagueError(f"{path}, line {n}: not a match row a tournament writes")
-    if len(row) != len(MATCH_HEADER):
+    columns = tournament_columns(settings.rule_set)
+    if len(row) != len(columns):
         raise bad
-    r = dict(zip(MATCH_HEADER, row, strict=True))
+    r = dict(zip(columns, row, strict=True))
     try:
         out = {
             "map": r["map"],
@@ -172,7 +177,9 @@ def _match(
             "blue_success": r["blue_success"] == "1",
             "red_success": r["red_success"] == "1",
         }
-    except ValueError:
+        if settings.rule_set.combat:
+            out.update(_combat(r, out, settings))
+    except (ValueError, RecordError):
         raise bad from None
     if (
         out["map"] not in labels
@@ -186,6 +193,17 @@ def _match(
     if out["seed"] != settings.pair_seed(out["pair"]):
         raise LeagueError(f"{path}, line {n}: its seed is not the league's for pair {out['pair']}")
     return out
+
+
+def _combat(r: dict[str, str], out: dict[str, Any], settings: LeagueSettings) -> dict[str, Any]:
+    """A combat row's health and first 2 vs 1, checked as a run's record is (RecordError)."""
+    cells = combat_cells(r)
+    data = {"round": 0, "match": out["pair"], **{k: out[k] for k in ("seed", "outcome")}}
+    data |= {"steps": out["steps"], "blue_success": out["blue_success"]}
+    data |= {"red_success": out["red_success"], **cells}
+    max_steps = max(out["steps"], 1) if settings.max_steps is None else settings.max_steps
+    MatchRecord.from_json(data, max_steps, rules=settings.rule_set)
+    return {**cells, "health": tuple(cells["health"])}
 
 
 def _entrants(

@@ -215,6 +215,7 @@ def _job(
                         settings.observability,
                         label=label,
                         paired=True,
+                        rules=settings.rule_set,
                     )
                 )
     job = Job({s.sha256: s for s in sources}, tuple(matchups), timeout, pinned)
@@ -282,6 +283,9 @@ def _stored(block: Block, swap: int, outcome: ChunkOutcome) -> list[StoredMatch]
             r.blue_success,
             r.red_success,
             None,
+            health=None if r.health is None else tuple(r.health),
+            first_2v1=r.first_2v1,
+            first_2v1_step=r.first_2v1_step,
         )
         for r in outcome.records
     ]

@@ -15,7 +15,9 @@ from collections.abc import Callable
 
 import sqlalchemy as sa
 
-SCHEMA_VERSION = 1
+from arena_cli.base.codes import ROBOTS
+
+SCHEMA_VERSION = 2
 
 metadata = sa.MetaData()
 
@@ -71,9 +73,25 @@ matches = sa.Table(
     sa.Column("blue_success", sa.Boolean, nullable=False),
     sa.Column("red_success", sa.Boolean, nullable=False),
     sa.Column("failure", sa.Text, nullable=True),  # a crash's reason: the crasher lost
+    # combat rules (version 2): each robot's health at the end and the first 2 vs 1; null
+    # under stag-hunt, and for a match a crash decided
+    *(sa.Column(f"{robot}_health", sa.Integer, nullable=True) for robot in ROBOTS),
+    sa.Column("first_2v1", sa.String(8), nullable=True),
+    sa.Column("first_2v1_step", sa.Integer, nullable=True),
     sa.UniqueConstraint("a", "b", "map", "pair", "swap", name="arena_match_once"),
 )
 
-#: version -> the step that takes a database from it to the next (none yet: version 1 is the
-#: first); each runs inside the transaction that records the new version
-MIGRATIONS: dict[int, Callable[[sa.Connection], None]] = {}
+
+def _combat_columns(conn: sa.Connection) -> None:
+    """Version 1 to 2: the matches' combat columns (null in every match stored before)."""
+    table = conn.dialect.identifier_preparer.quote(matches.name)
+    for column in matches.columns:
+        if column.name.endswith("_health") or column.name.startswith("first_2v1"):
+            kind = column.type.compile(dialect=conn.dialect)
+            name = conn.dialect.identifier_preparer.quote(column.name)
+            conn.execute(sa.text(f"ALTER TABLE {table} ADD COLUMN {name} {kind}"))
+
+
+#: version -> the step that takes a database from it to the next; each runs inside the
+#: transaction that records the new version
+MIGRATIONS: dict[int, Callable[[sa.Connection], None]] = {1: _combat_columns}

@@ -10,15 +10,24 @@ from typing import Any
 
 from arena_cli.base.codes import Observability
 from arena_cli.base.limits import MAX_BOOTSTRAP, MAX_SEED, MAX_STEPS
+from arena_cli.base.rules import STAG_HUNT
 from arena_cli.base.seeds import match_seed
-from arena_cli.jobs.settings import BOOTSTRAP, LIDAR_HELP, OBSERVABILITY_HELP, Settings, setting
+from arena_cli.jobs.settings import (
+    BOOTSTRAP,
+    LIDAR_HELP,
+    OBSERVABILITY_HELP,
+    RULES_HELP,
+    RulesField,
+    Settings,
+    setting,
+)
 
 PAIRS = 10  # spawn pairs a block: what one scheduling step plays of one pairing on one map
 MAX_PAIRS = 10_000
 
 
 @dataclass(frozen=True)
-class LeagueSettings(Settings):
+class LeagueSettings(Settings, RulesField):
     """Everything that decides a league's matches (the schedule decides which are played)."""
 
     maps: tuple[str, ...] = setting("The league's maps, as --map names them.", low=1)
@@ -33,6 +42,8 @@ class LeagueSettings(Settings):
     bootstrap: int = setting(
         "Bootstrap resamples for the rating intervals.", BOOTSTRAP, low=1, high=MAX_BOOTSTRAP
     )
+    # last, and left out of the JSON under stag-hunt: a league made before --rules reads back
+    rules: str = setting(RULES_HELP, STAG_HUNT.text)
 
     def check_together(self) -> None:
         from arena_cli.base.errors import UsageError

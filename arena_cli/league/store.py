@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from arena_cli.base.codes import ROBOTS
 from arena_cli.base.errors import UsageError
 
 LEASE_S = 600.0  # a claim's life without news from its owner
@@ -77,6 +78,11 @@ class StoredMatch:
     red_success: bool
     failure: str | None
     id: int = 0
+    # combat rules: each robot's health at the end and the first 2 vs 1 (None under
+    # stag-hunt, and for a match a crash decided)
+    health: tuple[int, ...] | None = None
+    first_2v1: str | None = None
+    first_2v1_step: int | None = None
 
 
 SQLITE_HEADER = b"SQLite format 3\x00"
@@ -589,6 +595,7 @@ class Store:
                     bool(r.red_success),
                     None if r.failure is None else str(r.failure),
                     int(r.id),
+                    *_combat_fields(r),
                 )
                 for r in rows
             ]
@@ -616,8 +623,23 @@ def sa_select(*columns: Any) -> Any:
     return sa.select(*columns)
 
 
+def _combat_fields(r: Any) -> tuple[Any, ...]:
+    """A match row's (health, first_2v1, first_2v1_step), None where it has none."""
+    health = [getattr(r, f"{robot}_health") for robot in ROBOTS]
+    first, step = r.first_2v1, r.first_2v1_step
+    return (
+        None if any(h is None for h in health) else tuple(int(h) for h in health),
+        None if first is None else str(first),
+        None if step is None else int(step),
+    )
+
+
 def _match_row(block_id: int, r: StoredMatch) -> dict[str, Any]:
+    health = r.health if r.health is not None else (None,) * len(ROBOTS)
     return {
+        **{f"{robot}_health": h for robot, h in zip(ROBOTS, health, strict=True)},
+        "first_2v1": r.first_2v1,
+        "first_2v1_step": r.first_2v1_step,
         "block": block_id,
         "a": r.a,
         "b": r.b,

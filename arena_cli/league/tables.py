@@ -9,6 +9,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
+from arena_cli.base.codes import FIRST_2V1_LABELS
+from arena_cli.base.rules import Rules
 from arena_cli.jobs.map_standings import MapStanding, map_standings
 from arena_cli.jobs.results import MatchRecord
 from arena_cli.jobs.settings import TournamentSettings
@@ -53,8 +55,25 @@ def check_matches(
             or not 0 <= r.map < n
             or r.swap not in (0, 1)
             or r.outcome not in ("blue", "red", "draw", "timeout")
+            or not _combat_fits(r, settings.rule_set)
         ):
             raise LeagueError(f"league {where}: its match records are damaged (match {r.id})")
+
+
+def _combat_fits(r: StoredMatch, rules: Rules) -> bool:
+    """A match's combat fields: none under stag-hunt (nor for a crash's loss), else health
+    within the rules and a first 2 vs 1 that fits the steps."""
+    if not rules.combat or r.failure is not None:
+        return r.health is None and r.first_2v1 is None and r.first_2v1_step is None
+    if r.health is None or r.first_2v1 not in FIRST_2V1_LABELS or r.first_2v1_step is None:
+        return False
+    first = 0 if r.first_2v1 == "none" else 1
+    return (
+        r.outcome != "timeout"
+        and len(r.health) == 4
+        and all(0 <= h <= rules.health for h in r.health)
+        and (r.first_2v1_step == 0 if not first else 1 <= r.first_2v1_step <= r.steps)
+    )
 
 
 def as_tournament(settings: LeagueSettings, entrants: Sequence[Entrant]) -> TournamentSettings:
@@ -64,6 +83,7 @@ def as_tournament(settings: LeagueSettings, entrants: Sequence[Entrant]) -> Tour
         maps=settings.maps,
         seed=settings.seed,
         bootstrap=settings.bootstrap,
+        rules=settings.rules,
     )
 
 
@@ -84,7 +104,18 @@ def tallies(
         swap = r.swap if index[r.a] < index[r.b] else 1 - r.swap
         out[at[(r.map, (a, b))]].add(
             swap,
-            MatchRecord(0, r.pair, r.seed, r.outcome, r.steps, r.blue_success, r.red_success),
+            MatchRecord(
+                0,
+                r.pair,
+                r.seed,
+                r.outcome,
+                r.steps,
+                r.blue_success,
+                r.red_success,
+                health=None if r.health is None else list(r.health),
+                first_2v1=r.first_2v1,
+                first_2v1_step=r.first_2v1_step,
+            ),
         )
     return out
 

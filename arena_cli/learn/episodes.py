@@ -12,6 +12,7 @@ import numpy as np
 
 from arena_cli.base.codes import Observability, Outcome, Team
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.engine.lockstep import Lockstep, StepResult
 from arena_cli.engine.opponent import BatchedOpponent
 from arena_cli.learn.dqn import Payoff, Reward
@@ -46,10 +47,15 @@ def views(batch: Lockstep, team: Team, view: View = POSITIONS) -> np.ndarray:
     if view.kind is ViewKind.POSITIONS:
         return features(batch, team)
     own = batch.cells[:, team.robots]
+    health = None
+    if view.health and batch.health is not None:
+        order = [*range(4)[team.robots], *range(4)[team.other.robots]]
+        health = batch.health[:, order] / float(batch.rules.health)
     if batch.observers[team].exact:
-        return robot_views(view, batch.arena, own, batch.cells[:, team.other.robots])
+        enemies = batch.cells[:, team.other.robots]
+        return robot_views(view, batch.arena, own, enemies, health=health)
     enemies, visible, known = batch.known_enemies(team)
-    return robot_views(view, batch.arena, own, enemies, known, visible)
+    return robot_views(view, batch.arena, own, enemies, known, visible, health)
 
 
 def enemies_seen(batch: Lockstep, team: Team) -> tuple[np.ndarray, np.ndarray]:
@@ -78,11 +84,18 @@ def rewards(
     payoff: Payoff = Payoff.EVERY_STEP,
 ) -> np.ndarray:
     """(B, 2) float32 rewards of the team's two robots for one step (`win` needs no goals:
-    stag and hare may be None; the terminal payoff is paid on the team's own 2 vs 1 only)."""
+    stag and hare may be None; the terminal payoff is paid on the team's own 2 vs 1 only).
+    Under combat rules `win` pays +1 for a won match and -1 for a lost one, when it ends."""
     blue = team is Team.BLUE
     ours, theirs = (result.blue_2v1, result.red_2v1) if blue else (result.red_2v1, result.blue_2v1)
     if kind is Reward.WIN:
-        value = (ours & result.ended).astype(np.float32) - (theirs & result.ended)
+        if result.blue_won is not None and result.red_won is not None:  # combat
+            won, lost = (
+                (result.blue_won, result.red_won) if blue else (result.red_won, result.blue_won)
+            )
+            value = won.astype(np.float32) - lost
+        else:
+            value = (ours & result.ended).astype(np.float32) - (theirs & result.ended)
         return np.repeat(value[:, None], 2, axis=1).astype(np.float32)
     assert stag is not None and hare is not None
     won = ours if payoff is Payoff.TERMINAL else None
@@ -134,7 +147,9 @@ class Episodes:
         payoff: Payoff | str = Payoff.EVERY_STEP,
         timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         view: View = POSITIONS,
+        rules: Rules = STAG_HUNT,
     ) -> None:
+        self.rules = rules
         self.n, self.arena, self.team, self.view = n, arena, Team(team), view
         self.opponent_spec, self.max_steps, self.timeout = opponent, max_steps, timeout
         self.observability, self.kind = Observability(observability), Reward(kind)
@@ -170,6 +185,7 @@ class Episodes:
             max_steps=self.max_steps,
             observability=self.observability,
             seeds=seeds,
+            rules=self.rules,
         )
 
     def features(self) -> np.ndarray:

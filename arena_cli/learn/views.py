@@ -10,6 +10,9 @@ its team knows (its cells, the enemies' known cells, which are known and which s
 - `grid:K`: an egocentric K x K window (K odd) of walls, its ally and the enemies, for
   convolutional policies.
 
+Under combat rules `tactical` and `grid` also carry health (`View.health`): the tactical view
+4 more numbers, the grid a fourth channel. `positions` keeps its 8 numbers under every rule.
+
 The rules of each, and their layout: docs/rules.md#what-a-learner-observes
 """
 
@@ -38,20 +41,41 @@ MOVES = 5
 # per move 2 distances and 2 flags; ally's 2, known 2, seen 2; per move 2 free 2 vs 1 distances
 TACTICAL_SIZE = MOVES * 4 + 6 + MOVES * 2
 GRID_CHANNELS = 3  # walls (and off the map), the ally, the enemies
+HEALTH_SIZE = 4  # this robot's, its ally's, enemy 1's, enemy 2's: a tactical view's last numbers
 
 
 @dataclass(frozen=True)
 class View:
-    """A view kind and, for `grid`, its window's side (odd)."""
+    """A view kind and, for `grid`, its window's side (odd); `health`: it carries health
+    (a view for combat rules: `for_rules`)."""
 
     kind: ViewKind = ViewKind.POSITIONS
     size: int = 0
+    health: bool = False
+
+    def for_rules(self, rules: Any) -> View:
+        """This view as played under `rules` (Rules): tactical and grid views carry health
+        under combat; positions never does."""
+        combat = bool(rules.combat) and self.kind is not ViewKind.POSITIONS
+        return View(self.kind, self.size, self.health or combat)
 
     @classmethod
     def parse(cls, text: object) -> View:
-        """`positions`, `tactical`, `grid` or `grid:K`; ValueError with one line otherwise."""
+        """`positions`, `tactical`, `grid` or `grid:K`, the last three with `+health` after
+        them for a view with health (as checkpoints trained under combat record it);
+        ValueError with one line otherwise."""
         if isinstance(text, View):
             return text
+        body, plus, extra = str(text).partition("+")
+        if plus:
+            if extra != "health":
+                raise ValueError(
+                    f"observation {str(text)[:40]!r}: only +health may follow a view's name"
+                )
+            plain = cls.parse(body)
+            if plain.kind is ViewKind.POSITIONS:
+                raise ValueError("observation positions carries no health: its 8 numbers stay")
+            return View(plain.kind, plain.size, True)
         name, colon, arg = str(text).partition(":")
         kinds = ", ".join(k.value for k in ViewKind)
         try:
@@ -75,16 +99,18 @@ class View:
         return cls(kind, size)
 
     def __str__(self) -> str:
-        return f"grid:{self.size}" if self.kind is ViewKind.GRID else self.kind.value
+        name = f"grid:{self.size}" if self.kind is ViewKind.GRID else self.kind.value
+        return name + ("+health" if self.health else "")
 
     @property
     def robot_shape(self) -> tuple[int, ...]:
         """One robot's view."""
         if self.kind is ViewKind.POSITIONS:
             return (8,)
+        extra = int(self.health)
         if self.kind is ViewKind.TACTICAL:
-            return (TACTICAL_SIZE,)
-        return (GRID_CHANNELS, self.size, self.size)
+            return (TACTICAL_SIZE + HEALTH_SIZE * extra,)
+        return (GRID_CHANNELS + extra, self.size, self.size)
 
     @property
     def robot_size(self) -> int:
@@ -110,13 +136,14 @@ def move_features(view: View) -> np.ndarray | None:
     per_move = np.arange(MOVES)[:, None] * 4 + np.arange(4)
     free = MOVES * 4 + 6 + np.arange(MOVES)[:, None] * 2 + np.arange(2)
     one = np.concatenate([per_move, free], axis=1)  # (5, 6) within a robot's view
-    return np.stack([one, one + TACTICAL_SIZE])
+    return np.stack([one, one + view.robot_size])
 
 
 def layout(view: View) -> str:
     """One line on what each number of a robot's view means (stored in checkpoints)."""
     if view.kind is ViewKind.POSITIONS:
         return "x, y of: this robot, its ally, enemy 1, enemy 2; x / (W - 1), y / (H - 1)"
+    health = "; then the health of this robot, its ally, enemy 1, enemy 2 / the start's"
     if view.kind is ViewKind.TACTICAL:
         return (
             f"for each move (stop, up, down, left, right): path steps to enemy 1, enemy 2 "
@@ -124,10 +151,13 @@ def layout(view: View) -> str:
             "enemy 1, enemy 2; then the ally attacks enemy 1, enemy 2; enemy 1, 2 located; "
             "enemy 1, 2 seen now; for each move, path steps after it to a free 2 vs 1 on "
             f"enemy 1, enemy 2 (a cell attacking it and not the other, nor a located enemy's "
-            f"cell) / {HORIZON}"
+            f"cell) / {HORIZON}" + (health if view.health else "")
         )
+    channels = "walls and off the map, the ally, the located enemies" + (
+        ", each robot's health / the start's on its cell" if view.health else ""
+    )
     return (
-        f"{GRID_CHANNELS} channels (walls and off the map, the ally, the located enemies) "
+        f"{GRID_CHANNELS + int(view.health)} channels ({channels}) "
         f"of a {view.size} x {view.size} window: row i, column j is the cell "
         f"(x - {view.size // 2} + j, y - {view.size // 2} + i) of a robot at (x, y)"
     )
@@ -140,15 +170,20 @@ def robot_views(
     enemies: np.ndarray,
     known: np.ndarray | None = None,
     visible: np.ndarray | None = None,
+    health: np.ndarray | None = None,
 ) -> np.ndarray:
     """(B, 2, *view.robot_shape) float32 in [0, 1]: each of our robots' view, robot 1's
     first, for (B, 2) own cells and (B, 2) enemy cells as known. `known` (B, 2): the enemy
     has been located (default: all); `visible` (B, 2): seen now (default: in either robot's
     vision, as `Observation.enemy_visible`). An enemy never located is at no distance and in
-    no window: its distances read 1 and its flags 0."""
+    no window: its distances read 1 and its flags 0. `health` (B, 4): our robots' and the
+    enemies' health as fractions of the start's (default: all full), for a view with health."""
     own, enemies = np.asarray(own), np.asarray(enemies)
     if known is None:
         known = np.ones(enemies.shape, dtype=bool)
+    if view.health:
+        plain = robot_views(View(view.kind, view.size), arena, own, enemies, known, visible)
+        return _with_health(view, arena, plain, own, enemies, known, health)
     if view.kind is ViewKind.POSITIONS:
         # each robot: itself, its ally, enemy 1, enemy 2
         cells = np.stack(
@@ -164,8 +199,13 @@ def robot_views(
 
 def observed_views(view: View, obs: Any, rows: np.ndarray) -> np.ndarray:
     """(len(rows), 2, *robot_shape): `robot_views` of what an Observation tells a team, in
-    its `rows` (the seen flags read only where the view uses them)."""
+    its `rows` (the seen flags read only where the view uses them; health, for a view with
+    it, as fractions of the start's, and all full when the Observation has none)."""
     tactical = view.kind is ViewKind.TACTICAL
+    health = None
+    if view.health and obs.own_health is not None:
+        both = np.concatenate([obs.own_health[rows], obs.enemy_health[rows]], axis=1)
+        health = both / float(obs.max_health)
     return robot_views(
         view,
         obs.arena,
@@ -173,7 +213,41 @@ def observed_views(view: View, obs: Any, rows: np.ndarray) -> np.ndarray:
         obs.enemy_cells[rows],
         obs.enemy_known[rows],
         obs.enemy_visible[rows] if tactical else None,
+        health,
     )
+
+
+def _with_health(
+    view: View,
+    arena: Arena,
+    plain: np.ndarray,
+    own: np.ndarray,
+    enemies: np.ndarray,
+    known: np.ndarray,
+    health: np.ndarray | None,
+) -> np.ndarray:
+    """A view with health from the same view without: (B, 4) fractions, ours then theirs."""
+    b = len(own)
+    h = np.ones((b, 4), dtype=np.float32) if health is None else np.asarray(health, np.float32)
+    h = np.clip(h, 0.0, 1.0)
+    if view.kind is ViewKind.TACTICAL:
+        # each robot: itself, its ally, enemy 1, enemy 2
+        mine = np.stack([h[:, [0, 1, 2, 3]], h[:, [1, 0, 2, 3]]], axis=1)
+        return np.concatenate([plain, mine], axis=2).astype(np.float32)
+    size, r = view.size, view.size // 2
+    out = np.zeros((b, 2, GRID_CHANNELS + 1, size, size), dtype=np.float32)
+    out[:, :, :GRID_CHANNELS] = plain
+    xy = arena.cells[own]
+    everyone = [(arena.cells[own[:, k]], np.ones(b, dtype=bool), h[:, k]) for k in range(2)]
+    everyone += [(arena.cells[enemies[:, e]], known[:, e], h[:, 2 + e]) for e in range(2)]
+    for cell, show, value in everyone:
+        where = np.broadcast_to(cell[:, None, :], (b, 2, 2))
+        dx = where[..., 0] - xy[..., 0] + r
+        dy = where[..., 1] - xy[..., 1] + r
+        inside = show[:, None] & (dx >= 0) & (dx < size) & (dy >= 0) & (dy < size)
+        batch, robot = np.nonzero(inside)
+        out[batch, robot, GRID_CHANNELS, dy[inside], dx[inside]] = value[batch]
+    return out
 
 
 _ATTACKS = 128  # the flag bit of a `_tables` code, beside its steps (at most HORIZON)

@@ -18,6 +18,7 @@ from arena_cli.cli.commands.options import (
     LidarOption,
     OverwriteOption,
     PolicyTimeoutOption,
+    RulesOption,
     SchedulerOption,
     WorkersOption,
     default,
@@ -83,6 +84,7 @@ def league_create(
     bootstrap: Annotated[
         int, typer.Option(help="Bootstrap resamples for the rating intervals.")
     ] = 1000,
+    rules: RulesOption = "stag-hunt",
 ) -> None:
     """Make a league in a new database: its map suite, block size and rules, fixed for good."""
     from arena_cli.base.console import say
@@ -104,6 +106,7 @@ def league_create(
         Observability(observability),
         lidar,
         bootstrap,
+        rules,
     )
     settings.check()
     with Store(league, create=True) as store:
@@ -303,12 +306,12 @@ def _entrants_table(shown: str, settings: Any, entrants: list[Any], table: Any) 
     return out
 
 
-def _export_columns() -> tuple[str, ...]:
+def _export_columns(rules: Any) -> tuple[str, ...]:
     """A tournament's matches.csv columns, entrants a and b for its pairing, then why a
     policy failed."""
-    from arena_cli.jobs.tournament import MATCH_COLUMNS
+    from arena_cli.jobs.tournament import tournament_columns
 
-    return ("map", "a", "b", *MATCH_COLUMNS[2:], "failure")
+    return ("map", "a", "b", *tournament_columns(rules)[2:], "failure")
 
 
 def league_export(
@@ -349,11 +352,21 @@ def league_export(
                 r.steps,
                 int(r.blue_success),
                 int(r.red_success),
+                *_combat_cells(r, settings.rule_set.combat),
                 r.failure or "",
             ]
         )
-    atomic.write_csv(out, _export_columns(), rows)
+    atomic.write_csv(out, _export_columns(settings.rule_set), rows)
     say(f"wrote {len(rows):,} matches to {out}")
+
+
+def _combat_cells(r: Any, combat: bool) -> list[Any]:
+    """A stored match's combat columns (empty for a crash's loss); none under stag-hunt."""
+    if not combat:
+        return []
+    if r.health is None:
+        return [""] * 6
+    return [*r.health, r.first_2v1, r.first_2v1_step]
 
 
 def league_import(
@@ -386,6 +399,7 @@ def _settings_rows(settings: Any) -> list[tuple[str, str]]:
         ("max steps", "each map's" if settings.max_steps is None else str(settings.max_steps)),
         ("observability", str(settings.observability)),
         *([("lidar", settings.lidar)] if settings.lidar else []),
+        ("rules", settings.rules),
         ("bootstrap resamples", str(settings.bootstrap)),
     ]
 

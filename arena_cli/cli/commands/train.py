@@ -117,6 +117,7 @@ def train_command(
     opponent: Annotated[str, _opt("opponent")] = _d("opponent"),
     observability: Annotated[Observability, _opt("observability")] = _d("observability"),
     lidar: Annotated[str, _opt("lidar")] = _d("lidar"),
+    rules: Annotated[str, _opt("rules")] = _d("rules"),
     observation: Annotated[str, _opt("observation")] = _d("observation"),
     steps: Annotated[int, _opt("steps")] = _d("steps"),
     seed: Annotated[int, _opt("seed")] = _d("seed"),

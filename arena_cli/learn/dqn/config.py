@@ -20,6 +20,7 @@ from arena_cli.base.limits import (
     MAX_TRAIN_STEPS,
     gib,
 )
+from arena_cli.base.rules import Rules, parse_rules
 from arena_cli.jobs.settings import DEFAULT_MAP, canonical_lidar, check_lidar
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, DEFAULT_REWARD, Model, Payoff, Reward
 from arena_cli.learn.dqn.features import obs_dim
@@ -59,6 +60,12 @@ class TrainConfig:
     )
     lidar: str = param(
         "", "Lidar settings over the map's, NAME=VALUE pairs (e.g. beams=400,dropout=0.05)."
+    )
+    rules: str = param(
+        "stag-hunt",
+        "The rules trained under: stag-hunt (a match ends at the first 2 vs 1) or combat "
+        "(combat:health=N,damage=N,hit=P); under combat a tactical or grid view carries health, "
+        "and win pays +1 for a won match, -1 for a lost one.",
     )
     observation: str = param(
         "positions",
@@ -122,8 +129,9 @@ class TrainConfig:
         object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         try:
             object.__setattr__(self, "observation", str(View.parse(self.observation)))
+            object.__setattr__(self, "rules", parse_rules(self.rules).text)
         except ValueError as exc:
-            raise UsageError(f"--{exc}") from None
+            raise UsageError(f"--{exc}".replace("----", "--")) from None
         for name, kind in (
             ("model", Model),
             ("observability", Observability),
@@ -137,7 +145,12 @@ class TrainConfig:
         return tuple(int(h) for h in self.hidden.split(",") if h.strip())
 
     def view(self) -> View:
-        return View.parse(self.observation)
+        """Each robot's view: the observation, with health under combat rules."""
+        return View.parse(self.observation).for_rules(self.rule_set)
+
+    @property
+    def rule_set(self) -> Rules:
+        return parse_rules(self.rules)
 
     def obs_dim(self) -> int:
         """The network's input: one robot's view (model 2: the team's)."""

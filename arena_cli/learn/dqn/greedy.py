@@ -14,6 +14,7 @@ import torch
 
 from arena_cli.base.actions import split_joint
 from arena_cli.base.codes import Observability
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation
@@ -71,6 +72,7 @@ def evaluate(
     max_steps: int | None = None,
     observability: Observability | str = Observability.FULL,
     timeout: float | None = None,
+    rules: Rules = STAG_HUNT,
 ) -> float:
     """Blue's 2 vs 1 rate of the greedy network against `opponent` on fixed seeds.
 
@@ -88,6 +90,7 @@ def evaluate(
             max_steps=max_steps,
             observability=observability,
             timeout=timeout,
+            rules=rules,
         )
     finally:
         network.train(was_training)

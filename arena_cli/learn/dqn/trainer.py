@@ -75,6 +75,7 @@ class TrainingEnv:
             cfg.payoff,
             timeout,
             cfg.view(),
+            cfg.rule_set,
         )
         # the first draw is in this order (spawns, the opponent's generators, the lidar's
         # seeds) and a restart's in another: as trainings always drew, so a seed trains as before
@@ -96,9 +97,10 @@ class TrainingEnv:
         return np.stack([spawn(self.arena, self.rng) for _ in range(n)])
 
     def _sensing_seeds(self, n: int) -> np.ndarray | None:
-        """Seeds for the lidar's noise; drawn only under lidar, so that the other
-        observabilities train exactly as before."""
-        if Observability(self.cfg.observability) is not Observability.LIDAR:
+        """Seeds for the lidar's noise and combat's hits; drawn only where they are used, so
+        that the other trainings go exactly as before."""
+        hits = not self.cfg.rule_set.hits_for_sure
+        if Observability(self.cfg.observability) is not Observability.LIDAR and not hits:
             return None
         return self.rng.integers(0, 2**63, size=n).astype(np.uint64)
 
@@ -141,6 +143,7 @@ def greedy_eval(
         cfg.max_steps or None,
         cfg.observability,
         timeout,
+        cfg.rule_set,
     )
 
 
@@ -221,13 +224,15 @@ class Trainer:
             "observability": meta.get("observability", Observability.FULL.value),
             "lidar": config.get("lidar", ""),
             "observation": meta.get("observation", str(POSITIONS)),
+            "rules": config.get("rules", "stag-hunt"),
         }
         now = {
             "reward": str(self.cfg.resolved_reward()),
             "payoff": str(self.cfg.payoff),
             "observability": str(self.cfg.observability),
             "lidar": self.cfg.lidar,
-            "observation": self.cfg.observation,
+            "observation": str(self.cfg.view()),
+            "rules": self.cfg.rules,
         }
         for name, value in trained.items():
             if value is not None and str(value) != now[name]:
@@ -503,7 +508,8 @@ def _meta(
                 "config": asdict(cfg),
                 "arena_version": __version__,
                 "observability": cfg.observability,
-                "observation": cfg.observation,
+                "observation": str(cfg.view()),
+                "rules": cfg.rules,
             }
         )
     )

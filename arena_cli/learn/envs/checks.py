@@ -14,6 +14,7 @@ from arena_cli.base.limits import (
     MAX_STEPS,
     MIN_POLICY_TIMEOUT_S,
 )
+from arena_cli.base.rules import Rules, parse_rules
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.views import View
 
@@ -86,6 +87,11 @@ def team_side(team: object, actions: object) -> tuple[Team, str]:
     """What the team environments take besides: the learner's team and its action space."""
     side = Team(choice("team", team, (t.value for t in Team)))
     return side, choice("actions", actions, ("pair", "joint"))
+
+
+def rules(value: object) -> Rules:
+    """The rules an environment plays: `stag-hunt` (the default) or `combat[:...]`."""
+    return parse_rules(value, "rules")
 
 
 def observation(value: object) -> View:

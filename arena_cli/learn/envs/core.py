@@ -11,6 +11,7 @@ import numpy as np
 
 from arena_cli.base.codes import N_ACTIONS, Observability, Team
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import SeedChild, child_sequence
 from arena_cli.engine.lockstep import match_spawn
 from arena_cli.engine.registry import make_policy
@@ -72,9 +73,19 @@ class TeamEpisodes(Episodes):
         kind: Reward | str,
         timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         view: View = POSITIONS,
+        rules: Rules = STAG_HUNT,
     ) -> None:
         super().__init__(
-            n, arena, team, opponent, max_steps, observability, kind, timeout=timeout, view=view
+            n,
+            arena,
+            team,
+            opponent,
+            max_steps,
+            observability,
+            kind,
+            timeout=timeout,
+            view=view,
+            rules=rules,
         )
         self.seeds = np.zeros(n, dtype=np.int64)
         make_policy(opponent, timeout)  # an unknown or broken spec fails here, not at reset

@@ -35,9 +35,12 @@ class ArenaParallelEnv(ParallelEnv):
     `tactical` is (36,), `grid:K` (3, K, K). Rewards per robot come from
     arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's
     2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1 of either team and is
-    truncated at `max_steps`. `infos[agent]["positions"]` holds the four robots' cells
-    [[x, y] x 4] after every step and at reset; `infos[agent]["outcome"]` (`blue`, `red`,
-    `draw`, `timeout`) the end.
+    truncated at `max_steps`. With `rules="combat"` (docs/rules.md section 12) the match is
+    played until a team is out (termination) or `max_steps` (truncation, won on health),
+    `win` pays +1 for a won match and -1 for a lost one, and tactical and grid views carry
+    health; `infos[agent]["health"]` holds the four robots' health. `infos[agent]["positions"]`
+    holds the four robots' cells [[x, y] x 4] after every step and at reset;
+    `infos[agent]["outcome"]` (`blue`, `red`, `draw`, `timeout`) the end.
 
     `reset(seed=S)` starts the match of arena's match seed S: the spawn of `arena run`'s match
     with that seed, so an episode played with the same policies is the arena match.
@@ -63,9 +66,11 @@ class ArenaParallelEnv(ParallelEnv):
         render_mode: str | None = None,
         max_cycles: int | None = None,
         observation: str = "positions",
+        rules: str = "stag-hunt",
     ) -> None:
         self.render_mode = checks.render_mode(render_mode)
-        self.view = checks.observation(observation)
+        self.rules = checks.rules(rules)
+        self.view = checks.observation(observation).for_rules(self.rules)
         self.observability, self.kind = checks.game(observability, reward)
         steps = _steps(max_steps, max_cycles)
         self.arena = read_map(map).arena()
@@ -101,6 +106,7 @@ class ArenaParallelEnv(ParallelEnv):
             max_steps=self.max_steps,
             observability=self.observability,
             seeds=np.array([match], dtype=np.uint64),
+            rules=self.rules,
         )
         self.agents = list(AGENTS)
         info = {"positions": positions(self.arena, self.batch.cells, 0), "match_seed": match}
@@ -140,6 +146,8 @@ class ArenaParallelEnv(ParallelEnv):
                 reward[name] = float(per_robot[k])
         ended, cut = bool(result.ended[0]), bool(result.timed_out[0])
         info: dict[str, Any] = {"positions": positions(self.arena, batch.cells, 0)}
+        if batch.health is not None:
+            info["health"] = batch.health[0].tolist()
         if ended or cut:
             info["outcome"] = self._outcome()
         obs = self._observations()
@@ -199,10 +207,11 @@ def parallel_env(
     render_mode: str | None = None,
     max_cycles: int | None = None,
     observation: str = "positions",
+    rules: str = "stag-hunt",
 ) -> ArenaParallelEnv:
     """The PettingZoo ParallelEnv of arena (see `ArenaParallelEnv`)."""
     return ArenaParallelEnv(
-        map, max_steps, observability, reward, render_mode, max_cycles, observation
+        map, max_steps, observability, reward, render_mode, max_cycles, observation, rules
     )
 
 

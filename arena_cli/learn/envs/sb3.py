@@ -38,9 +38,11 @@ class SB3VecEnv(VecEnv):
         seed: int | None = None,
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         observation: str = "positions",
+        rules: str = "stag-hunt",
     ) -> None:
         n = checks.num_envs(num_envs)
-        view = checks.observation(observation)
+        played = checks.rules(rules)
+        view = checks.observation(observation).for_rules(played)
         seen, kind = checks.game(observability, reward)
         side, actions = checks.team_side(team, actions)
         timeout = checks.policy_timeout(policy_timeout)
@@ -59,6 +61,7 @@ class SB3VecEnv(VecEnv):
             kind,
             timeout,
             view,
+            played,
         )
         self.rngs = [
             seeded(seed + i) if seed is not None else np.random.default_rng() for i in range(n)

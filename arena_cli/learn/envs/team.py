@@ -71,9 +71,11 @@ class TeamEnv(gym.Env):
         actions: str = "pair",
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         observation: str = "positions",
+        rules: str = "stag-hunt",
     ) -> None:
         self.render_mode = checks.render_mode(render_mode)
-        view = checks.observation(observation)
+        played = checks.rules(rules)
+        view = checks.observation(observation).for_rules(played)
         seen, kind = checks.game(observability, reward)
         self.team, actions = checks.team_side(team, actions)
         timeout = checks.policy_timeout(policy_timeout)
@@ -90,6 +92,7 @@ class TeamEnv(gym.Env):
             kind,
             timeout,
             view,
+            played,
         )
 
     def reset(

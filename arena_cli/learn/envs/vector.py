@@ -50,9 +50,11 @@ class TeamVectorEnv(VectorEnv):
         policy_timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
         max_episode_steps: int | None = None,
         observation: str = "positions",
+        rules: str = "stag-hunt",
     ) -> None:
         self.num_envs = checks.num_envs(num_envs)
-        view = checks.observation(observation)
+        played = checks.rules(rules)
+        view = checks.observation(observation).for_rules(played)
         self.render_mode = checks.render_mode(render_mode)
         seen, kind = checks.game(observability, reward)
         self.team, actions = checks.team_side(team, actions)
@@ -73,6 +75,7 @@ class TeamVectorEnv(VectorEnv):
             kind,
             timeout,
             view,
+            played,
         )
         self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self.autoreset = np.zeros(self.num_envs, dtype=bool)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arena_cli.base.codes import Observability, Outcome
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import play_batch
 from arena_cli.engine.policy import BasePolicy, Observation
@@ -109,6 +110,7 @@ def evaluate(
     max_steps: int | None = None,
     observability: Observability | str = Observability.FULL,
     timeout: float | None = None,
+    rules: Rules = STAG_HUNT,
 ) -> Score:
     """The learner against `opponent` in colour-swapped pairs spread over `arenas`
     (pair k on map k mod their number, the same spawn both ways), on fixed seeds."""
@@ -132,6 +134,7 @@ def evaluate(
                     max_steps=max_steps,
                     observability=observability,
                     timeout=timeout,
+                    rules=rules,
                 )
                 points += float(learner_points(result.outcome, learner_blue).sum())
                 ok = result.blue_success if learner_blue else result.red_success

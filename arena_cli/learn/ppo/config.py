@@ -16,6 +16,7 @@ from arena_cli.base.limits import (
     MAX_TRAIN_STEPS,
     gib,
 )
+from arena_cli.base.rules import Rules, parse_rules
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.dqn.config import check_hidden, check_limits, coerce, param
@@ -97,6 +98,11 @@ class PPOConfig:
     observability: Observability = param(
         Observability.FULL, "What the learner knows of the enemies (full, fused, lidar, camera)."
     )
+    rules: str = param(
+        "stag-hunt",
+        "The rules trained under: stag-hunt (a match ends at the first 2 vs 1) or combat "
+        "(combat:health=N,damage=N,hit=P); under combat a tactical or grid view carries health.",
+    )
     lidar: str = param("", "Lidar settings over the map's, NAME=VALUE pairs.")
     reward: Reward = param(
         Reward.WIN, "win (+1 on the team's 2 vs 1, -1 on the enemy's), r1, r2 or sparse."
@@ -147,8 +153,9 @@ class PPOConfig:
         object.__setattr__(self, "lidar", canonical_lidar(self.lidar))
         try:
             object.__setattr__(self, "observation", str(View.parse(self.observation)))
+            object.__setattr__(self, "rules", parse_rules(self.rules).text)
         except ValueError as exc:
-            raise UsageError(f"--{exc}") from None
+            raise UsageError(f"--{exc}".replace("----", "--")) from None
         for name, kind in (
             ("observability", Observability),
             ("self_play", SelfPlay),
@@ -158,7 +165,12 @@ class PPOConfig:
             coerce(self, name, kind)
 
     def view(self) -> View:
-        return View.parse(self.observation)
+        """The learner's view: the observation, with health under combat rules."""
+        return View.parse(self.observation).for_rules(self.rule_set)
+
+    @property
+    def rule_set(self) -> Rules:
+        return parse_rules(self.rules)
 
     def actor_kind(self) -> Actor:
         """`mlp` or `moves`: what `auto` means for this view."""

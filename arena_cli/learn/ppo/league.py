@@ -65,6 +65,7 @@ class Group:
             cfg.reward,
             timeout=timeout,
             view=cfg.view(),
+            rules=cfg.rule_set,
         )
         self.returns = np.zeros(self.n, dtype=np.float64)
         self.memory = cfg.inputs().memory(self.n)

@@ -168,7 +168,8 @@ class PPOTrainer:
             json.dumps(
                 {
                     "algo": "ppo",
-                    "observation": cfg.observation,
+                    "observation": str(cfg.view()),
+                    "rules": cfg.rules,
                     "obs_layout": layout(self.view),
                     "obs_dim": self.obs_dim,
                     "frames": cfg.frames,
@@ -241,7 +242,7 @@ class PPOTrainer:
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         hidden = ",".join(str(h) for h in meta["hidden"])
         for flag, was, now in (
-            ("observation", str(built.view), cfg.observation),
+            ("observation", str(built.view), str(cfg.view())),
             ("frames", str(built.frames), str(cfg.frames)),
             ("hidden", hidden, ",".join(str(h) for h in cfg.hidden_sizes())),
             ("actor", str(meta.get("actor", Actor.MLP)), str(cfg.actor_kind())),
@@ -251,7 +252,7 @@ class PPOTrainer:
                     str(trained.get(name, meta.get(name))),
                     str(getattr(cfg, name)),
                 )
-                for name in ("observability", "reward", "opponents")
+                for name in ("observability", "reward", "opponents", "rules")
             ),
         ):
             if was != now:
@@ -480,6 +481,7 @@ class PPOTrainer:
                 max_steps=cfg.max_steps or None,
                 observability=cfg.observability,
                 timeout=self.timeout,
+                rules=cfg.rule_set,
             )
         torch.set_num_threads(cfg.threads)
 

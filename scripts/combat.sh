@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Remake results/paper/combat/: does the paper's proxy predict winning? The reference ladder's
+# round-robin (scripts/ladder.sh: the same policies, maps, pairs and seed, so the same spawns)
+# played again under the combat rules, then set beside the ladder's stag-hunt matches by
+# scripts/combat_proxy.py: per pairing, the 2 vs 1 rate under stag-hunt and the win rate under
+# combat, their rank correlation, and how often the first 2 vs 1 went on to win.
+# Nothing is tuned on these maps (docs/maps.md#the-suites). About 10 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+rm -rf results/paper/combat/ladder
+arena tournament random stop scripted:chase scripted:focus astar:safe=0 astar search:depth=1 \
+  search ppo:ppo-league.pt dqn:model1-terminal.pt \
+  --map gen:0..49 --map icra2019 --pairs 10 --seed 0 --workers 2 --rules combat \
+  --out results/paper/combat/ladder --quiet
+python scripts/combat_proxy.py results/ladder results/paper/combat/ladder \
+  --out results/paper/combat
