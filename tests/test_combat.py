@@ -27,6 +27,7 @@ from arena_cli.jobs.tournament import MATCH_COLUMNS as TOURNAMENT_COLUMNS
 from arena_cli.output.style import STYLE
 from tests.conftest import cells, make_arena
 from tests.helpers import invoke, one_error_line, small_run
+from tests.test_layout import ROOT
 
 STOP, UP, DOWN, LEFT, RIGHT = Action
 STRIP = make_arena("......", attack_range=1.0)  # one row of six cells
@@ -345,3 +346,165 @@ def test_rules12_replays_draw_health_bars_and_say_how_a_combat_match_was_won(tmp
     r, *_ = play([(0, 0), (2, 0), (1, 0), (3, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=50)
     match = ReplayMatch(r.positions(STRIP, 0), "draw", "a", "b", "", r.healths(0), 2000)
     assert combat_text(match) == "draw on health, 1,000 each"
+
+
+# -- environments, views and training ------------------------------------------------------
+
+
+@pytest.mark.parametrize("observation", ["tactical", "grid:7"])
+def test_rules12_the_envs_play_combat_and_pass_their_checks_with_health_in_the_view(observation):
+    pytest.importorskip("pettingzoo")
+    from gymnasium.utils.env_checker import check_env
+    from pettingzoo.test import parallel_api_test
+
+    from arena_cli.learn.envs import parallel_env
+    from arena_cli.learn.envs.team import TeamEnv
+    from arena_cli.learn.views import View
+
+    env = TeamEnv(opponent="scripted:focus", observation=observation, rules="combat")
+    check_env(env)
+    health = View.parse(observation + "+health")
+    assert env.observation_space.shape == health.team_shape != View.parse(observation).team_shape
+    parallel_api_test(parallel_env(observation=observation, rules="combat"), num_cycles=50)
+    with pytest.raises(ValueError, match="unknown rules"):
+        TeamEnv(rules="chess")
+
+
+def test_rules12_a_combat_env_episode_is_the_arena_match_and_pays_the_win(tmp_path):
+    from arena_cli.learn.envs import parallel_env
+
+    env = parallel_env(rules="combat:hit=0.7", reward="win")
+    seed = match_seed(0, 0, 3)
+    obs, infos = env.reset(seed=seed)
+    blue, red = read_policy("astar"), read_policy("scripted:focus")
+    blue.reset(env.arena.view(), "blue", [np.random.default_rng(0)])
+    red.reset(env.arena.view(), "red", [np.random.default_rng(0)])
+    total, steps = {a: 0.0 for a in env.possible_agents}, 0
+    while env.agents:
+        acts = [p.act(env.arena_observation(t))[0] for p, t in ((blue, "blue"), (red, "red"))]
+        joint = dict(zip(env.possible_agents, [*acts[0], *acts[1]], strict=True))
+        obs, reward, term, trunc, infos = env.step(joint)
+        steps += 1
+        for a in total:
+            total[a] += reward[a]
+    played = play_batch(
+        ICRA,
+        read_policy("astar"),
+        read_policy("scripted:focus"),
+        [seed],
+        rules=parse_rules("combat:hit=0.7"),
+    )
+    outcome = Outcome(int(played.outcome[0])).label
+    assert infos["blue_0"]["outcome"] == outcome and steps == played.steps[0]
+    assert infos["blue_0"]["health"] == played.health[0].tolist()
+    won = {"blue": 1.0, "red": -1.0}.get(outcome, 0.0)
+    assert total["blue_0"] == won and total["red_0"] == -won
+
+
+def test_rules12_views_carry_health_under_combat_and_read_full_without_it():
+    from arena_cli.learn.views import TACTICAL_SIZE, View, observed_views
+
+    tactical = View.parse("tactical").for_rules(COMBAT)
+    assert str(tactical) == "tactical+health" and tactical.robot_shape == (TACTICAL_SIZE + 4,)
+    assert View.parse("positions").for_rules(COMBAT) == View.parse("positions")
+    with pytest.raises(ValueError, match="carries no health"):
+        View.parse("positions+health")
+    r, blue, _ = play(
+        [(0, 0), (2, 0), (1, 0), (5, 0)], [[STOP, STOP]], [[STOP, STOP]], max_steps=30
+    )
+
+    class Watch(BasePolicy):
+        def act(self, obs):
+            self.views = observed_views(tactical, obs, np.arange(obs.batch))
+            self.grid = observed_views(View.parse("grid:5+health"), obs, np.arange(obs.batch))
+            return np.zeros((obs.batch, 2), dtype=np.int64)
+
+    watch = Watch()
+    spawns = cells(STRIP, (0, 0), (2, 0), (1, 0), (5, 0))[None, :]
+    play_batch(
+        STRIP, watch, Scripted([[STOP, STOP]]), [0], spawns=spawns, rules=COMBAT, max_steps=12
+    )
+    # after 11 steps: red1 lost 1,100 (two shooters), blue1 550; robot 1 reads itself first
+    assert watch.views[0, 0, -4:].tolist() == pytest.approx([1450 / 2000, 1.0, 900 / 2000, 1.0])
+    assert watch.views[0, 1, -4:].tolist() == pytest.approx([1.0, 1450 / 2000, 900 / 2000, 1.0])
+    # the grid's health channel holds each robot's health on its cell (blue2 at the centre)
+    channel = watch.grid[0, 1, 3]
+    assert channel[2, 2] == 1.0 and channel[2, 1] == pytest.approx(900 / 2000)
+    assert channel[2, 0] == pytest.approx(1450 / 2000)
+    # played under stag-hunt, a view with health reads every robot full
+    stag = play_batch(STRIP, watch, Scripted([[STOP, STOP]]), [0], spawns=spawns, max_steps=1)
+    assert stag.health is None and (watch.views[0, :, -4:] == 1.0).all()
+
+
+def test_rules12_arena_train_learns_under_combat_and_its_checkpoint_records_it(tmp_path):
+    pytest.importorskip("torch")
+    from tests.test_ppo import SHORT
+
+    out = tmp_path / "c.pt"
+    done = invoke(
+        *SHORT, "--steps", "1024", "--out", str(out), "--rules", "combat", "--no-tensorboard"
+    )
+    assert done.exit_code == 0, done.output
+    import torch
+
+    meta = torch.load(out, weights_only=True)["meta"]
+    assert meta["observation"] == "tactical+health" and meta["rules"] == "combat"
+    for rules in ("combat", "stag-hunt"):  # it plays under either
+        result = small_run(tmp_path / rules, f"ppo:{out}", "stop", "--rules", rules)
+        assert result.exit_code == 0, result.output
+    refused = invoke(
+        *SHORT, "--steps", "2048", "--resume", str(out), "--out", str(out), "--no-tensorboard"
+    )
+    assert refused.exit_code == 2 and "--rules" in one_error_line(refused)
+    dqn = invoke(
+        "train",
+        "--model",
+        "model1",
+        "--observation",
+        "tactical",
+        "--steps",
+        "600",
+        "--learning-starts",
+        "100",
+        "--envs",
+        "8",
+        "--eval-matches",
+        "4",
+        "--log-every",
+        "300",
+        "--rules",
+        "combat:hit=0.8",
+        "--reward",
+        "win",
+        "--out",
+        str(tmp_path / "d.pt"),
+    )
+    assert dqn.exit_code == 0, dqn.output
+    meta = torch.load(tmp_path / "d.pt", weights_only=True)["meta"]
+    assert meta["observation"] == "tactical+health" and meta["rules"] == "combat:hit=0.8"
+    assert (
+        small_run(
+            tmp_path / "dq", f"dqn:{tmp_path / 'd.pt'}", "stop", "--rules", "combat"
+        ).exit_code
+        == 0
+    )
+
+
+def test_rules12_arena_check_replays_combat_baselines_and_converts_one_with_update(tmp_path):
+    import shutil
+
+    for name in ("rules.yaml", "rules.astar-vs-stop.csv"):
+        shutil.copy(ROOT / "results" / "baselines" / name, tmp_path / name)
+    base = tmp_path / "rules.yaml"
+    text = base.read_text()
+    start = text.index("- name: astar vs stop")
+    end = text.index("- name:", start + 1)
+    base.write_text(text[: text.index("matchups:") + len("matchups:\n")] + text[start:end])
+    refused = invoke("check", str(base), "--rules", "combat")
+    assert refused.exit_code == 2 and "--update --rules combat" in one_error_line(refused)
+    assert invoke("check", str(base), "--rules", "combat", "--update").exit_code == 0
+    assert "rules: combat" in base.read_text()
+    again = invoke("check", str(base), "--strict")  # the file's own rules now: combat
+    assert again.exit_code == 0, again.output
+    back = invoke("check", str(base), "--rules", "stag-hunt")
+    assert back.exit_code == 2

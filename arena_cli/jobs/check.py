@@ -24,6 +24,7 @@ from arena_cli import __version__
 from arena_cli.base import atomic, safeyaml
 from arena_cli.base.errors import ArenaError, UsageError
 from arena_cli.base.limits import MAX_FILE_BYTES
+from arena_cli.base.rules import STAG_HUNT, parse_rules
 from arena_cli.engine.prepare import read_map
 from arena_cli.jobs import chunks
 from arena_cli.jobs.backends import backend_for
@@ -45,6 +46,7 @@ SETTING_KEYS = (
     "max_steps",
     "observability",
     "lidar",
+    "rules",
 )
 MATCHUP_KEYS = {"name", "reference", *SETTING_KEYS}
 FILE_KEYS = {"level", "min_effect", "matchups"}
@@ -488,6 +490,32 @@ def _verdicts(
             )
         )
     return verdicts
+
+
+def under_rules(base: Baseline, rules: str, recording: bool) -> None:
+    """`arena check --rules R`: every matchup played under R. A reference recorded under
+    other rules is no reference for R, so without --update that is refused; with it, each
+    matchup is recorded under R and the file says so (`rules:`), so that a later check plays
+    what it recorded."""
+    from dataclasses import replace
+
+    try:
+        wanted = parse_rules(rules).text
+    except ValueError as exc:
+        raise BaselineError(str(exc)) from None
+    for m, item in zip(base.matchups, base.raw["matchups"], strict=True):
+        if m.settings.rules == wanted:
+            continue
+        if not recording:
+            raise BaselineError(
+                f"{base.path}: matchup {m.name!r} is recorded under {m.settings.rules} rules, "
+                f"not {wanted}: record it under {wanted} with --update --rules {wanted}"
+            )
+        m.settings = replace(m.settings, rules=wanted)
+        if wanted == STAG_HUNT.text:
+            item.pop("rules", None)
+        else:
+            item["rules"] = wanted
 
 
 def update(

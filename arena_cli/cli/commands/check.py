@@ -43,6 +43,14 @@ def check_command(
     backend: BackendOption = default(Execution, "backend"),
     scheduler: SchedulerOption = None,
     report: Annotated[Path | None, typer.Option(help="Also write the verdicts as JSON.")] = None,
+    rules: Annotated[
+        str | None,
+        typer.Option(
+            metavar="stag-hunt|combat[:...]",
+            help="Play every matchup under these rules [default: each matchup's own]; with "
+            "--update, record them under these (the file then says so).",
+        ),
+    ] = None,
     overwrite: OverwriteOption = False,
     as_json: JsonOption = False,
     as_csv: CsvOption = False,
@@ -58,11 +66,13 @@ def check_command(
     from arena_cli.cli.outputs import check_outputs, map_files, spec_files
     from arena_cli.cli.tables import after, emit
     from arena_cli.jobs.backends import check_backend
-    from arena_cli.jobs.check import compare, load_baseline, update
+    from arena_cli.jobs.check import compare, load_baseline, under_rules, update
 
     done = execution(workers, policy_timeout, backend, scheduler)
     check_backend(done)
     base = load_baseline(baseline)
+    if rules is not None:
+        under_rules(base, rules, do_update)
     if report is not None:
         runs = [m.settings for m in base.matchups]
         inputs = [

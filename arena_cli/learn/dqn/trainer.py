@@ -219,20 +219,21 @@ class Trainer:
         # existed were trained with its default)
         config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         trained = {
+            # first: under other rules the view differs too, but the rules are the reason
+            "rules": config.get("rules", "stag-hunt"),
             "reward": meta.get("reward"),
             "payoff": meta.get("payoff", Payoff.EVERY_STEP.value),
             "observability": meta.get("observability", Observability.FULL.value),
             "lidar": config.get("lidar", ""),
             "observation": meta.get("observation", str(POSITIONS)),
-            "rules": config.get("rules", "stag-hunt"),
         }
         now = {
+            "rules": self.cfg.rules,
             "reward": str(self.cfg.resolved_reward()),
             "payoff": str(self.cfg.payoff),
             "observability": str(self.cfg.observability),
             "lidar": self.cfg.lidar,
             "observation": str(self.cfg.view()),
-            "rules": self.cfg.rules,
         }
         for name, value in trained.items():
             if value is not None and str(value) != now[name]:

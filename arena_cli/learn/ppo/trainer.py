@@ -242,6 +242,8 @@ class PPOTrainer:
         trained = meta.get("config") if isinstance(meta.get("config"), dict) else {}
         hidden = ",".join(str(h) for h in meta["hidden"])
         for flag, was, now in (
+            # first: under other rules the view differs too, but the rules are the reason
+            ("rules", str(trained.get("rules", meta.get("rules", "stag-hunt"))), cfg.rules),
             ("observation", str(built.view), str(cfg.view())),
             ("frames", str(built.frames), str(cfg.frames)),
             ("hidden", hidden, ",".join(str(h) for h in cfg.hidden_sizes())),
@@ -252,7 +254,7 @@ class PPOTrainer:
                     str(trained.get(name, meta.get(name))),
                     str(getattr(cfg, name)),
                 )
-                for name in ("observability", "reward", "opponents", "rules")
+                for name in ("observability", "reward", "opponents")
             ),
         ):
             if was != now:
