@@ -23,6 +23,7 @@ from arena_cli.base.limits import MAX_FILE_BYTES, MAX_HIDDEN_LAYERS, MAX_LAYER_U
 from arena_cli.engine.policy import Observation
 from arena_cli.learn.views import (
     GRID_CHANNELS,
+    HEALTH_SIZE,
     POSITIONS,
     TACTICAL_SIZE,
     View,
@@ -167,14 +168,16 @@ def _check_arch_fits(
 
 def _view_of_shape(shape: Any) -> View | None:
     """The view whose team observation has this shape (each view's is its own)."""
-    if shape == [2 * TACTICAL_SIZE]:
-        return View(ViewKind.TACTICAL)
-    grid = isinstance(shape, list) and len(shape) == 3 and shape[0] == 2 * GRID_CHANNELS
-    if grid and shape[1] == shape[2] and type(shape[1]) is int:
-        try:
-            return View.parse(f"grid:{shape[1]}")
-        except ValueError:
-            return None
+    for health in (False, True):  # trained under combat: with health (+4 numbers, +1 channel)
+        if shape == [2 * (TACTICAL_SIZE + HEALTH_SIZE * health)]:
+            return View(ViewKind.TACTICAL, health=health)
+        channels = 2 * (GRID_CHANNELS + health)
+        grid = isinstance(shape, list) and len(shape) == 3 and shape[0] == channels
+        if grid and shape[1] == shape[2] and type(shape[1]) is int:
+            try:
+                return View(ViewKind.GRID, View.parse(f"grid:{shape[1]}").size, health)
+            except ValueError:
+                return None
     return POSITIONS if shape == [16] else None
 
 
@@ -193,8 +196,9 @@ def _check_spaces(data: dict[str, Any], where: str) -> tuple[bool, View]:
     if not box or view is None:
         raise CheckpointError(
             f"{where} expects another observation than arena's team views, "
-            f"Box(0, 1, float32) of shape (16,) (positions), ({2 * TACTICAL_SIZE},) (tactical) "
-            "or (6, K, K) (grid:K)"
+            f"Box(0, 1, float32) of shape (16,) (positions), ({2 * TACTICAL_SIZE},) (tactical), "
+            f"({2 * (TACTICAL_SIZE + HEALTH_SIZE)},) (tactical+health), (6, K, K) (grid:K) or "
+            "(8, K, K) (grid:K+health)"
         )
     kind = str(act.get(":type:"))
     if "multi_discrete.MultiDiscrete" in kind and _numbers(act.get("nvec")) == [5.0, 5.0]:

@@ -3,14 +3,22 @@
 # round-robin (scripts/ladder.sh: the same policies, maps, pairs and seed, so the same spawns)
 # played again under the combat rules, then set beside the ladder's stag-hunt matches by
 # scripts/combat_proxy.py: per pairing, the 2 vs 1 rate under stag-hunt and the win rate under
-# combat, their rank correlation, and how often the first 2 vs 1 went on to win.
-# Nothing is tuned on these maps (docs/maps.md#the-suites). About 10 minutes on 2 cores.
+# combat, their rank correlation, and how often the first 2 vs 1 went on to win. Then the same
+# with shots that miss half the time (combat:hit=0.5; its tournament is not committed, only
+# what combat_proxy.py makes of it). Nothing is tuned on these maps (docs/maps.md#the-suites).
+# About 16 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-rm -rf results/paper/combat/ladder
-arena tournament random stop scripted:chase scripted:focus astar:safe=0 astar search:depth=1 \
-  search ppo:ppo-league.pt dqn:model1-terminal.pt \
-  --map gen:0..49 --map icra2019 --pairs 10 --seed 0 --workers 2 --rules combat \
-  --out results/paper/combat/ladder --quiet
+ladder() {  # RULES OUT
+  rm -rf "$2"
+  arena tournament random stop scripted:chase scripted:focus astar:safe=0 astar search:depth=1 \
+    search ppo:ppo-league.pt dqn:model1-terminal.pt \
+    --map gen:0..49 --map icra2019 --pairs 10 --seed 0 --workers 2 --rules "$1" \
+    --out "$2" --quiet
+}
+ladder combat results/paper/combat/ladder
 python scripts/combat_proxy.py results/ladder results/paper/combat/ladder \
   --out results/paper/combat
+ladder combat:hit=0.5 results/paper/combat/hit50/ladder
+python scripts/combat_proxy.py results/ladder results/paper/combat/hit50/ladder \
+  --out results/paper/combat/hit50

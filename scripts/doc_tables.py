@@ -461,6 +461,54 @@ def learning_compute() -> str:
     return "\n".join(lines) + "\n"
 
 
+COMBAT = PAPER / "combat"
+COMBAT_RUNS = (("combat", COMBAT), ("combat:hit=0.5", COMBAT / "hit50"))
+
+
+def combat_proxy() -> str:
+    """Does the 2 vs 1 predict winning? scripts/combat_proxy.py's summary of the ladder played
+    under each rule set, per group of maps, for each combat variant measured."""
+    lines = [
+        "| rules | maps | pairings | Spearman: 2 vs 1 rate gap (stag-hunt) vs combat points "
+        "[95% CI] | proxy names the winner | first 2 vs 1 (alone) won [95% CI] | "
+        "its draws | matches with no 2 vs 1 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for rules, folder in COMBAT_RUNS:
+        summary = json.loads((folder / "summary.json").read_text())
+        for group in ("icra2019", "test suite"):
+            g = summary[group]
+            low, high = g["spearman_interval"]
+            agree, decided = g["proxy_names_the_winner"]
+            won, made = g["first_2v1_alone_won"], g["first_2v1_alone"]
+            lo, hi = g["first_2v1_alone_win_interval"]
+            lines.append(
+                f"| `{rules}` | {group} | {g['pairings']} | "
+                f"{g['spearman_proxy_vs_combat_points']:.3f} [{low:.3f}, {high:.3f}] | "
+                f"{agree} of {decided} | {pct(won / made)} {interval(lo, hi)} ({won:,} of "
+                f"{made:,}) | {pct(g['first_2v1_alone_drew'] / made)} | "
+                f"{pct(g['no_2v1'] / g['matches'])} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def combat_ratings() -> str:
+    """The ladder's pooled ratings under stag-hunt and under combat, in stag-hunt order."""
+    runs = [json.loads((f / "summary.json").read_text())["ratings"] for _, f in COMBAT_RUNS]
+    hunt = runs[0]["stag_hunt"]
+    heads = " | ".join(f"`{r}`: rating (rank)" for r, _ in COMBAT_RUNS)
+    lines = [f"| policy | stag-hunt: rating (rank) | {heads} |", "|---|---|" + "---|" * len(runs)]
+    for k, name in enumerate(runs[0]["stag_hunt_order"]):
+        cells = [f"{hunt[name]:+.0f} ({k + 1})"]
+        for run in runs:
+            cells.append(f"{run['combat'][name]:+.0f} ({run['combat_order'].index(name) + 1})")
+        lines.append(f"| `{name}` | {' | '.join(cells)} |")
+    spearman = " and ".join(
+        f"{run['spearman']:.3f} (`{r}`)" for run, (r, _) in zip(runs, COMBAT_RUNS, strict=True)
+    )
+    return "\n".join(lines) + f"\n\nRank correlation of the two orders: {spearman}.\n"
+
+
 def _names(log: str | tuple[str, ...]) -> tuple[str, ...]:
     """A training's logs: one, or a curriculum's stages in order."""
     return (log,) if isinstance(log, str) else log
@@ -500,6 +548,8 @@ TABLES: dict[str, Made] = {
         learning_compute,
     ),
     "learning-vs-planning": Made("paper.md", "results/ladder/pairings.csv", learning_vs_planning),
+    "combat-proxy": Made("paper.md", "results/paper/combat/**/summary.json", combat_proxy),
+    "combat-ratings": Made("paper.md", "results/paper/combat/**/summary.json", combat_ratings),
 }
 
 

@@ -252,9 +252,12 @@ def test_rules12_a_combat_run_writes_health_and_the_first_2v1_the_same_on_any_wo
     assert info["settings"]["rules"] == "combat:hit=0.7"
     line = json.loads((one / "trace.jsonl").read_text().splitlines()[0])
     assert len(line["healths"]) == len(line["positions"]) == int(rows[0]["steps"]) + 1
-    # read back by arena replay, its referee passing every step
+    # read back by arena replay, its referee passing every step, and by arena report
     result = invoke("replay", str(one), "--match", "0:0", "--out", str(tmp_path / "r.gif"))
     assert result.exit_code == 0, result.output
+    assert invoke("report", str(one), "--out", str(tmp_path / "r.html")).exit_code == 0
+    page = (tmp_path / "r.html").read_text()
+    assert "<th>rules</th><td>combat:hit=0.7</td>" in page and "a draw is no team" in page
 
 
 def test_rules12_a_changed_health_in_a_trace_is_refused_with_one_line(tmp_path):
@@ -508,3 +511,117 @@ def test_rules12_arena_check_replays_combat_baselines_and_converts_one_with_upda
     assert again.exit_code == 0, again.output
     back = invoke("check", str(base), "--rules", "stag-hunt")
     assert back.exit_code == 2
+
+
+# -- regressions found in review ---------------------------------------------------------------
+
+
+def test_rules12_a_health_no_whole_number_of_hits_can_give_is_refused():
+    from arena_cli.jobs.results import RecordError, check_combat
+
+    data = {"health": [1999, 0, 0, 0], "first_2v1": "blue", "first_2v1_step": 3}
+    with pytest.raises(RecordError, match="whole hits"):
+        check_combat({**data, "outcome": "blue", "steps": 40}, 200, COMBAT)
+    check_combat({**data, "health": [1950, 0, 0, 0], "outcome": "blue", "steps": 40}, 200, COMBAT)
+    with pytest.raises(ValueError, match="whole number") as exc:  # ² is a digit to Python
+        parse_rules("combat:health=\u00b2")
+    assert "\n" not in str(exc.value)
+
+
+def test_rules12_an_untraced_combat_match_whose_health_was_edited_does_not_replay(tmp_path):
+    out = tmp_path / "run"
+    assert small_run(out, "astar", "scripted:focus", "--rules", "combat").exit_code == 0
+    lines = (out / "matches.csv").read_text().splitlines()
+    cells = lines[1].split(",")
+    alive = next(k for k in range(7, 11) if cells[k] != "0")
+    cells[alive] = str(int(cells[alive]) - 50)  # still whole hits, still the same winner
+    lines[1] = ",".join(cells)
+    (out / "matches.csv").write_text("\n".join(lines) + "\n")
+    result = invoke("replay", str(out), "--match", "0:0", "--out", str(tmp_path / "r.gif"))
+    assert result.exit_code == 1 and "other health" in one_error_line(result)
+
+
+def test_rules12_stag_hunt_replays_keep_their_palette_and_player_data():
+    from arena_cli.base.palette import rgb
+    from arena_cli.output.replay_facts import ReplayMatch
+    from arena_cli.output.replay_gif import _Quantizer, render_frame
+    from arena_cli.output.replay_player import player_data
+
+    r, *_ = play([(0, 0), (2, 0), (1, 0), (5, 0)], [[STOP, STOP]], [[STOP, STOP]], STAG_HUNT)
+    match = ReplayMatch(r.positions(STRIP, 0), "blue", "a", "b")
+    frame = render_frame(STRIP, match, 1)
+    wreck = rgb(STYLE["wreck"])
+    assert wreck not in {tuple(c) for c in _Quantizer(frame).colours.tolist()}
+    assert wreck in {tuple(c) for c in _Quantizer(frame, True).colours.tolist()}
+    assert "healths" not in player_data(STRIP, [match])["matches"][0]
+
+
+def test_rules12_sb3_models_trained_under_combat_are_read_by_their_shape():
+    from arena_cli.policies.sb3 import _view_of_shape
+
+    from arena_cli.learn.views import View
+
+    assert _view_of_shape([80]) == View.parse("tactical+health")
+    assert _view_of_shape([8, 7, 7]) == View.parse("grid:7+health")
+    assert _view_of_shape([72]) == View.parse("tactical")
+    assert _view_of_shape([6, 7, 7]) == View.parse("grid:7")
+
+
+def test_rules12_the_terminal_payoff_is_refused_under_combat():
+    result = invoke("train", "--payoff", "terminal", "--rules", "combat", "--steps", "10")
+    assert result.exit_code == 2 and "--payoff terminal" in one_error_line(result)
+
+
+def test_rules12_a_league_refuses_a_combat_import_or_record_that_breaks_the_rules(tmp_path):
+    import shutil
+    import sqlite3
+
+    folder = tmp_path / "t"
+    made = invoke(
+        "tournament",
+        "astar",
+        "stop",
+        "--pairs",
+        "10",
+        "--rules",
+        "combat",
+        "--out",
+        str(folder),
+        "--quiet",
+    )
+    assert made.exit_code == 0, made.output
+    lines = (folder / "matches.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    k = next(i for i, line in enumerate(lines[1:], 1) if line.split(",")[7] == "blue")
+    row = dict(zip(header, lines[k].split(","), strict=True))
+    row.update(
+        steps="69",
+        blue1_health="1300",
+        blue2_health="2000",
+        red1_health="0",
+        red2_health="50",
+        first_2v1="blue",
+        first_2v1_step="9",
+    )  # both teams in at 69
+    edited = tmp_path / "edited"
+    shutil.copytree(folder, edited)
+    lines[k] = ",".join(row[h] for h in header)
+    (edited / "matches.csv").write_text("\n".join(lines) + "\n")
+    db = str(tmp_path / "l.db")
+    assert invoke("league", "create", db, "--rules", "combat", "--pairs", "10").exit_code == 0
+    refused = invoke("league", "import", db, str(edited))
+    assert refused.exit_code != 0 and "not a match row" in one_error_line(refused)
+    assert invoke("league", "import", db, str(folder)).exit_code == 0
+    assert invoke("league", "show", db).exit_code == 0
+    shutil.copy(db, tmp_path / "good.db")
+    with sqlite3.connect(db) as conn:  # a win for a team that is out
+        conn.execute(
+            "update arena_matches set blue1_health = 0, blue2_health = 0 "
+            "where id = (select min(id) from arena_matches where outcome = 'blue')"
+        )
+    damaged = invoke("league", "show", db)
+    assert damaged.exit_code != 0 and "damaged" in one_error_line(damaged)
+    other = str(tmp_path / "good.db")
+    with sqlite3.connect(other) as conn:  # a health that is no whole number
+        conn.execute("update arena_matches set blue1_health = blue1_health + 0.5 where id = 2")
+    assert "damaged" in one_error_line(invoke("league", "show", other))

@@ -9,6 +9,7 @@ commands read it while `arena --help` starts.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
@@ -107,7 +108,7 @@ def _number(option: str, key: str, value: str) -> int | float:
                 f"{option}: hit must be a probability above 0 and at most 1, got {value[:40]!r}"
             )
         return hit
-    if not value.isdigit() or len(value) > 7 or not 1 <= int(value) <= MAX_HEALTH:
+    if not re.fullmatch(r"[0-9]{1,7}", value) or not 1 <= int(value) <= MAX_HEALTH:
         raise ValueError(
             f"{option}: {key} must be a whole number from 1 to {MAX_HEALTH:,}, got {value[:40]!r}"
         )

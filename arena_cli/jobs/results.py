@@ -181,7 +181,7 @@ class MatchRecord:
         if not 1 <= steps <= max_steps:
             raise RecordError(f"{steps} steps do not fit a match of at most {max_steps}")
         if rules.combat:
-            _check_combat(data, max_steps, rules)
+            check_combat(data, max_steps, rules)
             expect = (outcome == "blue", outcome == "red")
         else:
             if outcome == "timeout" and steps != max_steps:
@@ -201,8 +201,10 @@ class MatchRecord:
         return cls(**data)
 
 
-def _check_combat(data: dict[str, Any], max_steps: int, rules: Rules) -> None:
-    """A combat record's health and first 2 vs 1 fit each other, the outcome and the rules."""
+def check_combat(data: dict[str, Any], max_steps: int | None, rules: Rules) -> None:
+    """A combat record's health and first 2 vs 1 fit each other, the outcome and the rules
+    (`max_steps` None: a match's own is not known, and one decided on health is not checked
+    to have lasted it)."""
     health, outcome, steps = data["health"], data["outcome"], data["steps"]
     if (
         not isinstance(health, list)
@@ -210,6 +212,11 @@ def _check_combat(data: dict[str, Any], max_steps: int, rules: Rules) -> None:
         or not all(type(h) is int and 0 <= h <= rules.health for h in health)
     ):
         raise RecordError(f"health is not four numbers from 0 to {rules.health}")
+    if any(h and (rules.health - h) % rules.damage for h in health):
+        # a robot in has lost a whole number of hits (only the last one may overshoot 0)
+        raise RecordError(
+            f"health {health} is not {rules.health} less whole hits of {rules.damage}"
+        )
     first, at = data["first_2v1"], data["first_2v1_step"]
     if first not in FIRST_2V1_LABELS:
         raise RecordError(
@@ -222,7 +229,7 @@ def _check_combat(data: dict[str, Any], max_steps: int, rules: Rules) -> None:
     blue_out, red_out = health[0] == health[1] == 0, health[2] == health[3] == 0
     if blue_out or red_out:
         expect = "draw" if blue_out and red_out else ("red" if blue_out else "blue")
-    elif steps != max_steps:
+    elif max_steps is not None and steps != max_steps:
         raise RecordError("a combat match ends when a team is out or at max_steps")
     else:
         blue, red = health[0] + health[1], health[2] + health[3]

@@ -81,6 +81,7 @@ class RunInfo:
     arena_version: str = __version__
     max_steps: int | None = None
     extra: Mapping[str, str] = field(default_factory=dict)  # more rows, shown after these
+    rules: str = "stag-hunt"
 
     def rows(self) -> list[tuple[str, str]]:
         rows = [
@@ -94,6 +95,8 @@ class RunInfo:
         ]
         if self.max_steps is not None:
             rows.append(("max steps", str(self.max_steps)))
+        if self.rules != "stag-hunt":
+            rows.append(("rules", self.rules))
         rows += [("status", self.status), ("arena version", self.arena_version)]
         return rows + [(str(k), str(v)) for k, v in self.extra.items()]
 
@@ -128,6 +131,7 @@ class RunInfo:
             arena_version=str(info.get("arena_version", "?")),
             max_steps=s.get("max_steps"),
             extra=extra,
+            rules=str(s.get("rules", "stag-hunt")),
         )
 
 
@@ -308,7 +312,7 @@ class RunFolder:
 
     def replay(self, found: Found, arena: Arena) -> tuple[np.ndarray, np.ndarray | None]:
         """Play the match again from its seed with fresh policies; it must end as recorded."""
-        from arena_cli.base.codes import Outcome
+        from arena_cli.base.codes import FirstTwoVsOne, Outcome
         from arena_cli.base.errors import PolicyFailure
         from arena_cli.base.seeds import match_seed
         from arena_cli.engine.lockstep import PolicyCrash, play_batch
@@ -345,6 +349,18 @@ class RunFolder:
                     f"{rec.round} match {rec.match} from its seed"
                 ) from None
         outcome, steps = Outcome(int(result.outcome[0])).label, int(result.steps[0])
+        combat_differs = result.health is not None and (
+            result.health[0].tolist(),
+            FirstTwoVsOne(int(result.first_2v1[0])).label,
+            int(result.first_2v1_step[0]),
+        ) != (rec.health, rec.first_2v1, rec.first_2v1_step)
+        if combat_differs and (outcome, steps) == (rec.outcome, rec.steps):
+            raise ReplayMismatch(
+                f"round {rec.round} match {rec.match} replayed from its seed ends after "
+                f"{steps} steps as matches.csv records, but with other health or another "
+                "first 2 vs 1: a policy is not deterministic or changed since the run (run "
+                "with --trace to record positions)"
+            )
         if (outcome, steps) != (rec.outcome, rec.steps):
             raise ReplayMismatch(
                 f"round {rec.round} match {rec.match} replayed from its seed ends in "

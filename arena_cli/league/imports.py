@@ -14,6 +14,7 @@ from typing import Any
 
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
+from arena_cli.base.rules import Rules
 from arena_cli.jobs.results import MatchRecord, RecordError, combat_cells
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.tournament import tournament_columns
@@ -41,7 +42,8 @@ def import_tournament(store: Store, settings: LeagueSettings, folder: Path) -> t
                 "played under the league's rules can be imported"
             )
     labels, index = _maps(info, settings, where)
-    rows = _read_matches(folder / "matches.csv", labels, settings)
+    steps = _max_steps(settings, labels, index)
+    rows = _read_matches(folder / "matches.csv", labels, settings, steps)
     new, known = _entrants(store, info, t, where)
     specs = set(t.specs)
     groups: dict[tuple[str, str, int], list[tuple[str, StoredMatch]]] = defaultdict(list)
@@ -143,7 +145,26 @@ def _maps(
     return labels, index
 
 
-def _read_matches(path: Path, labels: list[str], settings: LeagueSettings) -> list[dict[str, Any]]:
+def _max_steps(
+    settings: LeagueSettings, labels: list[str], index: dict[str, int]
+) -> dict[str, int]:
+    """Each map's max_steps, by its label: what a combat match decided on health lasted
+    (read from the league's maps only under combat, where it is checked)."""
+    if not settings.rule_set.combat:
+        return {}
+    from arena_cli.engine.prepare import read_map
+
+    if settings.max_steps is not None:
+        return dict.fromkeys(labels, settings.max_steps)
+    return {
+        label: read_map(settings.maps[index[label]], settings.lidar).spec().max_steps
+        for label in labels
+    }
+
+
+def _read_matches(
+    path: Path, labels: list[str], settings: LeagueSettings, steps: dict[str, int]
+) -> list[dict[str, Any]]:
     rows = []
     try:
         with open(path, newline="", encoding="utf-8") as handle:
@@ -151,14 +172,19 @@ def _read_matches(path: Path, labels: list[str], settings: LeagueSettings) -> li
             if tuple(next(reader, ())) != tournament_columns(settings.rule_set):
                 raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
             for n, row in enumerate(reader, start=2):
-                rows.append(_match(row, path, n, labels, settings))
+                rows.append(_match(row, path, n, labels, settings, steps))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise LeagueError(f"{path}: not readable ({type(exc).__name__})") from None
     return rows
 
 
 def _match(
-    row: list[str], path: Path, n: int, labels: list[str], settings: LeagueSettings
+    row: list[str],
+    path: Path,
+    n: int,
+    labels: list[str],
+    settings: LeagueSettings,
+    steps: dict[str, int],
 ) -> dict[str, Any]:
     bad = LeagueError(f"{path}, line {n}: not a match row a tournament writes")
     columns = tournament_columns(settings.rule_set)
@@ -178,7 +204,9 @@ def _match(
             "red_success": r["red_success"] == "1",
         }
         if settings.rule_set.combat:
-            out.update(_combat(r, out, settings))
+            if out["map"] not in steps:
+                raise bad
+            out.update(_combat(r, out, settings.rule_set, steps[out["map"]]))
     except (ValueError, RecordError):
         raise bad from None
     if (
@@ -195,14 +223,13 @@ def _match(
     return out
 
 
-def _combat(r: dict[str, str], out: dict[str, Any], settings: LeagueSettings) -> dict[str, Any]:
+def _combat(r: dict[str, str], out: dict[str, Any], rules: Rules, max_steps: int) -> dict[str, Any]:
     """A combat row's health and first 2 vs 1, checked as a run's record is (RecordError)."""
     cells = combat_cells(r)
     data = {"round": 0, "match": out["pair"], **{k: out[k] for k in ("seed", "outcome")}}
     data |= {"steps": out["steps"], "blue_success": out["blue_success"]}
     data |= {"red_success": out["red_success"], **cells}
-    max_steps = max(out["steps"], 1) if settings.max_steps is None else settings.max_steps
-    MatchRecord.from_json(data, max_steps, rules=settings.rule_set)
+    MatchRecord.from_json(data, max_steps, rules=rules)
     return {**cells, "health": tuple(cells["health"])}
 
 

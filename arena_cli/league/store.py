@@ -331,6 +331,16 @@ class Store:
                     f"league {self.shown}: made by a newer arena (schema {version}; this one "
                     f"reads up to {schema.SCHEMA_VERSION}): upgrade arena to use it"
                 )
+            if version < schema.SCHEMA_VERSION:
+                # the version row locked, then read again: two arenas opening an old league
+                # at once migrate it once (PostgreSQL; SQLite's write lock is held already)
+                version = int(
+                    conn.execute(
+                        sa_select(schema.meta.c.value)
+                        .where(schema.meta.c.key == "schema_version")
+                        .with_for_update()
+                    ).scalar_one()
+                )
             while version < schema.SCHEMA_VERSION:
                 step = schema.MIGRATIONS.get(version)
                 if step is None:
@@ -627,10 +637,12 @@ def _combat_fields(r: Any) -> tuple[Any, ...]:
     """A match row's (health, first_2v1, first_2v1_step), None where it has none."""
     health = [getattr(r, f"{robot}_health") for robot in ROBOTS]
     first, step = r.first_2v1, r.first_2v1_step
+    if any(h is not None and type(h) is not int for h in (*health, step)):
+        raise TypeError("a combat number that is not a whole number")  # a damaged record
     return (
-        None if any(h is None for h in health) else tuple(int(h) for h in health),
+        None if any(h is None for h in health) else tuple(health),
         None if first is None else str(first),
-        None if step is None else int(step),
+        step,
     )
 
 

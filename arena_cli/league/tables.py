@@ -9,10 +9,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
-from arena_cli.base.codes import FIRST_2V1_LABELS
 from arena_cli.base.rules import Rules
 from arena_cli.jobs.map_standings import MapStanding, map_standings
-from arena_cli.jobs.results import MatchRecord
+from arena_cli.jobs.results import MatchRecord, RecordError, check_combat
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.standings import PairingTally, Standing, missing_intervals, standings
 from arena_cli.league.settings import LeagueSettings
@@ -65,15 +64,20 @@ def _combat_fits(r: StoredMatch, rules: Rules) -> bool:
     within the rules and a first 2 vs 1 that fits the steps."""
     if not rules.combat or r.failure is not None:
         return r.health is None and r.first_2v1 is None and r.first_2v1_step is None
-    if r.health is None or r.first_2v1 not in FIRST_2V1_LABELS or r.first_2v1_step is None:
+    if r.health is None or r.first_2v1 is None or r.first_2v1_step is None:
         return False
-    first = 0 if r.first_2v1 == "none" else 1
-    return (
-        r.outcome != "timeout"
-        and len(r.health) == 4
-        and all(0 <= h <= rules.health for h in r.health)
-        and (r.first_2v1_step == 0 if not first else 1 <= r.first_2v1_step <= r.steps)
-    )
+    data = {
+        "health": list(r.health),
+        "first_2v1": r.first_2v1,
+        "first_2v1_step": r.first_2v1_step,
+        "outcome": r.outcome,
+        "steps": r.steps,
+    }
+    try:  # a run's own check (each map's max_steps is not at hand here)
+        check_combat(data, None, rules)
+    except RecordError:
+        return False
+    return (r.blue_success, r.red_success) == (r.outcome == "blue", r.outcome == "red")
 
 
 def as_tournament(settings: LeagueSettings, entrants: Sequence[Entrant]) -> TournamentSettings:

@@ -30,7 +30,7 @@ from arena_cli.output.replay_facts import (
     caption_lines,
     match_facts,
 )
-from arena_cli.output.style import GEOMETRY, STYLE, TRAILS, default_cell_px
+from arena_cli.output.style import GEOMETRY, HEALTH_STYLE, STYLE, TRAILS, default_cell_px
 from arena_cli.world.arena import Arena
 
 if TYPE_CHECKING:
@@ -97,7 +97,9 @@ def write_gif(
     painter = _Painter(arena, match, cell, None)
     # One palette for every frame: every style colour, then the final frame's own colours (it
     # holds every trail, the 2 vs 1 and the longest caption)
-    quantize = _Quantizer(_Painter(arena, match, cell, painter.facts).frame(match.steps))
+    quantize = _Quantizer(
+        _Painter(arena, match, cell, painter.facts).frame(match.steps), match.healths is not None
+    )
     frames, captions = [], []
     for t in range(match.steps + 1):
         frames.append(quantize(painter.frame(t)))
@@ -139,10 +141,12 @@ class _Quantizer:
 
     UNKNOWN = 255  # an index the palette never uses
 
-    def __init__(self, final: PILImage.Image) -> None:
+    def __init__(self, final: PILImage.Image, health: bool = False) -> None:
         from PIL import Image
 
-        keys = np.array(list(dict.fromkeys(rgb(c) for c in STYLE.values())), dtype=np.int64)
+        # the health colours only where health is drawn: a stag-hunt GIF keeps its palette
+        shown = [c for k, c in STYLE.items() if health or k not in HEALTH_STYLE]
+        keys = np.array(list(dict.fromkeys(rgb(c) for c in shown)), dtype=np.int64)
         room = self.UNKNOWN - len(keys)
         adaptive = final.quantize(room, method=Image.Quantize.MEDIANCUT)
         rest = np.array(adaptive.getpalette() or [], dtype=np.int64).reshape(-1, 3)[:room]

@@ -46,21 +46,19 @@ def player_data(arena: Arena, matches: Sequence[ReplayMatch], *, fps: float = 8.
         weights = (1 << np.arange(16)).reshape(4, 4)
         attacks = (facts.attacks * weights).sum(axis=(1, 2)).tolist()
         catches = [[t, c.team, c.target] for t, cs in enumerate(facts.catches) for c in cs]
-        out["matches"].append(
-            {
-                "title": m.title,
-                "blue": m.blue,
-                "red": m.red,
-                "outcome": m.outcome,
-                "final": outcome_text(m, facts),
-                "positions": m.positions.tolist(),
-                "attacks": attacks,
-                "catches": catches,
-                # combat rules: each frame's health, drawn as bars over the robots
-                "healths": None if m.healths is None else m.healths.tolist(),
-                "max_health": m.max_health,
-            }
-        )
+        entry = {
+            "title": m.title,
+            "blue": m.blue,
+            "red": m.red,
+            "outcome": m.outcome,
+            "final": outcome_text(m, facts),
+            "positions": m.positions.tolist(),
+            "attacks": attacks,
+            "catches": catches,
+        }
+        if m.healths is not None:  # combat rules: each frame's health, bars over the robots
+            entry |= {"healths": m.healths.tolist(), "max_health": m.max_health}
+        out["matches"].append(entry)
     return out
 
 

@@ -79,8 +79,14 @@ def run_report_html(report: RunReport) -> str:
         "<h2>Settings</h2>",
         _settings_table(info.rows()),
         "<h2>Success rates</h2>",
-        '<p class="note">A team succeeds in a match when it gets the 2 vs 1 first (a draw '
-        "counts for both). Intervals are 95% Wilson score intervals.</p>",
+        (
+            '<p class="note">Under the combat rules a team succeeds in a match when it wins it '
+            "(the other team out, or more health at max_steps); a draw is no team's success. "
+            "Intervals are 95% Wilson score intervals.</p>"
+            if info.rules.startswith("combat")
+            else '<p class="note">A team succeeds in a match when it gets the 2 vs 1 first (a '
+            "draw counts for both). Intervals are 95% Wilson score intervals.</p>"
+        ),
         _summary_table(report.summary),
     ]
     if rounds:

@@ -32,6 +32,7 @@ STYLE: dict[str, str] = {
     "wreck": "#a3a39b",  # a robot that is out (combat rules)
     "health_empty": "#d6d6cf",  # the lost part of a health bar
 }
+HEALTH_STYLE = ("wreck", "health_empty")  # drawn under combat rules only
 TRAILS = ("trail_blue1", "trail_blue2", "trail_red1", "trail_red2")  # in ROBOTS order
 OUTCOME_COLOURS = {
     "blue": STYLE["blue"],

@@ -163,6 +163,11 @@ class TrainConfig:
         """Every field within its limits, and the memory it asks for within MAX_TRAIN_BYTES."""
         check_limits(self)
         check_lidar(self.lidar, self.observability)
+        if self.payoff is Payoff.TERMINAL and self.rule_set.combat:
+            raise UsageError(
+                "--payoff terminal pays at the 2 vs 1 that ends a stag-hunt match; a combat "
+                "match goes on after it: train with --payoff every-step, or --reward win"
+            )
         for name in ("lr", "grad_clip"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"--{name.replace('_', '-')} must be positive")

@@ -32,15 +32,15 @@ class ArenaParallelEnv(ParallelEnv):
     its team knows them under the observability. `positions`, the default, is
     `Box(0, 1, (8,), float32)`: the (x, y) of itself, its ally, enemy 1 and enemy 2, scaled by
     x / (W - 1) and y / (H - 1) (an enemy never located is given at the map's centre cell);
-    `tactical` is (36,), `grid:K` (3, K, K). Rewards per robot come from
-    arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`) or `win` (+1 for the team's
-    2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1 of either team and is
-    truncated at `max_steps`. With `rules="combat"` (docs/rules.md section 12) the match is
-    played until a team is out (termination) or `max_steps` (truncation, won on health),
-    `win` pays +1 for a won match and -1 for a lost one, and tactical and grid views carry
-    health; `infos[agent]["health"]` holds the four robots' health. `infos[agent]["positions"]`
-    holds the four robots' cells [[x, y] x 4] after every step and at reset;
-    `infos[agent]["outcome"]` (`blue`, `red`, `draw`, `timeout`) the end.
+    `tactical` is (36,), `grid:K` (3, K, K) (under combat rules (40,) and (4, K, K)).
+    Rewards per robot come from arena's reward functions (`r1`, `r2`, `r2-printed`, `sparse`)
+    or `win` (+1 for the team's 2 vs 1, -1 for the enemy's). Every agent terminates on a 2 vs 1
+    of either team and is truncated at `max_steps`. With `rules="combat"` (docs/rules.md
+    section 12) the match is played until a team is out (termination) or `max_steps`
+    (truncation, won on health), `win` pays +1 for a won match and -1 for a lost one, and
+    tactical and grid views carry health; `infos[agent]["health"]` holds the four robots'
+    health. `infos[agent]["positions"]` holds the four robots' cells [[x, y] x 4] after every
+    step and at reset; `infos[agent]["outcome"]` (`blue`, `red`, `draw`, `timeout`) the end.
 
     `reset(seed=S)` starts the match of arena's match seed S: the spawn of `arena run`'s match
     with that seed, so an episode played with the same policies is the arena match.
@@ -109,7 +109,12 @@ class ArenaParallelEnv(ParallelEnv):
             rules=self.rules,
         )
         self.agents = list(AGENTS)
-        info = {"positions": positions(self.arena, self.batch.cells, 0), "match_seed": match}
+        info: dict[str, Any] = {
+            "positions": positions(self.arena, self.batch.cells, 0),
+            "match_seed": match,
+        }
+        if self.batch.health is not None:
+            info["health"] = self.batch.health[0].tolist()
         if self.render_mode == "human":
             self.render()
         return self._observations(), {a: dict(info) for a in self.agents}

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arena_cli.base.codes import Outcome, Team
+from arena_cli.base.codes import FirstTwoVsOne, Outcome, Team
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
 from arena_cli.engine.lockstep import spawn
 from arena_cli.engine.minimax import races
@@ -190,6 +190,10 @@ class League:
             outcome = g.episodes.batch.outcome[over]  # type: ignore[union-attr]
             blue = g.team is Team.BLUE
             ours = result.blue_2v1 if blue else result.red_2v1
+            first = g.episodes.batch.first_2v1 if g.episodes.batch.health is not None else None  # type: ignore[union-attr]
+            if first is not None:  # combat: the match's first 2 vs 1 (alone or at once)
+                mine = FirstTwoVsOne.BLUE if blue else FirstTwoVsOne.RED
+                ours = (first == mine) | (first == FirstTwoVsOne.BOTH)
             won, lost = (Outcome.BLUE, Outcome.RED) if blue else (Outcome.RED, Outcome.BLUE)
             points = np.where(outcome == won, 1.0, np.where(outcome == lost, 0.0, 0.5))
             done.labels += [g.label] * len(over)

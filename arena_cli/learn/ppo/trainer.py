@@ -42,7 +42,7 @@ from arena_cli.learn.ppo.config import Actor, PPOConfig
 from arena_cli.learn.ppo.league import League
 from arena_cli.learn.ppo.network import build, sample
 from arena_cli.learn.ppo.pool import SELF, Pool, Snapshot, parse_pool
-from arena_cli.learn.views import layout
+from arena_cli.learn.views import layout, recorded_config
 from arena_cli.world.generate import expand_suites
 
 BASE_COLUMNS = (
@@ -169,7 +169,7 @@ class PPOTrainer:
                 {
                     "algo": "ppo",
                     "observation": str(cfg.view()),
-                    "rules": cfg.rules,
+                    **({"rules": cfg.rules} if cfg.rule_set.combat else {}),
                     "obs_layout": layout(self.view),
                     "obs_dim": self.obs_dim,
                     "frames": cfg.frames,
@@ -189,7 +189,7 @@ class PPOTrainer:
                     "resumed_from": self.resumed_from,
                     "init": self.init,
                     "seed": cfg.seed,
-                    "config": asdict(cfg),
+                    "config": recorded_config(asdict(cfg)),
                     "arena_version": __version__,
                     "eval": {k: [s.points, s.matches, s.successes] for k, s in self.scores.items()},
                 }
