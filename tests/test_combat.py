@@ -287,6 +287,11 @@ def test_rules12_bad_rules_are_one_line_and_exit_2_on_every_command(tmp_path, ru
         ("run", "--blue", "stop", "--red", "stop", "--out", str(tmp_path / "r")),
         ("tournament", "stop", "random", "--out", str(tmp_path / "t")),
         ("duel", "stop", "random", "--out", str(tmp_path / "d")),
+        ("plot-paths", "--blue", "stop", "--red", "stop", "--out", str(tmp_path / "p.png")),
+        ("check-policy", "stop"),
+        ("league", "create", str(tmp_path / "l.db")),
+        ("train", "--steps", "10", "--out", str(tmp_path / "m.pt")),
+        ("train", "--algo", "ppo", "--steps", "10", "--out", str(tmp_path / "p.pt")),
     ):
         result = invoke(*args, "--rules", rules)
         assert result.exit_code == 2, result.output
@@ -625,3 +630,15 @@ def test_rules12_a_league_refuses_a_combat_import_or_record_that_breaks_the_rule
     with sqlite3.connect(other) as conn:  # a health that is no whole number
         conn.execute("update arena_matches set blue1_health = blue1_health + 0.5 where id = 2")
     assert "damaged" in one_error_line(invoke("league", "show", other))
+
+
+def test_rules12_plot_paths_draws_a_combat_match_to_its_end(tmp_path):
+    out = tmp_path / "p.png"
+    args = ("plot-paths", "--blue", "astar", "--red", "scripted:focus", "--seed", "3")
+    hunt = invoke(*args, "--out", str(out))
+    fight = invoke(*args, "--rules", "combat", "--out", str(tmp_path / "c.png"))
+    assert hunt.exit_code == fight.exit_code == 0, fight.output
+    steps = [int(text.split(" after ")[1].split()[0]) for text in (hunt.output, fight.output)]
+    assert steps[1] > steps[0]  # the first 2 vs 1 ended the stag hunt; combat goes on
+    rows = (tmp_path / "c.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 * (steps[1] + 1)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import BatchResult, PolicyCrash, play_batch
 from arena_cli.engine.policy import Policy
@@ -38,8 +39,10 @@ def check_policy(
     seed: int = 0,
     opponent: str = "random",
     timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
+    rules: Rules = STAG_HUNT,
 ) -> PolicyReport:
-    """Run the conformance checks on one policy spec (as blue, against `opponent`)."""
+    """Run the conformance checks on one policy spec (as blue, against `opponent`, under
+    `rules`)."""
     report = PolicyReport(spec)
     arena = read_map(map_name).arena()
     seeds = [match_seed(seed, 0, m) for m in range(matches)]
@@ -53,6 +56,7 @@ def check_policy(
             batch,
             trace=True,
             timeout=timeout,
+            rules=rules,
         )
 
     rows = (0, matches // 2, matches - 1)
@@ -69,7 +73,7 @@ def check_policy(
         fresh = play(later)
         # as long as this process took for the same work, many times over, and a start
         spent = 60.0 + 20 * (time.perf_counter() - started_all)
-        elsewhere = _in_a_fresh_process(spec, map_name, opponent, later, timeout, spent)
+        elsewhere = _in_a_fresh_process(spec, map_name, opponent, later, timeout, spent, rules)
     except PolicyCrash as crash:
         report.problems.append(f"a match stopped: the policy {crash.detail}")
         return report
@@ -109,6 +113,7 @@ def _in_a_fresh_process(
     seeds: list[int],
     timeout: float | None,
     limit_s: float,
+    rules: Rules = STAG_HUNT,
 ) -> tuple[np.ndarray, np.ndarray] | str:
     """(trace, outcome) of `seeds` played in a new process that has not imported the policy,
     or why it could not play them.
@@ -124,7 +129,7 @@ def _in_a_fresh_process(
 
     pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
     try:
-        future = pool.submit(_play_here, spec, map_name, opponent, seeds, timeout)
+        future = pool.submit(_play_here, spec, map_name, opponent, seeds, timeout, rules)
         deadline = time.monotonic() + limit_s
         while True:
             try:
@@ -143,7 +148,12 @@ def _in_a_fresh_process(
 
 
 def _play_here(
-    spec: str, map_name: str, opponent: str, seeds: list[int], timeout: float | None
+    spec: str,
+    map_name: str,
+    opponent: str,
+    seeds: list[int],
+    timeout: float | None,
+    rules: Rules = STAG_HUNT,
 ) -> tuple[np.ndarray, np.ndarray]:
     arena = read_map(map_name).arena()
     result = play_batch(
@@ -153,6 +163,7 @@ def _play_here(
         seeds,
         trace=True,
         timeout=timeout,
+        rules=rules,
     )
     return result.trace, result.outcome
 

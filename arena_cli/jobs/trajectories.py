@@ -13,6 +13,7 @@ import numpy as np
 from arena_cli.base.codes import ROBOTS, Observability, Outcome, Team
 from arena_cli.base.errors import PolicyFailure, UsageError
 from arena_cli.base.limits import DEFAULT_POLICY_TIMEOUT_S
+from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import PolicyCrash, match_spawn, play_batch, two_vs_one
 from arena_cli.engine.registry import make_policy
@@ -89,6 +90,7 @@ def play_trajectories(
     observability: Observability | str = Observability.FULL,
     timeout: float | None = DEFAULT_POLICY_TIMEOUT_S,
     colours: list[str | None] | None = None,
+    rules: Rules = STAG_HUNT,
 ) -> list[Trajectory]:
     """One match per blue policy, all from the same spawn and the same match seed."""
     runs = []
@@ -105,6 +107,7 @@ def play_trajectories(
                 max_steps=steps,
                 observability=observability,
                 timeout=timeout,
+                rules=rules,
             )
         except PolicyCrash as crash:
             who = spec if crash.team == "blue" else red_spec

@@ -12,6 +12,7 @@ from arena_cli.cli.commands.options import (
     ObservabilityOption,
     OverwriteOption,
     PolicyTimeoutOption,
+    RulesOption,
     SuiteMapOption,
     default,
 )
@@ -57,6 +58,7 @@ def plot_paths_command(
     ] = None,
     observability: ObservabilityOption = Observability.FULL,
     lidar: LidarOption = "",
+    rules: RulesOption = "stag-hunt",
     policy_timeout: PolicyTimeoutOption = default(Execution, "policy_timeout"),
     overwrite: OverwriteOption = False,
 ) -> None:
@@ -84,6 +86,12 @@ def plot_paths_command(
     if out_png.suffix.lower() != ".png":
         raise UsageError(f"--out {out_png}: the figure is a PNG; name it something.png")
     check_lidar(lidar, observability)
+    from arena_cli.base.rules import parse_rules
+
+    try:
+        played = parse_rules(rules)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     from arena_cli.world.generate import expand_suites
 
     names = expand_suites([map_name])
@@ -112,7 +120,7 @@ def plot_paths_command(
             match, cells = seeded_spawn(arena, seed or 0)
         runs = play_trajectories(
             arena, list(specs), red, cells, match, steps, observability, policy_timeout,
-            list(colours),
+            list(colours), played,
         )  # fmt: skip
         csv_path = png.with_suffix(".csv")
         plot_trajectories(arena, runs, red, png)

@@ -4,7 +4,13 @@ from typing import Annotated
 
 import typer
 
-from arena_cli.cli.commands.options import CsvOption, JsonOption, MapOption, table_format
+from arena_cli.cli.commands.options import (
+    CsvOption,
+    JsonOption,
+    MapOption,
+    RulesOption,
+    table_format,
+)
 from arena_cli.jobs.settings import DEFAULT_MAP
 
 
@@ -57,13 +63,20 @@ def check_policy_command(
     spec: Annotated[str, typer.Argument(help="The policy spec to check, e.g. greedy:2.")],
     map_name: MapOption = DEFAULT_MAP,
     opponent: Annotated[str, typer.Option(help="The red policy it plays.")] = "random",
+    rules: RulesOption = "stag-hunt",
 ) -> None:
     """Check a policy for plugin authors: it plays, is deterministic, and batch-independent."""
     from arena_cli.base.console import say, tell
+    from arena_cli.base.errors import UsageError
+    from arena_cli.base.rules import parse_rules
     from arena_cli.cli.commands.common import fail
     from arena_cli.jobs.conformance import check_policy
 
-    report = check_policy(spec, map_name, opponent=opponent)
+    try:
+        played = parse_rules(rules)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    report = check_policy(spec, map_name, opponent=opponent, rules=played)
     for problem in report.problems:
         tell(f"problem: {problem}", "red")
     if not report.ok:
