@@ -5,13 +5,14 @@ seed (so the same spawns), one under the stag-hunt rules and one under combat, s
 
 For every pairing (A vs B) and every group of maps (icra2019, the test suite, both), it writes
 `pairings.csv`: A's and B's 2 vs 1 rates under stag-hunt (a 2 vs 1 at the final step, the
-paper's success), A's points under each rule set, and under combat who made the first 2 vs 1
-and who won. `summary.json` holds, per group: the Spearman rank correlation across pairings
-between the proxy (A's 2 vs 1 rate minus B's under stag-hunt) and A's share of the points
-under combat, with a 95% bootstrap interval (spawn pairs resampled within each pairing); how
-often the proxy names the pairing's winner; how often the team that made a match's first
-2 vs 1 (alone) went on to win it, with a Wilson interval; and the rank correlation of the two
-rule sets' Bradley-Terry ratings. `proxy.png` draws the proxy against the combat points.
+paper's success), A's points under each rule set, A's and B's win rates under combat, and
+under combat who made the first 2 vs 1 and who won. `summary.json` holds, per group: the
+Spearman rank correlation across pairings between the proxy (A's 2 vs 1 rate minus B's under
+stag-hunt) and A's share of the points under combat, with a 95% bootstrap interval (spawn
+pairs resampled within each pairing); how often the proxy names the pairing's winner; how
+often the team that made a match's first 2 vs 1 (alone) went on to win it, with a Wilson
+interval; and the rank correlation of the two rule sets' Bradley-Terry ratings. `proxy.png`
+draws the proxy against the combat points.
 """
 
 from __future__ import annotations
@@ -78,6 +79,8 @@ class Tally:
             float(hunt[f"{b_team}_success"] == "1"),
             points(hunt["outcome"], a_team),
             points(fight["outcome"], a_team),
+            float(fight["outcome"] == a_team),
+            float(fight["outcome"] == b_team),
         ]
         self.pairs[(fight["map"], fight["pair"])].append(row)
         first = fight["first_2v1"]
@@ -90,8 +93,8 @@ class Tally:
         self.draws += fight["outcome"] == "draw"
 
     def figures(self, pick: np.ndarray | None = None) -> np.ndarray:
-        """(A's 2 vs 1 rate, B's, A's stag-hunt points share, A's combat points share), over
-        every spawn pair or the pairs `pick` indexes."""
+        """(A's 2 vs 1 rate, B's, A's stag-hunt points share, A's combat points share, A's
+        combat win rate, B's), over every spawn pair or the pairs `pick` indexes."""
         rows = list(self.pairs.values())
         chosen = rows if pick is None else [rows[k] for k in pick]
         return np.array([m for pair in chosen for m in pair]).mean(axis=0)
@@ -161,6 +164,8 @@ def analyse(hunt: Path, fight: Path) -> tuple[list[dict], dict]:
                     "proxy": f"{f[0] - f[1]:.4f}",
                     "stag_hunt_a_points": f"{f[2]:.4f}",
                     "combat_a_points": f"{f[3]:.4f}",
+                    "combat_a_win_rate": f"{f[4]:.4f}",
+                    "combat_b_win_rate": f"{f[5]:.4f}",
                     "combat_draws": t.draws,
                     "a_first_2v1": t.first["a"],
                     "b_first_2v1": t.first["b"],

@@ -492,6 +492,27 @@ def combat_proxy() -> str:
     return "\n".join(lines) + "\n"
 
 
+def combat_pairings() -> str:
+    """Every ladder pairing: its 2 vs 1 rates under stag-hunt beside its win rates under
+    combat, on the test suite and on icra2019 (results/paper/combat/pairings.csv)."""
+    rows = read_csv(COMBAT / "pairings.csv")
+    by = {(r["group"], r["a"], r["b"]): r for r in rows}
+    lines = [
+        "| A | B | test suite: 2 vs 1 A, B (stag-hunt) | wins A, B (combat) | icra2019: 2 vs 1 "
+        "A, B (stag-hunt) | wins A, B (combat) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in (r for r in rows if r["group"] == "test suite"):
+        cells = []
+        for group in ("test suite", "icra2019"):
+            g = by[(group, r["a"], r["b"])]
+            cells.append(f"{pct(float(g['a_2v1_rate']))}, {pct(float(g['b_2v1_rate']))}")
+            rates = (float(g["combat_a_win_rate"]), float(g["combat_b_win_rate"]))
+            cells.append(f"{pct(rates[0])}, {pct(rates[1])}")
+        lines.append(f"| `{r['a']}` | `{r['b']}` | {' | '.join(cells)} |")
+    return "\n".join(lines) + "\n"
+
+
 def combat_ratings() -> str:
     """The ladder's pooled ratings under stag-hunt and under combat, in stag-hunt order."""
     runs = [json.loads((f / "summary.json").read_text())["ratings"] for _, f in COMBAT_RUNS]
@@ -550,6 +571,7 @@ TABLES: dict[str, Made] = {
     "learning-vs-planning": Made("paper.md", "results/ladder/pairings.csv", learning_vs_planning),
     "combat-proxy": Made("paper.md", "results/paper/combat/**/summary.json", combat_proxy),
     "combat-ratings": Made("paper.md", "results/paper/combat/**/summary.json", combat_ratings),
+    "combat-pairings": Made("paper.md", "results/paper/combat/pairings.csv", combat_pairings),
 }
 
 
