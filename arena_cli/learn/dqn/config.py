@@ -157,16 +157,22 @@ class TrainConfig:
         return obs_dim(self.model, self.view())
 
     def resolved_reward(self) -> Reward:
+        """The reward trained on: as given, else the model's (under combat rules: `win`, the
+        only one that reads a match played to its end)."""
+        if self.reward is None and self.rule_set.combat:
+            return Reward.WIN
         return self.reward or DEFAULT_REWARD[self.model]
 
     def check(self) -> None:
         """Every field within its limits, and the memory it asks for within MAX_TRAIN_BYTES."""
         check_limits(self)
         check_lidar(self.lidar, self.observability)
+        if self.rule_set.combat and self.resolved_reward() is not Reward.WIN:
+            raise UsageError(combat_reward(self.resolved_reward()))
         if self.payoff is Payoff.TERMINAL and self.rule_set.combat:
             raise UsageError(
                 "--payoff terminal pays at the 2 vs 1 that ends a stag-hunt match; a combat "
-                "match goes on after it: train with --payoff every-step, or --reward win"
+                "match goes on after it: train with --reward win"
             )
         for name in ("lr", "grad_clip"):
             if not getattr(self, name) > 0:
@@ -189,6 +195,14 @@ class TrainConfig:
         network = 4 * params * 5
         replay = self.buffer_size * (2 * d * 4 + 8 + 4 + 4) + 2 * 8 * 2 * self.buffer_size
         return network + replay + self.envs * 512
+
+
+def combat_reward(reward: Reward) -> str:
+    """Why a shaped reward is refused under combat rules."""
+    return (
+        f"--reward {reward} scores positions for the stag hunt (2 vs 1s, whoever is out): "
+        "under --rules combat train with --reward win"
+    )
 
 
 def check_limits(cfg: Any) -> None:

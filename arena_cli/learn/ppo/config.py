@@ -19,7 +19,13 @@ from arena_cli.base.limits import (
 from arena_cli.base.rules import Rules, parse_rules
 from arena_cli.jobs.settings import canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
-from arena_cli.learn.dqn.config import check_hidden, check_limits, coerce, param
+from arena_cli.learn.dqn.config import (
+    check_hidden,
+    check_limits,
+    coerce,
+    combat_reward,
+    param,
+)
 from arena_cli.learn.ppo.memory import Inputs
 from arena_cli.learn.views import View, ViewKind, move_features
 
@@ -203,6 +209,8 @@ class PPOConfig:
         check_lidar(self.lidar, self.observability)
         if self.reward is Reward.R2_PRINTED:
             raise UsageError("--reward r2-printed is the paper's printed typo, for DQN only")
+        if self.rule_set.combat and self.reward is not Reward.WIN:
+            raise UsageError(combat_reward(self.reward))
         if self.view().kind is ViewKind.GRID and self.view().size > 31:
             raise UsageError("--observation grid:K for PPO needs K of at most 31")
         if not self.lr > 0:

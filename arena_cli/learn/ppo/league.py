@@ -94,10 +94,27 @@ class Group:
     def potential(self) -> np.ndarray:
         """(n,) phi of each row's position: minus the steps the team's slower robot needs to
         attack the enemy it reaches sooner (if nobody else moved), over RACE_HORIZON."""
-        cells = self.episodes.batch.cells  # type: ignore[union-attr]
+        batch = self.episodes.batch
+        assert batch is not None
         order = [*self.team.members, *self.team.other.members]
-        ours, _, _ = races(self.arena, cells[:, order])
+        if batch.health is not None:  # combat: only a 2 vs 1 of two robots in, on one in
+            ours = combat_race(self.arena, batch.cells[:, order], batch.health[:, order] > 0)
+        else:
+            ours, _, _ = races(self.arena, batch.cells[:, order])
         return -np.minimum(ours, RACE_HORIZON) / RACE_HORIZON
+
+
+def combat_race(arena: Arena, cells: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """(n,) `races`' own figure under combat rules, for (n, 4) cells and alive masks, ours
+    first: the steps our slower robot needs to attack the enemy still in that we reach
+    sooner; never reached (RACE_HORIZON) when one of ours is out or no enemy is in."""
+    goal = arena.goal_path
+    never = np.int64(RACE_HORIZON)
+    best = np.full(len(cells), never, dtype=np.int64)
+    for e in (2, 3):
+        slower = np.maximum(goal[cells[:, e], cells[:, 0]], goal[cells[:, e], cells[:, 1]])
+        best = np.minimum(best, np.where(alive[:, e], slower, never))
+    return np.where(alive[:, 0] & alive[:, 1], best, never)
 
 
 class League:
