@@ -31,6 +31,7 @@ from arena_cli.stats.intervals import wilson
 ICRA = "icra2019"
 GROUPS = ("icra2019", "test suite", "both")
 RESAMPLES = 1000
+CLOSE = 0.3  # a pairing whose 2 vs 1 rates differ by less than this is a close one
 
 
 def read(path: Path) -> list[dict[str, str]]:
@@ -69,6 +70,7 @@ class Tally:
         self.first = {"a": 0, "b": 0, "both": 0, "none": 0}
         self.first_won = {"a": 0, "b": 0}  # the maker of the only first 2 vs 1 won
         self.first_drew = {"a": 0, "b": 0}
+        self.both_drew = 0  # matches whose first 2 vs 1 was both teams' at once, drawn
         self.draws = 0
 
     def add(self, a: str, hunt: dict[str, str], fight: dict[str, str]) -> None:
@@ -91,6 +93,7 @@ class Tally:
             self.first_won[who] += fight["outcome"] == team
             self.first_drew[who] += fight["outcome"] == "draw"
         self.draws += fight["outcome"] == "draw"
+        self.both_drew += who == "both" and fight["outcome"] == "draw"
 
     def figures(self, pick: np.ndarray | None = None) -> np.ndarray:
         """(A's 2 vs 1 rate, B's, A's stag-hunt points share, A's combat points share, A's
@@ -135,6 +138,16 @@ def analyse(hunt: Path, fight: Path) -> tuple[list[dict], dict]:
         none = sum(t.first["none"] for t in table.values())
         matches_n = sum(sum(len(p) for p in t.pairs.values()) for t in table.values())
         lo, hi = wilson(won_after, made)
+        # what the makers of a first 2 vs 1 would have won had it told nothing: each at its
+        # pairing's win rate (the stronger team makes more of them, and wins more anyway)
+        expected = sum(
+            t.first["a"] * f[4] + t.first["b"] * f[5]
+            for t, f in zip(table.values(), figs, strict=True)
+        )
+        close = np.abs(proxy) < CLOSE
+        rho_close = (
+            float(spearmanr(proxy[close], won[close]).statistic) if close.sum() > 2 else None
+        )
         summary[group] = {
             "pairings": len(keys),
             "matches": matches_n,
@@ -146,8 +159,14 @@ def analyse(hunt: Path, fight: Path) -> tuple[list[dict], dict]:
             "first_2v1_alone_drew": int(drew_after),
             "first_2v1_alone_win_rate": round(won_after / made, 4) if made else None,
             "first_2v1_alone_win_interval": [round(lo, 4), round(hi, 4)],
+            "first_2v1_alone_win_rate_if_it_told_nothing": round(expected / made, 4)
+            if made
+            else None,
             "first_2v1_both": both,
+            "first_2v1_both_drew": int(sum(t.both_drew for t in table.values())),
             "no_2v1": none,
+            "close_pairings": int(close.sum()),
+            "spearman_close_pairings": None if rho_close is None else round(rho_close, 4),
         }
         for (g, pairing), t in table.items():
             a, _, b = pairing.partition(" vs ")
@@ -182,7 +201,10 @@ def analyse(hunt: Path, fight: Path) -> tuple[list[dict], dict]:
 def ratings(hunt: Path, fight: Path) -> dict:
     """The two rule sets' standings (pooled Bradley-Terry ratings) and their rank correlation."""
     before = {r["policy"]: float(r["rating"]) for r in read(hunt / "standings.csv")}
-    after = {r["policy"]: float(r["rating"]) for r in read(fight / "standings.csv")}
+    table = read(fight / "standings.csv")
+    after = {r["policy"]: float(r["rating"]) for r in table}
+    # likelihood that each is stronger than the next below it (1: certain)
+    los = {r["policy"]: float(r["los_next"]) for r in table if r["los_next"] not in ("", None)}
     names = sorted(before)
     rho = spearmanr([before[n] for n in names], [after[n] for n in names]).statistic
     order = lambda table: sorted(table, key=lambda n: -table[n])  # noqa: E731
@@ -190,8 +212,9 @@ def ratings(hunt: Path, fight: Path) -> dict:
         "spearman": round(float(rho), 4),
         "stag_hunt_order": order(before),
         "combat_order": order(after),
-        "stag_hunt": {n: round(before[n], 1) for n in order(before)},
-        "combat": {n: round(after[n], 1) for n in order(after)},
+        "stag_hunt": {n: before[n] for n in order(before)},
+        "combat": {n: after[n] for n in order(after)},
+        "combat_los_next": los,
     }
 
 

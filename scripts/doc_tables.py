@@ -470,9 +470,10 @@ def combat_proxy() -> str:
     under each rule set, per group of maps, for each combat variant measured."""
     lines = [
         "| rules | maps | pairings | Spearman: 2 vs 1 rate gap (stag-hunt) vs combat points "
-        "[95% CI] | proxy names the winner | first 2 vs 1 (alone) won [95% CI] | "
-        "its draws | matches with no 2 vs 1 |",
-        "|---|---|---|---|---|---|---|---|",
+        "[95% CI] | the same over the close pairings (gap < 0.3) | proxy names the winner | "
+        "first 2 vs 1 (alone) won [95% CI] | had it told nothing | its draws | matches with "
+        "no 2 vs 1 |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for rules, folder in COMBAT_RUNS:
         summary = json.loads((folder / "summary.json").read_text())
@@ -482,12 +483,14 @@ def combat_proxy() -> str:
             agree, decided = g["proxy_names_the_winner"]
             won, made = g["first_2v1_alone_won"], g["first_2v1_alone"]
             lo, hi = g["first_2v1_alone_win_interval"]
+            close = f"{g['spearman_close_pairings']:.3f} ({g['close_pairings']} pairings)"
             lines.append(
                 f"| `{rules}` | {group} | {g['pairings']} | "
                 f"{g['spearman_proxy_vs_combat_points']:.3f} [{low:.3f}, {high:.3f}] | "
-                f"{agree} of {decided} | {pct(won / made)} {interval(lo, hi)} ({won:,} of "
-                f"{made:,}) | {pct(g['first_2v1_alone_drew'] / made)} | "
-                f"{pct(g['no_2v1'] / g['matches'])} |"
+                f"{close} | {agree} of {decided} | {pct(won / made)} {interval(lo, hi)} "
+                f"({won:,} of {made:,}) | "
+                f"{pct(g['first_2v1_alone_win_rate_if_it_told_nothing'])} | "
+                f"{pct(g['first_2v1_alone_drew'] / made)} | {pct(g['no_2v1'] / g['matches'])} |"
             )
     return "\n".join(lines) + "\n"
 

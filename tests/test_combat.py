@@ -642,3 +642,16 @@ def test_rules12_plot_paths_draws_a_combat_match_to_its_end(tmp_path):
     assert steps[1] > steps[0]  # the first 2 vs 1 ended the stag hunt; combat goes on
     rows = (tmp_path / "c.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 * (steps[1] + 1)
+
+
+def test_rules12_a_combat_path_figure_marks_no_stag_hunt_end_and_counts_exposure_to_the_2v1():
+    from arena_cli.jobs.trajectories import play_trajectories, seeded_spawn
+
+    match, cells_ = seeded_spawn(ICRA, 3)
+    hunt = play_trajectories(ICRA, ["astar"], "scripted:focus", cells_, match, None)[0]
+    fight = play_trajectories(ICRA, ["astar"], "scripted:focus", cells_, match, None, rules=COMBAT)[
+        0
+    ]
+    assert fight.combat and not hunt.combat and fight.steps > hunt.steps
+    # the stag hunt and the combat match are the same up to the first 2 vs 1
+    assert fight.exposure == hunt.exposure

@@ -29,6 +29,7 @@ class Trajectory:
     steps: int
     exposure: Exposure  # blue's robot-steps in the hare's range
     colour: str | None = None  # as asked for with SPEC@COLOUR; None: the palette's next
+    combat: bool = False  # played under combat rules: the match went on after its 2 vs 1
 
 
 def split_colour(text: str, is_colour: Callable[[str], bool]) -> tuple[str, str | None]:
@@ -116,13 +117,15 @@ def play_trajectories(
                 f"{spec} against {red_spec} (seed {seed})"
             ) from None
         outcome = Outcome(int(result.outcome[0])).label
-        exposure = hare_exposure(arena, result.trace, result.steps, Team.BLUE)
+        # under combat the stag hunt is the match up to its first 2 vs 1: its exposure too
+        upto = result.steps
+        if result.first_2v1_step is not None and result.first_2v1_step[0] > 0:
+            upto = result.first_2v1_step
+        exposure = hare_exposure(arena, result.trace, upto, Team.BLUE)
         colour = colours[len(runs)] if colours else None
-        runs.append(
-            Trajectory(
-                spec, result.positions(arena, 0), outcome, int(result.steps[0]), exposure, colour
-            )
-        )
+        positions = result.positions(arena, 0)
+        steps, combat = int(result.steps[0]), result.health is not None
+        runs.append(Trajectory(spec, positions, outcome, steps, exposure, colour, combat))
     return runs
 
 

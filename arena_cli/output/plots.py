@@ -138,7 +138,8 @@ def _draw_run(ax, arena: Arena, run: Trajectory, shift: float, colour: str, enem
     )
     reds = final[Team.RED.robots]
     ax.scatter(reds[:, 0], reds[:, 1], s=40, color=enemy, alpha=0.5, zorder=4, marker="x")
-    _draw_end(ax, arena, run, final, colour, enemy)
+    if not run.combat:  # a combat match went on after its 2 vs 1: its end marks no stag hunt
+        _draw_end(ax, arena, run, final, colour, enemy)
     share = f"{100 * run.exposure.share:.0f}% of robot-steps in the hare's range"
     return Line2D([], [], color=colour, lw=2.2, label=f"{run.spec} ({share})")
 

@@ -49,9 +49,9 @@ def replay_command(
             "--match",
             help="ROUND:MATCH (e.g. 0:3), or MAP:ROUND:MATCH in a run over several maps (e.g. "
             "gen-4:0:3); first-loss: the first match blue failed (no 2 vs 1 for blue: red won "
-            "or time ran out); worst: the match blue failed that lasted longest (the longest "
-            "match if blue never failed) [default: first-loss if blue failed any match, else "
-            "the first match, 0:0].",
+            "or time ran out; under combat rules: not won); worst: the match blue failed that "
+            "lasted longest (the longest match if blue never failed) [default: first-loss if "
+            "blue failed any match, else the first match, 0:0].",
             metavar="[MAP:]ROUND:MATCH|worst|first-loss",
         ),
     ] = None,

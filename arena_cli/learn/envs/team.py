@@ -109,6 +109,8 @@ class TeamEnv(gym.Env):
         batch = self.episodes.batch
         assert batch is not None
         info: dict[str, Any] = {"positions": positions(self.arena, batch.cells, 0)}
+        if batch.health is not None:  # combat rules: every robot's health
+            info["health"] = batch.health[0].tolist()
         if match is not None:
             info["match_seed"] = match
         return info

@@ -108,6 +108,9 @@ class TeamVectorEnv(VectorEnv):
             "positions": np.asarray(self.arena.cells[batch.cells]),
             "_positions": np.ones(self.num_envs, dtype=bool),
         }
+        if batch.health is not None:  # combat rules: every robot's health, (N, 4)
+            infos["health"] = batch.health.copy()
+            infos["_health"] = np.ones(self.num_envs, dtype=bool)
         if matches is not None:
             infos["match_seed"] = np.asarray(matches, dtype=np.int64)
             infos["_match_seed"] = np.ones(self.num_envs, dtype=bool)
