@@ -331,6 +331,9 @@ def test_rules12_tournaments_and_duels_score_combat_wins_and_rate_the_first_2v1(
         (out / "matches.csv").read_text().splitlines()[1:]
     )
     assert json.loads((duel / "duel.json").read_text())["settings"]["rules"] == "combat"
+    assert invoke("report", str(out), "--out", str(tmp_path / "t.html")).exit_code == 0
+    page = (tmp_path / "t.html").read_text()
+    assert "<th>rules</th><td>combat</td>" in page and "first 2 vs 1 (the combat" in page
 
 
 def test_rules12_replays_draw_health_bars_and_say_how_a_combat_match_was_won(tmp_path):

@@ -137,6 +137,7 @@ class TournamentReport:
     crosstable: Crosstable | None = None
     settings: Sequence[tuple[str, str]] = ()  # key/value rows shown first (maps, seeds, ...)
     title: str = "arena tournament"
+    combat: bool = False  # played under combat rules: a 2v1_rate is the first 2 vs 1's
 
 
 def tournament_report(folder: Path) -> TournamentReport:
@@ -163,10 +164,12 @@ def tournament_report(folder: Path) -> TournamentReport:
         ("max steps", "each map's" if s.max_steps is None else str(s.max_steps)),
         ("observability", s.observability.value),
         *([("lidar settings", s.lidar)] if s.lidar else []),
+        *([("rules", s.rules)] if s.rule_set.combat else []),
         ("bootstrap resamples", str(s.bootstrap)),
     ]
     for key in ("status", "matches_done", "arena_version", "started_utc", "finished_utc"):
         if info.get(key) not in (None, ""):
             rows.append((key.replace("_", " "), str(info[key])[:200]))
     title = f"arena tournament: {len(s.specs)} policies on {', '.join(s.maps)}"
-    return TournamentReport(standings, pairings, settings=rows, title=title)
+    combat = s.rule_set.combat
+    return TournamentReport(standings, pairings, settings=rows, title=title, combat=combat)

@@ -196,7 +196,9 @@ def tournament_report_html(report: TournamentReport) -> str:
         "<h2>Standings</h2>",
         '<p class="note">Rating (Bradley-Terry, on the Elo scale) with its 95% interval '
         "(ci_low, ci_high); score is points out of matches (1 a win, 0.5 a draw or a "
-        "timeout); 2v1_rate the share of matches in which the policy got the 2 vs 1.</p>",
+        "timeout); 2v1_rate the share of matches in which the policy got the "
+        + ("first 2 vs 1 (the combat rules play on after it)" if report.combat else "2 vs 1")
+        + ".</p>",
         _standings_table(standings),
     ]
     if table.policies:

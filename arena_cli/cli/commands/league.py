@@ -295,8 +295,9 @@ def _entrants_table(shown: str, settings: Any, entrants: list[Any], table: Any) 
     title = (
         f"league {shown}: {len(entrants)} entrants, {table.matches:,} matches on "
         f"{len(settings.maps)} map(s), seed {settings.seed}"
+        + (f", {settings.rules} rules" if settings.rule_set.combat else "")
     )
-    out = rating_table(title, table.standings, "entrant")
+    out = rating_table(title, table.standings, "entrant", settings.rule_set.combat)
     by_name = {e.name: e for e in entrants}
     for row in out.rows:
         e = by_name[row["policy"]]

@@ -159,10 +159,14 @@ def standings_table(job: Any, standings: list[Any]) -> Any:
         f"{s.format} of {len(s.specs)} policies on {maps}: {s.pairs} colour-swapped pairs "
         f"per pairing, seed {s.seed}"
     )
-    return rating_table(title, standings)
+    if s.rule_set.combat:
+        title += f", {s.rules} rules"
+    return rating_table(title, standings, combat=s.rule_set.combat)
 
 
-def rating_table(title: str, standings: list[Any], name: str = "policy") -> Any:
+def rating_table(
+    title: str, standings: list[Any], name: str = "policy", combat: bool = False
+) -> Any:
     """Standings as a table: a tournament's, or a league's (its entrants by `name`)."""
     from arena_cli.cli.tables import Column, Table
 
@@ -192,6 +196,8 @@ def rating_table(title: str, standings: list[Any], name: str = "policy") -> Any:
         "Elo: Bradley-Terry rating, mean 0, 95% bootstrap interval over spawn pairs; LOS: "
         "likelihood of superiority over the next row"
     )
+    if combat:
+        note += "; 2v1 %: matches in which it had the first 2 vs 1 (combat plays on after it)"
     if any(row.bound for row in standings):
         note += "; *: won or lost every match, so the rating is only a bound"
     return Table(title, columns, [standing_record(row) for row in standings], notes=[note])
