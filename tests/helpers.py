@@ -69,6 +69,16 @@ def small_run(out: Path, blue: str, red: str, *extra: str):
     )
 
 
+def combat_tournament(out: Path, *specs: str, pairs: int = 10):
+    """A quiet tournament under the combat rules on icra2019; fails the test if it fails."""
+    made = invoke(
+        "tournament", *specs, "--pairs", str(pairs), "--rules", "combat", "--out", str(out),
+        "--quiet",
+    )  # fmt: skip
+    assert made.exit_code == 0, made.output
+    return made
+
+
 def status(out: Path) -> str:
     return json.loads((out / "run.json").read_text())["status"]
 

@@ -26,7 +26,7 @@ from arena_cli.jobs.settings import RunSettings
 from arena_cli.jobs.tournament import MATCH_COLUMNS as TOURNAMENT_COLUMNS
 from arena_cli.output.style import STYLE
 from tests.conftest import cells, make_arena
-from tests.helpers import invoke, one_error_line, small_run
+from tests.helpers import combat_tournament, invoke, one_error_line, small_run
 from tests.test_layout import ROOT
 
 STOP, UP, DOWN, LEFT, RIGHT = Action
@@ -374,6 +374,8 @@ def test_rules12_the_envs_play_combat_and_pass_their_checks_with_health_in_the_v
 
     env = TeamEnv(opponent="scripted:focus", observation=observation, rules="combat")
     check_env(env)
+    assert env.reset(seed=3)[1]["health"] == [2000] * 4
+    assert len(env.step(env.action_space.sample())[4]["health"]) == 4
     health = View.parse(observation + "+health")
     assert env.observation_space.shape == health.team_shape != View.parse(observation).team_shape
     parallel_api_test(parallel_env(observation=observation, rules="combat"), num_cycles=50)
@@ -460,6 +462,7 @@ def test_rules12_arena_train_learns_under_combat_and_its_checkpoint_records_it(t
 
     meta = torch.load(out, weights_only=True)["meta"]
     assert meta["observation"] == "tactical+health" and meta["rules"] == "combat"
+    assert meta["config"]["rules"] == "combat"
     for rules in ("combat", "stag-hunt"):  # it plays under either
         result = small_run(tmp_path / rules, f"ppo:{out}", "stop", "--rules", rules)
         assert result.exit_code == 0, result.output
@@ -575,9 +578,18 @@ def test_rules12_sb3_models_trained_under_combat_are_read_by_their_shape():
     assert _view_of_shape([6, 7, 7]) == View.parse("grid:7")
 
 
-def test_rules12_the_terminal_payoff_is_refused_under_combat():
+def test_rules12_the_terminal_payoff_and_the_shaped_rewards_are_refused_under_combat():
+    from arena_cli.learn.dqn import Reward
+    from arena_cli.learn.dqn.config import TrainConfig
+
     result = invoke("train", "--payoff", "terminal", "--rules", "combat", "--steps", "10")
     assert result.exit_code == 2 and "--payoff terminal" in one_error_line(result)
+    # they score 2 vs 1s on wrecks: under combat the reward is the match's win
+    for algo in ("dqn", "ppo"):
+        shaped = invoke("train", "--algo", algo, "--reward", "r2", "--rules", "combat")
+        assert shaped.exit_code == 2 and "--reward win" in one_error_line(shaped)
+    assert TrainConfig(rules="combat").resolved_reward() is Reward.WIN
+    assert TrainConfig().resolved_reward() is Reward.R2
 
 
 def test_rules12_a_league_refuses_a_combat_import_or_record_that_breaks_the_rules(tmp_path):
@@ -585,19 +597,7 @@ def test_rules12_a_league_refuses_a_combat_import_or_record_that_breaks_the_rule
     import sqlite3
 
     folder = tmp_path / "t"
-    made = invoke(
-        "tournament",
-        "astar",
-        "stop",
-        "--pairs",
-        "10",
-        "--rules",
-        "combat",
-        "--out",
-        str(folder),
-        "--quiet",
-    )
-    assert made.exit_code == 0, made.output
+    combat_tournament(folder, "astar", "stop")
     lines = (folder / "matches.csv").read_text().splitlines()
     header = lines[0].split(",")
     k = next(i for i, line in enumerate(lines[1:], 1) if line.split(",")[7] == "blue")
@@ -658,3 +658,19 @@ def test_rules12_a_combat_path_figure_marks_no_stag_hunt_end_and_counts_exposure
     assert fight.combat and not hunt.combat and fight.steps > hunt.steps
     # the stag hunt and the combat match are the same up to the first 2 vs 1
     assert fight.exposure == hunt.exposure
+
+
+def test_rules12_the_race_shaping_under_combat_counts_only_robots_still_in():
+    from arena_cli.learn.ppo.league import RACE_HORIZON, combat_race
+
+    # ours at (0,0) and (2,0) attack red1 at (1,0); red2 far at (5,0), out of range
+    row = cells(STRIP, (0, 0), (2, 0), (1, 0), (5, 0))[None, :]
+    everyone = np.ones((1, 4), dtype=bool)
+    assert combat_race(STRIP, row, everyone).tolist() == [0]  # a 2 vs 1 on red1 now
+    wreck = everyone.copy()
+    wreck[0, 2] = False  # red1 out: the race is to red2, 2 steps for the slower robot
+    assert combat_race(STRIP, row, wreck).tolist() == [int(STRIP.goal_path[row[0, 3], row[0, 0]])]
+    assert combat_race(STRIP, row, wreck).tolist() != [0]
+    ours_out = everyone.copy()
+    ours_out[0, 1] = False  # one of ours out: no 2 vs 1 is left to make
+    assert combat_race(STRIP, row, ours_out).tolist() == [RACE_HORIZON]

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import invoke, one_error_line
+from tests.helpers import combat_tournament, invoke, one_error_line
 
 ARENA = [sys.executable, "-m", "arena_cli"]
 
@@ -405,12 +405,7 @@ def test_a_version_1_league_gains_the_combat_columns_and_keeps_its_matches(tmp_p
     db = league(tmp_path, "stop", "random", pairs=2)
     assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
     before = invoke("league", "show", db, "--csv").stdout
-    with sqlite3.connect(db) as conn:  # the league as arena 1 of the schema made it
-        for column in ("blue1", "blue2", "red1", "red2"):
-            conn.execute(f"alter table arena_matches drop column {column}_health")
-        conn.execute("alter table arena_matches drop column first_2v1")
-        conn.execute("alter table arena_matches drop column first_2v1_step")
-        conn.execute("update arena_meta set value = '1' where key = 'schema_version'")
+    as_version_1(db)  # the league as arena's schema 1 made it
     assert invoke("league", "show", db, "--csv").stdout == before
     with sqlite3.connect(db) as conn:
         columns = [row[1] for row in conn.execute("pragma table_info(arena_matches)")]
@@ -625,19 +620,7 @@ def test_rules12_a_combat_league_stores_health_and_matches_a_combat_tournament(t
     assert invoke("league", "play", db, "--matches", "20", "--quiet").exit_code == 0
     rows = exported(db, tmp_path)
     folder = tmp_path / "t"
-    made = invoke(
-        "tournament",
-        "astar",
-        "scripted:focus",
-        "--pairs",
-        "10",
-        "--rules",
-        "combat",
-        "--out",
-        str(folder),
-        "--quiet",
-    )
-    assert made.exit_code == 0, made.output
+    combat_tournament(folder, "astar", "scripted:focus")
     with open(folder / "matches.csv") as handle:
         played = list(csv.DictReader(handle))
     keys = ("pair", "swap", "seed", "outcome", "steps", "blue1_health", "red2_health", "first_2v1")
@@ -665,3 +648,55 @@ def test_rules12_a_combat_league_stores_health_and_matches_a_combat_tournament(t
     fresh = league(tmp_path / "y", pairs=10, rules="combat")
     assert invoke("league", "import", fresh, str(folder)).exit_code == 0
     assert invoke("league", "show", fresh, "--csv").stdout == shown.stdout
+
+
+def as_version_1(league: str) -> None:
+    """Make a league look as a version 1 arena left it: no combat columns, version 1."""
+    import sqlalchemy as sa
+
+    from arena_cli.league.store import Store
+
+    with Store(league) as store, store.transaction() as conn:
+        for column in ("blue1", "blue2", "red1", "red2"):
+            conn.execute(sa.text(f"alter table arena_matches drop column {column}_health"))
+        conn.execute(sa.text("alter table arena_matches drop column first_2v1"))
+        conn.execute(sa.text("alter table arena_matches drop column first_2v1_step"))
+        conn.execute(sa.text("update arena_meta set value = '1' where key = 'schema_version'"))
+
+
+def opened_at_once(league: str, monkeypatch) -> None:
+    """Two openers of a version 1 league at once (its migration slowed so that both are
+    inside it together): both open it, the columns are added once, and it reads version 2."""
+    import threading
+
+    from arena_cli.league import schema
+    from arena_cli.league.store import Store
+
+    as_version_1(league)
+    step = schema.MIGRATIONS[1]
+
+    def slow(conn):
+        time.sleep(0.5)
+        step(conn)
+
+    monkeypatch.setitem(schema.MIGRATIONS, 1, slow)
+    errors: list[BaseException] = []
+
+    def open_it() -> None:
+        try:
+            with Store(league) as store:
+                store.open()
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=open_it) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert invoke("league", "add", league, "stop").exit_code == 0  # and it is a league
+
+
+def test_two_arenas_opening_a_version_1_league_at_once_migrate_it_once(tmp_path, monkeypatch):
+    opened_at_once(league(tmp_path), monkeypatch)

@@ -137,3 +137,10 @@ def test_a_killed_play_on_postgresql_loses_no_stored_match(url, plugins):
     after, distinct, blocks = _counts(url)
     assert after == distinct >= before + 16
     assert all(n == (2 * size if done else 0) for size, done, n in blocks)
+
+
+def test_two_arenas_opening_a_version_1_league_at_once_migrate_it_once(url, monkeypatch):
+    from tests.test_league import opened_at_once
+
+    assert invoke("league", "create", url, "--map", "icra2019").exit_code == 0
+    opened_at_once(url, monkeypatch)

@@ -253,6 +253,8 @@ def test_checkpoints_of_one_algorithm_are_refused_by_the_other_with_a_hint(tmp_p
     with pytest.raises(CheckpointError, match="is a PPO checkpoint: play it as ppo:"):
         dqn_checkpoint.load(out)
     data = torch.load(out, weights_only=True)
+    # a stag-hunt training records no rules: its checkpoint is what it was before --rules
+    assert "rules" not in data["meta"] and "rules" not in data["meta"]["config"]
     data["meta"]["obs_dim"] = 16
     torch.save(data, tmp_path / "bad.pt")
     with pytest.raises(CheckpointError, match="obs_dim 74"):  # 2 x 36 and the 2 counts

@@ -50,21 +50,29 @@ def damage(shoots: np.ndarray, hits: np.ndarray, damage_per_hit: int) -> np.ndar
     return lost
 
 
+HIT_BLOCK = 16  # steps of hits drawn at once per match: one generator call every 16 steps
+
+
 class HitRolls:
     """Each match's hits, drawn from the COMBAT child of its seed: four uniforms a step (one a
     robot, in robot order, whether or not it shoots), so a match's draws depend on nothing but
-    its seed and its steps. With `hit` 1 nothing is drawn."""
+    its seed and its steps. They are drawn HIT_BLOCK steps at a time (the same numbers as one
+    draw a step) and kept as hits, so a step costs a few array operations. With `hit` 1
+    nothing is drawn."""
 
     def __init__(self, rules: Rules, seeds: np.ndarray | None, n: int) -> None:
         self.p = rules.hit
         self.seeds = None if seeds is None else np.asarray(seeds, dtype=np.uint64).copy()
         self.generators: list[np.random.Generator | None] = [None] * n
+        self.block = np.zeros((n, HIT_BLOCK, 4), dtype=bool)
+        self.offset = np.full(n, HIT_BLOCK, dtype=np.int64)  # HIT_BLOCK: draw the next block
 
     def restart(self, rows: np.ndarray, seeds: np.ndarray | None) -> None:
         if seeds is not None and self.seeds is not None:
             self.seeds[rows] = seeds
         for row in np.asarray(rows).tolist():
             self.generators[row] = None
+        self.offset[rows] = HIT_BLOCK
 
     def draw(self, active: np.ndarray) -> np.ndarray:
         """(B, 4) bool: which robots hit this step (rows not active draw nothing)."""
@@ -73,11 +81,14 @@ class HitRolls:
             return np.ones((n, 4), dtype=bool)
         if self.seeds is None:
             raise ValueError("combat with hit below 1 needs the match seeds")
-        out = np.zeros((n, 4), dtype=bool)
-        for row in np.flatnonzero(active).tolist():
+        for row in np.flatnonzero(active & (self.offset >= HIT_BLOCK)).tolist():
             rng = self.generators[row]
             if rng is None:
                 rng = np.random.default_rng(child_sequence(int(self.seeds[row]), SeedChild.COMBAT))
                 self.generators[row] = rng
-            out[row] = rng.random(4) < self.p
+            self.block[row] = rng.random((HIT_BLOCK, 4)) < self.p
+            self.offset[row] = 0
+        rows = np.arange(n)
+        out = self.block[rows, np.minimum(self.offset, HIT_BLOCK - 1)] & active[:, None]
+        self.offset += active
         return out

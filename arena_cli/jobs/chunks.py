@@ -38,6 +38,36 @@ class Matchup:
     rules: Rules = STAG_HUNT
 
 
+def paired_matchups(
+    a: tuple[str, str],
+    b: tuple[str, str],
+    source: MapSource,
+    shown: str,
+    max_steps: int,
+    observability: Observability,
+    rules: Rules,
+) -> tuple[Matchup, Matchup]:
+    """A pairing's two matchups on one map, A blue then B blue, for (spec, name) pairs: what a
+    tournament and a league play, spawn pair by spawn pair."""
+    out = []
+    for swap in (0, 1):
+        blue, red = (b, a) if swap else (a, b)
+        label = f"{a[1]} vs {b[1]} on {shown}" + (", colours swapped" if swap else "")
+        out.append(
+            Matchup(
+                blue[0],
+                red[0],
+                source.sha256,
+                max_steps,
+                observability,
+                label=label,
+                paired=True,
+                rules=rules,
+            )
+        )
+    return out[0], out[1]
+
+
 @dataclass(frozen=True)
 class Chunk:
     """Matches start..stop-1 of one round of one matchup; their seeds come from `seed`."""

@@ -138,7 +138,7 @@ class MatchRecord:
             "red_success": flags[1],
         }
         if rules.combat:
-            data.update(combat_cells(dict(zip(COMBAT_COLUMNS, row[7:], strict=True))))
+            data.update(parse_combat_cells(dict(zip(COMBAT_COLUMNS, row[7:], strict=True))))
         return cls.from_json(data, max_steps, rules=rules)
 
     def to_json(self) -> dict[str, Any]:
@@ -255,7 +255,7 @@ def _check_healths(healths: Any, health: list[int], steps: int, rules: Rules) ->
         raise RecordError("the last healths are not the match's health")
 
 
-def combat_cells(cells: Mapping[str, str]) -> dict[str, Any]:
+def parse_combat_cells(cells: Mapping[str, str]) -> dict[str, Any]:
     """A row's COMBAT_COLUMNS as a record's fields (health, first_2v1, first_2v1_step);
     RecordError if a number is not one. (from_json checks they fit the rules.)"""
     return {

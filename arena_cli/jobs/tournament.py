@@ -15,7 +15,7 @@ from typing import Any
 from arena_cli.base import atomic
 from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.engine.prepare import MapSource
-from arena_cli.jobs.chunks import Chunk, Job, Matchup
+from arena_cli.jobs.chunks import Chunk, Job, Matchup, paired_matchups
 from arena_cli.jobs.map_standings import MapStanding, write_map_tables
 from arena_cli.jobs.results import COMBAT_COLUMNS, MatchRecord
 from arena_cli.jobs.runner import FolderJob, map_labels, pinned
@@ -48,6 +48,13 @@ def tournament_columns(rules: Rules = STAG_HUNT) -> tuple[str, ...]:
     return (*MATCH_COLUMNS, *COMBAT_COLUMNS) if rules.combat else MATCH_COLUMNS
 
 
+def pair_cells(r: MatchRecord, swap: int, blue: str, red: str) -> list[Any]:
+    """A match's matches.csv cells from `pair` on (MATCH_COLUMNS[2:], and the combat ones):
+    what a tournament's rows and a league's export share."""
+    flags = [int(r.blue_success), int(r.red_success)]
+    return [r.match, swap, r.seed, blue, red, r.outcome, r.steps, *flags, *r.combat_cells()]
+
+
 TABLES = ("matches.csv", "pairings.csv", "standings.csv", "crosstable.csv")
 
 
@@ -69,31 +76,20 @@ class Tournament(FolderJob):
         self.settings, self.sources = settings, sources
         self.labels = map_labels(sources)
         self.by_map: list[MapStanding] = []  # each map's standings, once written (several maps)
-        matchups = []
+        matchups: list[Matchup] = []
+        specs = settings.specs
         for source, shown in zip(sources, self.labels, strict=True):
             max_steps = settings.max_steps or source.spec().max_steps
             for a, b in settings.pairings():
-                for swap in (0, 1):
-                    blue, red = (
-                        (settings.specs[b], settings.specs[a])
-                        if swap
-                        else (settings.specs[a], settings.specs[b])
-                    )
-                    label = f"{settings.specs[a]} vs {settings.specs[b]} on {shown}" + (
-                        ", colours swapped" if swap else ""
-                    )
-                    matchups.append(
-                        Matchup(
-                            blue,
-                            red,
-                            source.sha256,
-                            max_steps,
-                            settings.observability,
-                            label=label,
-                            paired=True,
-                            rules=settings.rule_set,
-                        )
-                    )
+                matchups += paired_matchups(
+                    (specs[a], specs[a]),
+                    (specs[b], specs[b]),
+                    source,
+                    shown,
+                    max_steps,
+                    settings.observability,
+                    settings.rule_set,
+                )
         job = Job(
             {s.sha256: s for s in sources},
             tuple(matchups),
@@ -142,22 +138,8 @@ class Tournament(FolderJob):
                     blue, red = (
                         (s.specs[t.b], s.specs[t.a]) if swap else (s.specs[t.a], s.specs[t.b])
                     )
-                    matches.writerow(
-                        [
-                            t.map,
-                            f"{s.specs[t.a]} vs {s.specs[t.b]}",
-                            r.match,
-                            swap,
-                            r.seed,
-                            blue,
-                            red,
-                            r.outcome,
-                            r.steps,
-                            int(r.blue_success),
-                            int(r.red_success),
-                            *r.combat_cells(),
-                        ]
-                    )
+                    pairing = f"{s.specs[t.a]} vs {s.specs[t.b]}"
+                    matches.writerow([t.map, pairing, *pair_cells(r, swap, blue, red)])
             held.clear()
 
         for chunk, records in finished:

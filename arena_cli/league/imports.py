@@ -15,7 +15,7 @@ from typing import Any
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.base.rules import Rules
-from arena_cli.jobs.results import MatchRecord, RecordError, combat_cells
+from arena_cli.jobs.results import MatchRecord, RecordError, parse_combat_cells
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.tournament import tournament_columns
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
@@ -225,7 +225,7 @@ def _match(
 
 def _combat(r: dict[str, str], out: dict[str, Any], rules: Rules, max_steps: int) -> dict[str, Any]:
     """A combat row's health and first 2 vs 1, checked as a run's record is (RecordError)."""
-    cells = combat_cells(r)
+    cells = parse_combat_cells(r)
     data = {"round": 0, "match": out["pair"], **{k: out[k] for k in ("seed", "outcome")}}
     data |= {"steps": out["steps"], "blue_success": out["blue_success"]}
     data |= {"red_success": out["red_success"], **cells}

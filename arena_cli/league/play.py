@@ -15,7 +15,7 @@ from itertools import combinations
 
 from arena_cli.base.errors import ArenaError, PolicyFailure
 from arena_cli.engine.prepare import MapSource, read_map
-from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job, Matchup
+from arena_cli.jobs.chunks import Chunk, ChunkOutcome, Job, paired_matchups
 from arena_cli.jobs.settings import Execution
 from arena_cli.league.schedule import coverage, plan_round, widths
 from arena_cli.league.settings import LeagueSettings, fingerprint
@@ -200,24 +200,18 @@ def _job(
     for a, b in combinations(active, 2):
         for m, source in enumerate(sources):
             max_steps = settings.max_steps or source.spec().max_steps
-            for swap in (0, 1):
-                blue, red = (b, a) if swap else (a, b)
-                label = f"{a.name} vs {b.name} on {source.name}" + (
-                    ", colours swapped" if swap else ""
-                )
+            pair = paired_matchups(
+                (a.spec, a.name),
+                (b.spec, b.name),
+                source,
+                source.name,
+                max_steps,
+                settings.observability,
+                settings.rule_set,
+            )
+            for swap, matchup in enumerate(pair):
                 index[(a.id, b.id, m, swap)] = len(matchups)
-                matchups.append(
-                    Matchup(
-                        blue.spec,
-                        red.spec,
-                        source.sha256,
-                        max_steps,
-                        settings.observability,
-                        label=label,
-                        paired=True,
-                        rules=settings.rule_set,
-                    )
-                )
+                matchups.append(matchup)
     job = Job({s.sha256: s for s in sources}, tuple(matchups), timeout, pinned)
     return job, index
 

@@ -21,10 +21,13 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from arena_cli.base.codes import ROBOTS
 from arena_cli.base.errors import UsageError
+
+if TYPE_CHECKING:
+    from arena_cli.jobs.results import MatchRecord
 
 LEASE_S = 600.0  # a claim's life without news from its owner
 SQLITE_WAIT_MS = 60_000  # how long a writer waits for another's transaction on SQLite
@@ -83,6 +86,24 @@ class StoredMatch:
     health: tuple[int, ...] | None = None
     first_2v1: str | None = None
     first_2v1_step: int | None = None
+
+    def record(self) -> MatchRecord:
+        """The match as a job's files record it (round 0, its pair as the match)."""
+        from arena_cli.jobs.results import MatchRecord
+
+        health = None if self.health is None else list(self.health)
+        flags = (self.blue_success, self.red_success)
+        return MatchRecord(
+            0,
+            self.pair,
+            self.seed,
+            self.outcome,
+            self.steps,
+            *flags,
+            health=health,
+            first_2v1=self.first_2v1,
+            first_2v1_step=self.first_2v1_step,
+        )
 
 
 SQLITE_HEADER = b"SQLite format 3\x00"

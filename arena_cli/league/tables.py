@@ -11,7 +11,7 @@ from itertools import combinations
 
 from arena_cli.base.rules import Rules
 from arena_cli.jobs.map_standings import MapStanding, map_standings
-from arena_cli.jobs.results import MatchRecord, RecordError, check_combat
+from arena_cli.jobs.results import RecordError, check_combat
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.standings import PairingTally, Standing, missing_intervals, standings
 from arena_cli.league.settings import LeagueSettings
@@ -106,21 +106,7 @@ def tallies(
     for r in played:
         a, b = sorted((index[r.a], index[r.b]))
         swap = r.swap if index[r.a] < index[r.b] else 1 - r.swap
-        out[at[(r.map, (a, b))]].add(
-            swap,
-            MatchRecord(
-                0,
-                r.pair,
-                r.seed,
-                r.outcome,
-                r.steps,
-                r.blue_success,
-                r.red_success,
-                health=None if r.health is None else list(r.health),
-                first_2v1=r.first_2v1,
-                first_2v1_step=r.first_2v1_step,
-            ),
-        )
+        out[at[(r.map, (a, b))]].add(swap, r.record())
     return out
 
 

@@ -351,11 +351,3 @@ def _mark(
 def _padded_walls(arena: Arena, r: int) -> np.ndarray:
     """The map's walls with `r` rings of wall around (off the map reads as wall)."""
     return np.pad(arena.spec.walls, r, constant_values=True)
-
-
-def recorded_config(config: dict[str, Any]) -> dict[str, Any]:
-    """A training's config as its checkpoint records it: without `rules` under stag-hunt, so
-    that a stag-hunt training writes the checkpoint it wrote before the option existed."""
-    if config.get("rules") == "stag-hunt":
-        config = {k: v for k, v in config.items() if k != "rules"}
-    return config

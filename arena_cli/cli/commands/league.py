@@ -333,41 +333,20 @@ def league_export(
         entrants = store.entrants()
         played = store.matches()
     check_matches(settings, entrants, played, store.shown)
+    from arena_cli.jobs.tournament import pair_cells
+
     names = {e.id: e.name for e in entrants}
     labels = map_labels(settings)
+    columns = _export_columns(settings.rule_set)
     rows = []
     for r in played:
         a, b = names[r.a], names[r.b]
         blue, red = (b, a) if r.swap else (a, b)
-        rows.append(
-            [
-                labels[r.map],
-                a,
-                b,
-                r.pair,
-                r.swap,
-                r.seed,
-                blue,
-                red,
-                r.outcome,
-                r.steps,
-                int(r.blue_success),
-                int(r.red_success),
-                *_combat_cells(r, settings.rule_set.combat),
-                r.failure or "",
-            ]
-        )
-    atomic.write_csv(out, _export_columns(settings.rule_set), rows)
+        row = [labels[r.map], a, b, *pair_cells(r.record(), r.swap, blue, red)]
+        # a crash's loss has no health: its combat cells are empty
+        rows.append([*row, *[""] * (len(columns) - 1 - len(row)), r.failure or ""])
+    atomic.write_csv(out, columns, rows)
     say(f"wrote {len(rows):,} matches to {out}")
-
-
-def _combat_cells(r: Any, combat: bool) -> list[Any]:
-    """A stored match's combat columns (empty for a crash's loss); none under stag-hunt."""
-    if not combat:
-        return []
-    if r.health is None:
-        return [""] * 6
-    return [*r.health, r.first_2v1, r.first_2v1_step]
 
 
 def league_import(

@@ -325,3 +325,11 @@ def _data_pkl(raw: bytes) -> bytes:
 
 def sha256_of(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def recorded_config(config: dict[str, Any]) -> dict[str, Any]:
+    """A training's config as its checkpoint records it: without `rules` under stag-hunt, so
+    that a stag-hunt training writes the checkpoint it wrote before the option existed."""
+    if config.get("rules") == "stag-hunt":
+        config = {k: v for k, v in config.items() if k != "rules"}
+    return config

@@ -20,8 +20,8 @@ from arena_cli.base.limits import (
     MAX_TRAIN_STEPS,
     gib,
 )
-from arena_cli.base.rules import Rules, parse_rules
-from arena_cli.jobs.settings import DEFAULT_MAP, canonical_lidar, check_lidar
+from arena_cli.base.rules import parse_rules
+from arena_cli.jobs.settings import DEFAULT_MAP, RulesField, canonical_lidar, check_lidar
 from arena_cli.learn.dqn import ACTIONS_PER_MODEL, DEFAULT_REWARD, Model, Payoff, Reward
 from arena_cli.learn.dqn.features import obs_dim
 from arena_cli.learn.views import View
@@ -37,7 +37,7 @@ class Preset(StrEnum):
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class TrainConfig(RulesField):
     model: Model = param(
         Model.MODEL1,
         "model1 (shared net, 5 actions, dense), model2 (team net, 25 joint actions, dense) or "
@@ -147,10 +147,6 @@ class TrainConfig:
     def view(self) -> View:
         """Each robot's view: the observation, with health under combat rules."""
         return View.parse(self.observation).for_rules(self.rule_set)
-
-    @property
-    def rule_set(self) -> Rules:
-        return parse_rules(self.rules)
 
     def obs_dim(self) -> int:
         """The network's input: one robot's view (model 2: the team's)."""

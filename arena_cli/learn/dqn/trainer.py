@@ -36,7 +36,7 @@ from arena_cli.learn.dqn.log import LOG_COLUMNS, rows_up_to
 from arena_cli.learn.dqn.memory import PrioritizedReplay
 from arena_cli.learn.dqn.network import QNetwork
 from arena_cli.learn.episodes import Episodes, Starts
-from arena_cli.learn.views import POSITIONS, layout, recorded_config
+from arena_cli.learn.views import POSITIONS, layout
 from arena_cli.world.arena import Arena
 from arena_cli.world.mapfile import MapSpec
 
@@ -506,7 +506,7 @@ def _meta(
                 "updates": updates,
                 "resumed_from": steps,
                 "seed": cfg.seed,
-                "config": recorded_config(asdict(cfg)),
+                "config": checkpoint.recorded_config(asdict(cfg)),
                 "arena_version": __version__,
                 "observability": cfg.observability,
                 "observation": str(cfg.view()),

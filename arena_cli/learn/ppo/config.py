@@ -16,8 +16,8 @@ from arena_cli.base.limits import (
     MAX_TRAIN_STEPS,
     gib,
 )
-from arena_cli.base.rules import Rules, parse_rules
-from arena_cli.jobs.settings import canonical_lidar, check_lidar
+from arena_cli.base.rules import parse_rules
+from arena_cli.jobs.settings import RulesField, canonical_lidar, check_lidar
 from arena_cli.learn.dqn import Reward
 from arena_cli.learn.dqn.config import (
     check_hidden,
@@ -56,7 +56,7 @@ EVAL_MAPS = "gen:1980..1999"
 
 
 @dataclass(frozen=True)
-class PPOConfig:
+class PPOConfig(RulesField):
     map: str = param(TRAIN_MAPS, "Maps to learn on: a map, gen:A..B, a folder or a glob.")
     opponents: str = param(
         "stop:4,scripted:focus:2,astar:1,self:1",
@@ -173,10 +173,6 @@ class PPOConfig:
     def view(self) -> View:
         """The learner's view: the observation, with health under combat rules."""
         return View.parse(self.observation).for_rules(self.rule_set)
-
-    @property
-    def rule_set(self) -> Rules:
-        return parse_rules(self.rules)
 
     def actor_kind(self) -> Actor:
         """`mlp` or `moves`: what `auto` means for this view."""

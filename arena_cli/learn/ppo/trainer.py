@@ -34,6 +34,7 @@ from arena_cli.engine.lockstep import PolicyCrash
 from arena_cli.engine.opponent import OpponentFailure
 from arena_cli.engine.prepare import read_map
 from arena_cli.engine.registry import make_policy
+from arena_cli.learn.dqn.checkpoint import recorded_config
 from arena_cli.learn.dqn.log import rows_up_to
 from arena_cli.learn.dqn.trainer import Progress, TrainingInterrupted
 from arena_cli.learn.ppo import checkpoint
@@ -42,7 +43,7 @@ from arena_cli.learn.ppo.config import Actor, PPOConfig
 from arena_cli.learn.ppo.league import League
 from arena_cli.learn.ppo.network import build, sample
 from arena_cli.learn.ppo.pool import SELF, Pool, Snapshot, parse_pool
-from arena_cli.learn.views import layout, recorded_config
+from arena_cli.learn.views import layout
 from arena_cli.world.generate import expand_suites
 
 BASE_COLUMNS = (
