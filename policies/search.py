@@ -45,7 +45,7 @@ class SearchPolicy(BasePolicy):
 
     def reset(self, arena: Arena, team: str, rngs: Sequence[np.random.Generator]) -> None:
         super().reset(arena, team, rngs)
-        arena.goal_path  # noqa: B018 - build the table once, before the first step
+        arena.goal_path, arena.path  # noqa: B018 - build the tables once, before the first step
         self.search = EnemySearch(arena, team, len(rngs))  # enemies not located yet
         # the enemies' cells over the last PATIENCE steps, oldest first; -1: not seen yet
         self.past = np.full((len(rngs), PATIENCE + 1, 2), -1, dtype=np.int64)

@@ -7,8 +7,10 @@ whether A had a *safe* joint move there (one that no reply of B's turns into B's
 how long each robot of B had stood still before the last step. A loss with no safe move one
 step before but one two steps before is a trap a one-step lookahead cannot see; a loss with a
 safe move one step before, after B stood still a long time, is an ambush of a belief that a
-still team stays. Use it on the training suite (gen:1000..1999) only: the figures it gives are
-for tuning, not for publishing (docs/maps.md#the-suites).
+still team stays. Each loss is also told by how far apart A's robots stood one step before
+the end (path steps, beyond `minimax.TOGETHER`): a robot its ally cannot cover is where most
+2 vs 1s against a careful team come from. Use it on the training suite (gen:1000..1999)
+only: the figures it gives are for tuning, not for publishing (docs/maps.md#the-suites).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 
 from arena_cli.base.codes import Outcome
 from arena_cli.engine.lockstep import play_batch
+from arena_cli.engine.minimax import TOGETHER, apart
 from arena_cli.engine.prepare import read_map
 from arena_cli.engine.registry import make_policy
 from arena_cli.engine.tactics import outcomes
@@ -48,6 +51,7 @@ def main() -> None:
     args = parser.parse_args()
     first, last = (int(x) for x in args.maps.split(".."))
     shapes: Counter[str] = Counter()
+    spread: Counter[str] = Counter()
     for g in range(first, last + 1):
         arena = read_map(f"gen:{g}").arena()
         for a_blue in (True, False):
@@ -64,6 +68,8 @@ def main() -> None:
                     return c if a_blue else np.concatenate([c[2:], c[:2]])
 
                 safe = [has_safe_move(arena, view(end - k)) for k in (1, 2, 3) if end - k >= 0]
+                lone = apart(arena, view(max(end - 1, 0))) > 0
+                spread["robots apart" if lone else "robots together"] += 1
                 if safe[:2] == [False, True]:
                     shapes["trap: no safe move 1 step before, one 2 steps before"] += 1
                 elif safe and safe[0]:
@@ -75,6 +81,9 @@ def main() -> None:
     total = sum(shapes.values())
     print(f"{args.a} lost {total} matches to {args.b} on gen:{args.maps} x {args.pairs} pairs")
     for shape, n in shapes.most_common():
+        print(f"  {n:4d}  {shape}")
+    print(f"one step before the end, more than {TOGETHER} steps apart or not:")
+    for shape, n in spread.most_common():
         print(f"  {n:4d}  {shape}")
 
 

@@ -43,6 +43,28 @@ def test_an_ended_position_is_valued_by_the_2v1_rule(four, waits):
         assert abs(value[0]) < minimax.WIN // 2
 
 
+@settings(max_examples=60, deadline=None)
+@given(FOUR)
+def test_a_position_loses_apart_for_every_step_our_robots_stand_apart(four):
+    cells = np.array([four], dtype=np.int64)
+    value, over = minimax.evaluate(ARENA, cells, np.array([False]))
+    ours, theirs, progress = minimax.races(ARENA, cells)
+    gap = int(ARENA.path[four[0], four[1]])
+    assert minimax.apart(ARENA, cells)[0] == max(gap - minimax.TOGETHER, 0)
+    if not over[0]:
+        race = minimax.STEP * (theirs[0] - ours[0]) - progress[0]
+        assert value[0] == race - minimax.APART * max(gap - minimax.TOGETHER, 0)
+
+
+def test_search_keeps_its_robots_together_where_a_lone_one_was_caught():
+    # regression (issue 20): on the training suite the team that lost had its robots a median
+    # 10 steps apart one step before the end; on gen:1003 `search` lost these three spawns to
+    # `astar` with one robot cut off behind a wall, and keeps both together now
+    arena = read_map("gen:1003").arena()
+    result = play_batch(arena, make_policy("search"), make_policy("astar"), [2, 3, 9])
+    assert Outcome.RED.value not in result.outcome.tolist()
+
+
 def _reference(ply: minimax._Ply, order: np.ndarray, width: int, waits: np.ndarray) -> float:
     """Depth 2 without cut-offs, for one position: the same moves and replies searched."""
     best = -np.inf
@@ -206,4 +228,6 @@ def test_the_default_search_takes_a_safe_move_that_cannot_lose_the_next_step():
             mended += not sound(row, plain[row])
             continue
         assert not any(sound(row, move) for move in np.flatnonzero(safe[row])), row
-    assert mended >= 2  # positions where the one-ply choice would have lost the next step
+    # positions where the one-ply choice would have lost the next step: rare since the
+    # evaluation keeps our robots together (one in these 2,661), none without the check
+    assert mended >= 1

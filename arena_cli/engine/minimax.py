@@ -6,7 +6,8 @@ own 2 vs 1 rule (lockstep.two_vs_one). The enemy is taken to answer our move at 
 us (minimax: a simultaneous move searched as if they saw ours, so a move that is safe is safe
 against every reply). Below the horizon a position is judged by `evaluate`: how many steps each
 team needs to bring both its robots into attack range of one enemy if nobody else moved, a
-figure read from the map's own tables, so nothing in it is tuned to one map.
+figure read from the map's own tables, and how far apart our two robots stand (a robot its
+ally cannot cover is where the enemy's 2 vs 1 comes from).
 
 The search is iterative deepening within a budget of evaluated positions (`nodes`, per match
 and step: a count, never a clock, so a result does not depend on the machine): depth 1 is
@@ -36,6 +37,11 @@ STEP = 1 << 10  # one step of the race in `evaluate`, above any tie-break
 # a draw: below an even race (a team that comes may yet walk into our 2 vs 1), above a race
 # one step behind
 DRAW = -STEP // 2
+# a step our robots stand apart beyond TOGETHER (path steps): a robot the other cannot cover
+# is where the enemy's 2 vs 1 comes from (on the training suite the team that lost had its
+# robots a median 10 steps apart one step before the end, the winner 1, a draw's teams 2)
+APART = STEP // 4
+TOGETHER = 2
 _PAIRS = split_joint(np.arange(JOINT))  # (25, 2) one team's joint moves
 _STILL = np.zeros((JOINT, 2), dtype=np.int64)
 _OURS_MOVE = np.concatenate([_PAIRS, _STILL], axis=1)  # (25, 4): we move, they stand
@@ -145,16 +151,23 @@ def free_fields(arena: Arena, states: np.ndarray) -> np.ndarray:
     return np.minimum(steps, UNREACHABLE).astype(np.int64)
 
 
+def apart(arena: Arena, cells: np.ndarray) -> np.ndarray:
+    """(...) for positions (..., 4): the path steps between our two robots beyond TOGETHER."""
+    gap = arena.path[cells[..., 0], cells[..., 1]].astype(np.int64)
+    return np.maximum(gap - TOGETHER, 0)
+
+
 def evaluate(arena: Arena, cells: np.ndarray, waits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Our value of positions (K, ..., 4), our robots first, and whether a 2 vs 1 ends the
     match there: then WIN, -WIN or DRAW; otherwise `STEP * (theirs - ours) - progress`
     (`races`), or only `-progress` in the rows where `waits` (K,): against a team that does
-    not come, a lead in the race is worth nothing."""
+    not come, a lead in the race is worth nothing; less `APART` for every step our robots
+    stand apart beyond TOGETHER (`apart`)."""
     won, lost = two_vs_one(arena.attack, cells.reshape(-1, 4))
     won, lost = won.reshape(cells.shape[:-1]), lost.reshape(cells.shape[:-1])
     ours, theirs, progress = races(arena, cells)
     race = np.where(waits.reshape((-1,) + (1,) * (cells.ndim - 2)), 0, theirs - ours)
-    value = STEP * race - progress
+    value = STEP * race - progress - APART * apart(arena, cells)
     value = np.where(won, np.where(lost, DRAW, WIN), np.where(lost, -WIN, value))
     return value, won | lost
 

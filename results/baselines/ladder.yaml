@@ -11,12 +11,12 @@ matchups:
   matches: 50
   seed: 0
   reference:
-    blue_success_rate: 0.94
-    red_success_rate: 0.7
+    blue_success_rate: 1.0
+    red_success_rate: 0.78
     outcomes: ladder.search-vs-astar.csv
-    outcomes_sha256: 0a664d8d0877adfe62da4efc129082d1ff2cb937d538fa478654d190b6f71338
+    outcomes_sha256: b5df68723104844c0c52f3c401f1d44c5fefcd3c898aab97ecac248ebebeffd0
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T23:47:03+00:00'
+    recorded_utc: '2026-12-24T10:16:37+00:00'
 - name: astar vs one-ply search
   blue: astar
   red: search:depth=1
@@ -26,11 +26,11 @@ matchups:
   seed: 0
   reference:
     blue_success_rate: 0.96
-    red_success_rate: 0.88
+    red_success_rate: 0.98
     outcomes: ladder.astar-vs-one-ply-search.csv
-    outcomes_sha256: 2f10bb0f6d88637b47f1be2d32e429ad56e2d7844d42d8513decf424d82c1675
+    outcomes_sha256: 8931d814c5e75733ab144b261d40a8eec2c4c066b78e566018504c8986dcbfc7
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T23:47:03+00:00'
+    recorded_utc: '2026-12-24T10:16:37+00:00'
 - name: search vs focus
   blue: search
   red: scripted:focus
@@ -44,7 +44,7 @@ matchups:
     outcomes: ladder.search-vs-focus.csv
     outcomes_sha256: 857e98db5237e0e28c14e55f2345c5e09726508fa366bf9f20b39847444a66af
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T23:47:03+00:00'
+    recorded_utc: '2026-12-24T10:16:37+00:00'
 - name: search vs stop
   blue: search
   red: stop
@@ -54,8 +54,8 @@ matchups:
   seed: 0
   reference:
     blue_success_rate: 0.98
-    red_success_rate: 0.0
+    red_success_rate: 0.04
     outcomes: ladder.search-vs-stop.csv
-    outcomes_sha256: 9206564cc4e4803cbf1a142f67717fe4e6dd2b1652d2ad084715e7dbbd0c5ab9
+    outcomes_sha256: 9f9ed01442e881e41c7403c3fce869529fff6d40404bb82ba3cf70216f0cf7ee
     arena_version: 0.1.0
-    recorded_utc: '2026-12-23T23:47:03+00:00'
+    recorded_utc: '2026-12-24T10:16:37+00:00'
