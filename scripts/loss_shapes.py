@@ -7,9 +7,10 @@ whether A had a *safe* joint move there (one that no reply of B's turns into B's
 how long each robot of B had stood still before the last step. A loss with no safe move one
 step before but one two steps before is a trap a one-step lookahead cannot see; a loss with a
 safe move one step before, after B stood still a long time, is an ambush of a belief that a
-still team stays. Each loss is also told by how far apart A's robots stood one step before
-the end (path steps, beyond `minimax.TOGETHER`): a robot its ally cannot cover is where most
-2 vs 1s against a careful team come from. Use it on the training suite (gen:1000..1999)
+still team stays. It also gives how far apart (path steps) each team's robots stood one step
+before the end, the loser's, the winner's and a draw's (the median), and whether A's robots
+were more than `minimax.TOGETHER` apart in each loss: a robot its ally cannot cover is where
+most 2 vs 1s against a careful team come from. Use it on the training suite (gen:1000..1999)
 only: the figures it gives are for tuning, not for publishing (docs/maps.md#the-suites).
 """
 
@@ -52,6 +53,7 @@ def main() -> None:
     first, last = (int(x) for x in args.maps.split(".."))
     shapes: Counter[str] = Counter()
     spread: Counter[str] = Counter()
+    gaps: dict[str, list[int]] = {"loser": [], "winner": [], "draw": []}
     for g in range(first, last + 1):
         arena = read_map(f"gen:{g}").arena()
         for a_blue in (True, False):
@@ -59,16 +61,26 @@ def main() -> None:
             seeds = list(range(args.pairs))
             r = play_batch(arena, make_policy(blue), make_policy(red), seeds, trace=True)
             for row, code in enumerate(r.outcome.tolist()):
-                if Outcome(code) is not (Outcome.RED if a_blue else Outcome.BLUE):
-                    continue
                 end = int(r.steps[row])
 
                 def view(t: int, row: int = row, r=r, a_blue: bool = a_blue) -> np.ndarray:
                     c = r.trace[t, row]  # A's robots first
                     return c if a_blue else np.concatenate([c[2:], c[:2]])
 
+                before = view(max(end - 1, 0))
+                ours, theirs = (int(arena.path[before[i], before[i + 1]]) for i in (0, 2))
+                outcome = Outcome(code)
+                if outcome is Outcome.DRAW:
+                    gaps["draw"] += [ours, theirs]
+                if outcome not in (Outcome.BLUE, Outcome.RED):
+                    continue
+                a_lost = outcome is (Outcome.RED if a_blue else Outcome.BLUE)
+                gaps["loser"].append(ours if a_lost else theirs)
+                gaps["winner"].append(theirs if a_lost else ours)
+                if not a_lost:
+                    continue
                 safe = [has_safe_move(arena, view(end - k)) for k in (1, 2, 3) if end - k >= 0]
-                lone = apart(arena, view(max(end - 1, 0))) > 0
+                lone = apart(arena, before) > 0
                 spread["robots apart" if lone else "robots together"] += 1
                 if safe[:2] == [False, True]:
                     shapes["trap: no safe move 1 step before, one 2 steps before"] += 1
@@ -82,9 +94,13 @@ def main() -> None:
     print(f"{args.a} lost {total} matches to {args.b} on gen:{args.maps} x {args.pairs} pairs")
     for shape, n in shapes.most_common():
         print(f"  {n:4d}  {shape}")
-    print(f"one step before the end, more than {TOGETHER} steps apart or not:")
+    print(f"A's losses, one step before the end, more than {TOGETHER} steps apart or not:")
     for shape, n in spread.most_common():
         print(f"  {n:4d}  {shape}")
+    print("path steps between a team's robots one step before the end (median, teams):")
+    for side, values in gaps.items():
+        if values:
+            print(f"  {side:6s}  {float(np.median(values)):5.1f}  ({len(values)})")
 
 
 if __name__ == "__main__":

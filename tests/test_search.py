@@ -59,7 +59,7 @@ def test_a_position_loses_apart_for_every_step_our_robots_stand_apart(four):
 def test_search_keeps_its_robots_together_where_a_lone_one_was_caught():
     # regression (issue 20): on the training suite the team that lost had its robots a median
     # 10 steps apart one step before the end; on gen:1003 `search` lost these three spawns to
-    # `astar` with one robot cut off behind a wall, and keeps both together now
+    # `astar` with one robot cut off behind a wall, and loses none of them now
     arena = read_map("gen:1003").arena()
     result = play_batch(arena, make_policy("search"), make_policy("astar"), [2, 3, 9])
     assert Outcome.RED.value not in result.outcome.tolist()
@@ -229,5 +229,6 @@ def test_the_default_search_takes_a_safe_move_that_cannot_lose_the_next_step():
             continue
         assert not any(sound(row, move) for move in np.flatnonzero(safe[row])), row
     # positions where the one-ply choice would have lost the next step: rare since the
-    # evaluation keeps our robots together (one in these 2,661), none without the check
+    # evaluation keeps our robots together (one of the 2,661 here has a sound move the
+    # one-ply choice is not), and the check finds it
     assert mended >= 1

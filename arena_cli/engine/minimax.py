@@ -34,12 +34,15 @@ JOINT = N_JOINT
 PLY = JOINT * JOINT  # positions one ply reaches: 625
 WIN = 1 << 24  # a won position; a lost one is -WIN
 STEP = 1 << 10  # one step of the race in `evaluate`, above any tie-break
-# a draw: below an even race (a team that comes may yet walk into our 2 vs 1), above a race
-# one step behind
+# a draw: below an even race with our robots together (a team that comes may yet walk into
+# our 2 vs 1), above a race one step behind; with our robots 4 or more steps apart an even
+# race counts below a draw (APART): spread out, a draw is the safer end
 DRAW = -STEP // 2
 # a step our robots stand apart beyond TOGETHER (path steps): a robot the other cannot cover
-# is where the enemy's 2 vs 1 comes from (on the training suite the team that lost had its
-# robots a median 10 steps apart one step before the end, the winner 1, a draw's teams 2)
+# is where the enemy's 2 vs 1 comes from (on the training suite the team that lost to astar
+# had its robots a median 10 steps apart one step before the end, the winner 1, a draw's
+# teams 2: scripts/loss_shapes.py). Every value short of a won or lost position stays within
+# WIN, on the largest map the limits allow too.
 APART = STEP // 4
 TOGETHER = 2
 _PAIRS = split_joint(np.arange(JOINT))  # (25, 2) one team's joint moves
@@ -67,15 +70,15 @@ def children(arena: Arena, states: np.ndarray) -> np.ndarray:
     out = np.empty((k, JOINT, JOINT, 4), dtype=np.int64)
     xy = arena.cells[states]
     gap = np.abs(xy[:, :2, None, :] - xy[:, None, 2:, :]).sum(axis=3).min(axis=(1, 2))
-    apart = np.flatnonzero(gap >= 3)
+    far = np.flatnonzero(gap >= 3)
     close = np.flatnonzero(gap < 3)
-    if len(apart):
-        rep = np.repeat(states[apart], JOINT, axis=0)
-        n = len(apart)
+    if len(far):
+        rep = np.repeat(states[far], JOINT, axis=0)
+        n = len(far)
         ours = resolve_moves(arena.move, rep, np.tile(_OURS_MOVE, (n, 1)))[:, :2]
         theirs = resolve_moves(arena.move, rep, np.tile(_THEIRS_MOVE, (n, 1)))[:, 2:]
-        out[apart, :, :, :2] = ours.reshape(n, JOINT, 1, 2)
-        out[apart, :, :, 2:] = theirs.reshape(n, 1, JOINT, 2)
+        out[far, :, :, :2] = ours.reshape(n, JOINT, 1, 2)
+        out[far, :, :, 2:] = theirs.reshape(n, 1, JOINT, 2)
     if len(close):
         n = len(close)
         after = resolve_moves(
@@ -161,8 +164,8 @@ def evaluate(arena: Arena, cells: np.ndarray, waits: np.ndarray) -> tuple[np.nda
     """Our value of positions (K, ..., 4), our robots first, and whether a 2 vs 1 ends the
     match there: then WIN, -WIN or DRAW; otherwise `STEP * (theirs - ours) - progress`
     (`races`), or only `-progress` in the rows where `waits` (K,): against a team that does
-    not come, a lead in the race is worth nothing; less `APART` for every step our robots
-    stand apart beyond TOGETHER (`apart`)."""
+    not come, a lead in the race is worth nothing; either way less `APART` for every step
+    our robots stand apart beyond TOGETHER (`apart`)."""
     won, lost = two_vs_one(arena.attack, cells.reshape(-1, 4))
     won, lost = won.reshape(cells.shape[:-1]), lost.reshape(cells.shape[:-1])
     ours, theirs, progress = races(arena, cells)
