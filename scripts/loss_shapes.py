@@ -2,16 +2,18 @@
 
     python scripts/loss_shapes.py astar search:depth=1 --maps 1000..1019 --pairs 10
 
-For every match A lost (B made its 2 vs 1), each of A's last three positions is classed by
-whether A had a *safe* joint move there (one that no reply of B's turns into B's 2 vs 1), and
-how long each robot of B had stood still before the last step. A loss with no safe move one
-step before but one two steps before is a trap a one-step lookahead cannot see; a loss with a
-safe move one step before, after B stood still a long time, is an ambush of a belief that a
-still team stays. It also gives how far apart (path steps) each team's robots stood one step
-before the end, the loser's, the winner's and a draw's (the median), and whether A's robots
-were more than `minimax.TOGETHER` apart in each loss: a robot its ally cannot cover is where
-most 2 vs 1s against a careful team come from. Use it on the training suite (gen:1000..1999)
-only: the figures it gives are for tuning, not for publishing (docs/maps.md#the-suites).
+It first counts A's wins, losses, draws and timeouts (each spawn seed 0 to pairs - 1 played
+with A as blue and as red). For every match A lost (B made its 2 vs 1), each of A's last three
+positions is classed by whether A had a *safe* joint move there (one that no reply of B's turns
+into B's 2 vs 1), and how long each robot of B had stood still before the last step. A loss
+with no safe move one step before but one two steps before is a trap a one-step lookahead
+cannot see; a loss with a safe move one step before, after B stood still a long time, is an
+ambush of a belief that a still team stays. It also gives how far apart (path steps) each
+team's robots stood one step before the end, the loser's, the winner's and a draw's (the
+median), and whether A's robots were more than `minimax.TOGETHER` apart in each loss: a robot
+its ally cannot cover is where most 2 vs 1s against a careful team come from. Use it on the
+training suite (gen:1000..1999) only: the figures it gives are for tuning, not for publishing
+(docs/maps.md#the-suites).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ def main() -> None:
     shapes: Counter[str] = Counter()
     spread: Counter[str] = Counter()
     gaps: dict[str, list[int]] = {"loser": [], "winner": [], "draw": []}
+    tally: Counter[str] = Counter()  # A's results
     for g in range(first, last + 1):
         arena = read_map(f"gen:{g}").arena()
         for a_blue in (True, False):
@@ -70,6 +73,11 @@ def main() -> None:
                 before = view(max(end - 1, 0))
                 ours, theirs = (int(arena.path[before[i], before[i + 1]]) for i in (0, 2))
                 outcome = Outcome(code)
+                if outcome in (Outcome.BLUE, Outcome.RED):
+                    won = (outcome is Outcome.BLUE) == a_blue
+                    tally["wins" if won else "losses"] += 1
+                else:
+                    tally[outcome.label + "s"] += 1
                 if outcome is Outcome.DRAW:
                     gaps["draw"] += [ours, theirs]
                 if outcome not in (Outcome.BLUE, Outcome.RED):
@@ -91,6 +99,13 @@ def main() -> None:
                 else:
                     shapes["no safe move 2 steps before"] += 1
     total = sum(shapes.values())
+    played = sum(tally.values())
+    points = tally["wins"] + (tally["draws"] + tally["timeouts"]) / 2
+    print(
+        f"{args.a} against {args.b}, {played} matches: {tally['wins']} wins, "
+        f"{tally['losses']} losses, {tally['draws']} draws, {tally['timeouts']} timeouts, "
+        f"{points / max(played, 1):.2%} of the points"
+    )
     print(f"{args.a} lost {total} matches to {args.b} on gen:{args.maps} x {args.pairs} pairs")
     for shape, n in shapes.most_common():
         print(f"  {n:4d}  {shape}")

@@ -82,7 +82,7 @@ def test_rules12_each_robot_shoots_the_enemy_it_attacks_with_least_health_then_r
     attacks[:, 0, 2] = attacks[:, 2, 0] = True  # blue1 and red1 attack each other
     attacks[:, 0, 3] = attacks[:, 3, 0] = True  # blue1 and red2 too
     health = np.array([[100, 100, 100, 100], [100, 100, 100, 50], [100, 100, 0, 100]])
-    shots = combat.targets(attacks, health)
+    shots = combat.targets(combat.live_attacks(attacks, health), health)
     assert shots[0].tolist() == [2, -1, 0, 0]  # a tie: red1
     assert shots[1].tolist() == [3, -1, 0, 0]  # red2 has less health
     assert shots[2].tolist() == [3, -1, -1, 0]  # red1 is out: it neither shoots nor is shot

@@ -700,3 +700,39 @@ def opened_at_once(league: str, monkeypatch) -> None:
 
 def test_two_arenas_opening_a_version_1_league_at_once_migrate_it_once(tmp_path, monkeypatch):
     opened_at_once(league(tmp_path), monkeypatch)
+
+
+def test_a_match_row_with_some_combat_cells_empty_is_damaged(tmp_path):
+    # regression: one health cell set on a stag-hunt row (the others empty) was read as no
+    # health at all, and the row passed as a stag-hunt match
+    db = league(tmp_path, "astar", "stop")
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    for change in (
+        "update arena_matches set blue1_health = 5 where id = 1",
+        "update arena_matches set first_2v1 = 'none' where id = 1",
+    ):
+        bad = tmp_path / "bad.db"
+        bad.write_bytes(Path(db).read_bytes())
+        with sqlite3.connect(bad) as conn:
+            conn.execute(change)
+        done = invoke("league", "show", str(bad), "--csv")
+        assert done.exit_code == 2 and "match records are damaged" in one_error_line(done), change
+
+
+def test_rules12_a_combat_import_reads_the_leagues_maps_only_as_they_were_made(tmp_path):
+    # regression: the max_steps a combat import checks its rows against was read from the map
+    # file as it is now, unchecked; a map edited since the league was made is refused as such
+    map_file = tmp_path / "arena.yaml"
+    map_file.write_bytes(Path("maps/icra2019.yaml").read_bytes())
+    db = league(tmp_path, maps=(str(map_file),), pairs=4, rules="combat")
+    folder = tmp_path / "t"
+    made = invoke(
+        "tournament", "astar", "stop", "--map", str(map_file), "--pairs", "4",
+        "--rules", "combat", "--out", str(folder), "--quiet",
+    )  # fmt: skip
+    assert made.exit_code == 0, made.output
+    text = map_file.read_text()
+    assert "max_steps: 200" in text
+    map_file.write_text(text.replace("max_steps: 200", "max_steps: 300"))
+    refused = invoke("league", "import", db, str(folder))
+    assert refused.exit_code == 2 and "layout changed" in one_error_line(refused), refused.output

@@ -21,7 +21,17 @@ N_JOINT = N_ACTIONS * N_ACTIONS  # a team's joint actions, `a1 * 5 + a2`
 # numpy stays out of this module, which `arena --help` imports
 
 
-class Outcome(IntEnum):
+class _Labelled:
+    """A code enum whose `label`, the word the files use, is its name in lower case."""
+
+    name: str
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+
+class Outcome(_Labelled, IntEnum):
     """How a match ended; `label` is the word the files use."""
 
     BLUE = 0
@@ -29,25 +39,17 @@ class Outcome(IntEnum):
     DRAW = 2
     TIMEOUT = 3
 
-    @property
-    def label(self) -> str:
-        return self.name.lower()
-
 
 OUTCOME_LABELS = tuple(o.label for o in Outcome)
 
 
-class FirstTwoVsOne(IntEnum):
+class FirstTwoVsOne(_Labelled, IntEnum):
     """Under combat rules, which team had the match's first 2 vs 1 (both: at the same step)."""
 
     NONE = 0
     BLUE = 1
     RED = 2
     BOTH = 3
-
-    @property
-    def label(self) -> str:
-        return self.name.lower()
 
 
 FIRST_2V1_LABELS = tuple(f.label for f in FirstTwoVsOne)

@@ -26,11 +26,16 @@ def pair_attacks(attack: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return out
 
 
-def targets(attacks: np.ndarray, health: np.ndarray) -> np.ndarray:
-    """(B, 4) int: the enemy each robot shoots (the one it attacks with the lowest health,
-    then the lower robot number), or -1 where it attacks no enemy that is still in."""
+def live_attacks(attacks: np.ndarray, health: np.ndarray) -> np.ndarray:
+    """(B, 4, 4) bool: `pair_attacks` between robots that are both still in."""
     alive = health > 0
-    live = attacks & alive[:, :, None] & alive[:, None, :]
+    return attacks & alive[:, :, None] & alive[:, None, :]
+
+
+def targets(live: np.ndarray, health: np.ndarray) -> np.ndarray:
+    """(B, 4) int: the enemy each robot shoots (the one it attacks with the lowest health,
+    then the lower robot number), or -1 where it attacks no enemy that is still in; `live`
+    from `live_attacks`."""
     out = np.full(health.shape, -1, dtype=np.int64)
     for robot, (first, second) in enumerate(_ENEMIES):
         a, b = live[:, robot, first], live[:, robot, second]
@@ -61,7 +66,7 @@ class HitRolls:
     nothing is drawn."""
 
     def __init__(self, rules: Rules, seeds: np.ndarray | None, n: int) -> None:
-        self.p = rules.hit
+        self.p, self.sure = rules.hit, rules.hits_for_sure
         self.seeds = None if seeds is None else np.asarray(seeds, dtype=np.uint64).copy()
         self.generators: list[np.random.Generator | None] = [None] * n
         self.block = np.zeros((n, HIT_BLOCK, 4), dtype=bool)
@@ -77,7 +82,7 @@ class HitRolls:
     def draw(self, active: np.ndarray) -> np.ndarray:
         """(B, 4) bool: which robots hit this step (rows not active draw nothing)."""
         n = len(active)
-        if self.p >= 1.0:
+        if self.sure:
             return np.ones((n, 4), dtype=bool)
         if self.seeds is None:
             raise ValueError("combat with hit below 1 needs the match seeds")

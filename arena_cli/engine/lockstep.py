@@ -388,14 +388,13 @@ class Lockstep:
         self.cells = np.where(active[:, None], moved, self.cells)
         self.t += active
         self.clock += 1
-        attacks = combat.pair_attacks(self.arena.attack, self.cells)
-        live = attacks & alive[:, :, None] & alive[:, None, :]
+        live = combat.live_attacks(combat.pair_attacks(self.arena.attack, self.cells), health)
         blue = active & ((live[:, 0, 2] & live[:, 1, 2]) | (live[:, 0, 3] & live[:, 1, 3]))
         red = active & ((live[:, 2, 0] & live[:, 3, 0]) | (live[:, 2, 1] & live[:, 3, 1]))
         first = (self.first_2v1 == FirstTwoVsOne.NONE) & (blue | red)
         self.first_2v1[first] = (blue * FirstTwoVsOne.BLUE + red * FirstTwoVsOne.RED)[first]
         self.first_2v1_step[first] = self.t[first]
-        shots = combat.targets(attacks, health)
+        shots = combat.targets(live, health)
         lost = combat.damage(shots, self.rolls.draw(active), self.rules.damage)
         health = np.where(active[:, None], np.maximum(health - lost, 0), health)
         self.health = health
@@ -417,8 +416,8 @@ class Lockstep:
             code = np.where(ended, by_out, by_health)
             blue_won, red_won = finished & (code == Outcome.BLUE), finished & (code == Outcome.RED)
             self.outcome[finished] = code[finished]
-            self.blue_success |= finished & (code == Outcome.BLUE)
-            self.red_success |= finished & (code == Outcome.RED)
+            self.blue_success |= blue_won
+            self.red_success |= red_won
             self.steps[finished] = self.t[finished]
             self.active &= ~finished
         self._changed(active=bool(finished.any()))

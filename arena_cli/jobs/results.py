@@ -112,7 +112,7 @@ class MatchRecord:
 
     def combat_cells(self) -> list[Any]:
         """The cells of COMBAT_COLUMNS (none under stag-hunt)."""
-        if self.health is None:
+        if not self.combat:
             return []
         return [*self.health, self.first_2v1, self.first_2v1_step]
 
@@ -143,7 +143,7 @@ class MatchRecord:
 
     def to_json(self) -> dict[str, Any]:
         data = {k: getattr(self, k) for k in RECORD_KEYS}
-        if self.health is not None:
+        if self.combat:
             data.update({k: getattr(self, k) for k in COMBAT_KEYS})
         if self.positions is not None:
             data["positions"] = self.positions

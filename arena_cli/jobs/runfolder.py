@@ -456,7 +456,7 @@ def combat_problem(
     from arena_cli.base.seeds import SeedChild, child_sequence
 
     rng = None
-    if rules.hit < 1:
+    if not rules.hits_for_sure:
         rng = np.random.default_rng(child_sequence(record.seed, SeedChild.COMBAT))
     ids = arena.ids(positions).tolist()
     health = [rules.health] * 4

@@ -152,27 +152,27 @@ def _max_steps(
     (read from the league's maps only under combat, where it is checked)."""
     if not settings.rule_set.combat:
         return {}
-    from arena_cli.engine.prepare import read_map
-
     if settings.max_steps is not None:
         return dict.fromkeys(labels, settings.max_steps)
-    return {
-        label: read_map(settings.maps[index[label]], settings.lidar).spec().max_steps
-        for label in labels
-    }
+    from arena_cli.league.play import league_maps  # each checked against the league's layout
+
+    sources = league_maps(settings)
+    return {label: sources[index[label]].spec().max_steps for label in labels}
 
 
 def _read_matches(
     path: Path, labels: list[str], settings: LeagueSettings, steps: dict[str, int]
 ) -> list[dict[str, Any]]:
     rows = []
+    rules = settings.rule_set  # parsed once, not once a row
+    columns = tournament_columns(rules)
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)
-            if tuple(next(reader, ())) != tournament_columns(settings.rule_set):
+            if tuple(next(reader, ())) != columns:
                 raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
             for n, row in enumerate(reader, start=2):
-                rows.append(_match(row, path, n, labels, settings, steps))
+                rows.append(_match(row, path, n, labels, settings, steps, rules, columns))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise LeagueError(f"{path}: not readable ({type(exc).__name__})") from None
     return rows
@@ -185,9 +185,10 @@ def _match(
     labels: list[str],
     settings: LeagueSettings,
     steps: dict[str, int],
+    rules: Rules,
+    columns: tuple[str, ...],
 ) -> dict[str, Any]:
     bad = LeagueError(f"{path}, line {n}: not a match row a tournament writes")
-    columns = tournament_columns(settings.rule_set)
     if len(row) != len(columns):
         raise bad
     r = dict(zip(columns, row, strict=True))
@@ -203,10 +204,10 @@ def _match(
             "blue_success": r["blue_success"] == "1",
             "red_success": r["red_success"] == "1",
         }
-        if settings.rule_set.combat:
+        if rules.combat:
             if out["map"] not in steps:
                 raise bad
-            out.update(_combat(r, out, settings.rule_set, steps[out["map"]]))
+            out.update(_combat(r, out, rules, steps[out["map"]]))
     except (ValueError, RecordError):
         raise bad from None
     if (

@@ -660,11 +660,12 @@ def _combat_fields(r: Any) -> tuple[Any, ...]:
     first, step = r.first_2v1, r.first_2v1_step
     if any(h is not None and type(h) is not int for h in (*health, step)):
         raise TypeError("a combat number that is not a whole number")  # a damaged record
-    return (
-        None if any(h is None for h in health) else tuple(health),
-        None if first is None else str(first),
-        step,
-    )
+    if first is not None and type(first) is not str:
+        raise TypeError("a first 2 vs 1 that is not a text")
+    cells = (*health, first, step)
+    if any(c is None for c in cells) and any(c is not None for c in cells):
+        raise TypeError("a match with some of its combat cells empty")  # all or none
+    return (None if health[0] is None else tuple(health), first, step)
 
 
 def _match_row(block_id: int, r: StoredMatch) -> dict[str, Any]:

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from arena_cli.base.codes import OUTCOME_LABELS, ROBOT_TEAMS, ROBOTS, TEAMS, Team
+from arena_cli.engine.combat import live_attacks
 from arena_cli.engine.lockstep import caught
 from arena_cli.world.arena import Arena
 
@@ -126,8 +127,7 @@ def match_facts(arena: Arena, match: ReplayMatch) -> MatchFacts:
     if match.healths is None:
         on = caught(arena.attack, ids)
     else:  # combat rules: a robot that is out attacks nobody and is attacked by nobody
-        alive = match.healths > 0
-        attacks &= alive[:, :, None] & alive[:, None, :]
+        attacks = live_attacks(attacks, match.healths)
         on = np.zeros(ids.shape, dtype=bool)
         for robot, team in enumerate(ROBOT_TEAMS):
             first, second = team.other.members
