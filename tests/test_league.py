@@ -595,6 +595,14 @@ def test_a_policy_that_cannot_be_made_is_blamed_but_a_file_that_changed_is_not(p
     assert "its file changed" in changed.failure and changed.culprit is None
 
 
+def damaged_copy(db: str, bad: Path, change: str) -> Path:
+    """A copy of league `db` at `bad` with one SQL `change` made to it."""
+    bad.write_bytes(Path(db).read_bytes())
+    with sqlite3.connect(bad) as conn:
+        conn.execute(change)
+    return bad
+
+
 def test_damaged_block_records_are_one_line(tmp_path):
     db = league(tmp_path, "stop", "random", pairs=2)
     assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
@@ -603,10 +611,7 @@ def test_damaged_block_records_are_one_line(tmp_path):
         "update arena_blocks set stop = -5 where id = 1",
         "update arena_blocks set state = 'claimed', owner = 'q', expires = 'abc' where id = 1",
     ):
-        bad = tmp_path / "bad.db"
-        bad.write_bytes(Path(db).read_bytes())
-        with sqlite3.connect(bad) as conn:
-            conn.execute(change)
+        bad = damaged_copy(db, tmp_path / "bad.db", change)
         done = invoke("league", "play", str(bad), "--matches", "8", "--quiet")
         assert done.exit_code == 2 and "its block records are damaged" in one_error_line(done)
     with sqlite3.connect(bad) as conn:
@@ -711,10 +716,7 @@ def test_a_match_row_with_some_combat_cells_empty_is_damaged(tmp_path):
         "update arena_matches set blue1_health = 5 where id = 1",
         "update arena_matches set first_2v1 = 'none' where id = 1",
     ):
-        bad = tmp_path / "bad.db"
-        bad.write_bytes(Path(db).read_bytes())
-        with sqlite3.connect(bad) as conn:
-            conn.execute(change)
+        bad = damaged_copy(db, tmp_path / "bad.db", change)
         done = invoke("league", "show", str(bad), "--csv")
         assert done.exit_code == 2 and "match records are damaged" in one_error_line(done), change
 
