@@ -17,7 +17,7 @@ from arena_cli.base.errors import SpecError
 from arena_cli.engine.minimax import near
 from arena_cli.engine.policy import BasePolicy, Observation, parse_options
 from arena_cli.engine.search import EnemySearch
-from arena_cli.engine.tactics import choose
+from arena_cli.engine.tactics import best, keys
 from arena_cli.world.arena import Arena
 from arena_cli.world.goals import StagRule, choose_stag, stag_and_hare
 
@@ -233,7 +233,7 @@ class AStarPolicy(BasePolicy):
         still = (self.still[rows[close]] >= STILL) & ~blocker
         theirs = np.stack(np.divmod(np.arange(25), 5), axis=1)  # (25, 2) enemy joint actions
         replies = ~((still[:, None, :]) & (theirs[None, :, :] != 0)).any(axis=2)
-        chosen = choose(
+        ranked = keys(
             self.arena,
             own[close],
             enemies[close],
@@ -242,6 +242,7 @@ class AStarPolicy(BasePolicy):
             replies,
             np.where(stuck != 0, stuck, -1),
         )
+        chosen = best(ranked)
         plan = plan.copy()
         plan[close] = chosen
         return plan

@@ -145,7 +145,7 @@ def test_a_safe_move_that_leaves_the_enemy_ahead_in_the_race_is_not_chosen(first
     assume(near(GEN, own, enemies)[0])
     plan = np.zeros((1, 2), dtype=np.int64)
     goal = GEN.goal_path[enemies[:, 0]]
-    chosen = tactics.choose(GEN, own, enemies, plan, goal)[0]
+    chosen = tactics.best(tactics.keys(GEN, own, enemies, plan, goal))[0]
     success, loss, kids = tactics.outcomes(GEN, own, enemies)
     ours, theirs = races(GEN, kids)[:2]
     behind = -np.minimum(theirs - ours, 0).min(axis=2)[0]  # (25,)
@@ -184,7 +184,7 @@ def test_a_move_that_wins_against_every_reply_is_taken_over_a_sure_draw():
     assert keep.sum() >= 20  # enough cases to mean something
     own, enemies, sure = own[keep], enemies[keep], sure[keep]
     plan = np.random.default_rng(2).integers(0, 5, (len(own), 2))
-    chosen = tactics.choose(GEN, own, enemies, plan, GEN.goal_path[enemies[:, 0]])
+    chosen = tactics.best(tactics.keys(GEN, own, enemies, plan, GEN.goal_path[enemies[:, 0]]))
     assert sure[np.arange(len(own)), chosen[:, 0] * 5 + chosen[:, 1]].all()
 
 
@@ -199,7 +199,8 @@ def test_among_moves_safe_against_the_believed_replies_the_least_risky_is_taken(
     believe = ~(np.array(still)[None, :] & (theirs != 0)).any(axis=1)  # (25,)
     replies = np.broadcast_to(believe, (len(c), 25))
     plan = np.zeros((len(c), 2), dtype=np.int64)
-    chosen = tactics.choose(GEN, own, enemies, plan, GEN.goal_path[enemies[:, 0]], replies)
+    goal = GEN.goal_path[enemies[:, 0]]
+    chosen = tactics.best(tactics.keys(GEN, own, enemies, plan, goal, replies))
     success, loss, _ = tactics.outcomes(GEN, own, enemies)
     believed = loss & believe[None, None, :]
     certain = (success | ~believe[None, None, :]).all(axis=2)

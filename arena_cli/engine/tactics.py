@@ -33,7 +33,15 @@ def outcomes(
     return mine & ~theirs, theirs & ~mine, kids
 
 
-def choose(
+def best(ranked: dict[str, np.ndarray]) -> np.ndarray:
+    """(M, 2) the joint moves that rank first by (M, 25) keys, the first key the most
+    important and lower better."""
+    order = list(ranked.values())
+    # np.lexsort takes the last key as the primary one
+    return _PAIRS[np.lexsort(order[::-1], axis=-1)[:, 0]]
+
+
+def keys(
     arena: Arena,
     own: np.ndarray,
     enemies: np.ndarray,
@@ -41,8 +49,10 @@ def choose(
     goal: np.ndarray,
     replies: np.ndarray | None = None,
     stuck: np.ndarray | None = None,
-) -> np.ndarray:
-    """(M, 2) actions for matches near contact, given the plan's (M, 2) actions.
+) -> dict[str, np.ndarray]:
+    """The keys our 25 joint moves rank by near contact, (M, 25) each, by name, the first the
+    most important and lower better (`best` picks the move), given the plan's (M, 2)
+    actions.
 
     `goal` (M, N): each match's steps from a cell to its stag's goal set, to break ties by
     progress along the plan. `replies` (M, 25) bool: the enemy joint moves to consider
@@ -63,26 +73,26 @@ def choose(
         success = success | ~replies[:, None, :]  # for "whatever they do": only these count
         loss = loss & replies[:, None, :]
     m = np.arange(len(own))
-    certain = success.all(axis=2)  # (M, 25)
-    safe = ~loss.any(axis=2)
     counted = success & (replies[:, None, :] if replies is not None else True)
-    wins = counted.sum(axis=2)
-    losses = loss.sum(axis=2)
     plan_index = plan[:, 0] * N_ACTIONS + plan[:, 1]
     targets = arena.move[own[:, None, :], _PAIRS[None, :, :]]  # (M,25,2)
-    progress = goal[m[:, None, None], targets].sum(axis=2)  # lower is better
-    not_plan = np.arange(JOINT)[None, :] != plan_index[:, None]
     ours, theirs, _ = races(arena, kids)
     behind = np.minimum(theirs - ours, 0)  # (M, 25, 25): steps they would be ahead
     if replies is not None:
         behind = np.where(replies[:, None, :], behind, 0)
-    behind = -behind.min(axis=2)
     repeats = np.zeros((len(own), JOINT), dtype=bool)
     if stuck is not None:
         repeats = ((_A1[None, :] == stuck[:, :1]) & (stuck[:, :1] != 0)) | (
             (_A2[None, :] == stuck[:, 1:]) & (stuck[:, 1:] != 0)
         )
-    # lexicographic, the first key the most important (np.lexsort takes the last as primary)
-    ranks = (~certain, ~safe, losses, risk, behind, repeats, -wins, not_plan, progress)
-    best = np.lexsort(ranks[::-1], axis=-1)[:, 0]
-    return _PAIRS[best]
+    return {
+        "uncertain": ~success.all(axis=2),  # a 2 vs 1 whatever they do comes first
+        "unsafe": loss.any(axis=2),
+        "losses": loss.sum(axis=2),
+        "risk": risk,
+        "behind": -behind.min(axis=2),
+        "repeats": repeats,
+        "wins": -counted.sum(axis=2),
+        "off_plan": np.arange(JOINT)[None, :] != plan_index[:, None],
+        "progress": goal[m[:, None, None], targets].sum(axis=2),
+    }
