@@ -145,6 +145,19 @@ def test_a_corrupted_baseline_gives_exit_2(recorded, damage):
     assert len(lines) == 1 and "Traceback" not in result.output
 
 
+def test_a_bad_map_in_a_later_matchup_is_refused_before_any_matchup_plays(tmp_path, plugins):
+    # the first matchup was played (and said so) before the second's missing map was read
+    path = write_baseline(tmp_path)
+    data = yaml.safe_load(path.read_text())
+    data["matchups"][1]["map"] = str(tmp_path / "gone.yaml")
+    path.write_text(yaml.safe_dump(data))
+    before = path.read_bytes()
+    result = runner.invoke(app, ["check", str(path), "--update"])
+    assert result.exit_code == 2, result.output
+    assert "played" not in result.output and "gone.yaml not found" in result.output
+    assert path.read_bytes() == before and not list(tmp_path.glob("*.csv"))
+
+
 def test_a_missing_baseline_file(tmp_path):
     result = runner.invoke(app, ["check", str(tmp_path / "none.yaml")])
     assert result.exit_code == 2 and "not found" in result.output

@@ -118,6 +118,18 @@ def test_rules12_equal_total_health_at_max_steps_is_a_draw():
     assert not r.blue_success[0] and not r.red_success[0]
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(0, 4).map(lambda h: 500 * h), min_size=4, max_size=4))
+def test_rules12_the_verdict_on_health_turns_with_the_teams_and_an_out_team_loses(health):
+    code = Outcome(int(combat.verdict(np.array([health]))[0]))
+    turned = Outcome(int(combat.verdict(np.array([health[2:] + health[:2]]))[0]))
+    swap = {Outcome.BLUE: Outcome.RED, Outcome.RED: Outcome.BLUE, Outcome.DRAW: Outcome.DRAW}
+    assert turned is swap[code]
+    blue_out, red_out = sum(health[:2]) == 0, sum(health[2:]) == 0
+    if blue_out != red_out:
+        assert code is (Outcome.RED if blue_out else Outcome.BLUE)
+
+
 def test_rules12_a_wreck_stays_blocks_its_cell_and_the_match_ends_when_a_team_is_out():
     # red1 is out at step 20; then blue1 walks into the wreck's cell (and stays), blue2 walks
     # to red2 and the two trade shots until both are out at once: red's team is out, blue

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arena_cli.base.errors import UsageError
+from arena_cli.base.limits import MAX_RANGE
 from arena_cli.base.seeds import match_seed
 from arena_cli.engine.lockstep import match_spawn
 from arena_cli.world.arena import build_arena
@@ -95,11 +96,43 @@ def test_suites_expand_in_order_and_bad_ranges_are_one_line():
         (("32x20", 0.08, "rings", "point", "corners"), "--shapes takes bars, blocks or both"),
         (("32x20", 0.08, "bars", "spiral", "corners"), "--symmetry must be one of point"),
         (("32x20", 0.08, "bars", "point", "edges"), "--spawn must be one of corners"),
+        # refused before drawing: such a map took minutes and gigabytes, then was refused
+        (("512x512", 0.3, "bars", "point", "corners"), "leaves at least 183,484 free cells"),
     ],
 )
 def test_bad_generator_options_are_one_line(args, message):
     with pytest.raises(UsageError, match=message):
         options_from(*args, 6.0, 32.0, 200)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(min_value=0, max_value=MAX_RANGE, exclude_min=True))
+def test_a_generated_maps_ranges_read_back_as_the_numbers_given(x):
+    # 1e-05 was written as such, which YAML reads as text: the map could not be read back
+    options = GeneratorOptions(attack_range=min(x, 2.0), vision_range=x, spawn=Spawn.ANYWHERE)
+    spec = parse_map(generate(0, options), "g")
+    assert (spec.attack_range, spec.vision_range) == (min(x, 2.0), x)
+
+
+@pytest.mark.parametrize(
+    "name", ["gen:-1", "gen:a", "gen:1,2", "gen:", "gen:9223372036854775808", "gen:\u0661"]
+)
+def test_a_generated_map_name_that_is_no_seed_says_how_to_write_one(name):
+    # these named --seed, which nobody gave, or said only "a file path or a shipped name";
+    # a seed in another script's digits was taken
+    with pytest.raises(UsageError, match="a generated map is gen:N, N a seed from 0 to 2"):
+        load_map(name)
+
+
+def test_shapes_in_either_order_and_the_generators_other_limits(tmp_path):
+    one, other = (options_from("32x20", 0.08, s, "point", "corners", 6.0, 32.0, 200)
+                  for s in ("bars,blocks", "blocks,bars"))  # fmt: skip
+    assert generate(5, one) == generate(5, other)
+    with pytest.raises(UsageError, match="--max-steps must be from 1 to 100,000, got 0"):
+        options_from("32x20", 0.08, "bars", "point", "corners", 6.0, 32.0, 0)
+    last = str(2**63 - 1)
+    past = invoke("map", "generate", "--seed", last, "--count", "2", "--out", str(tmp_path / "d"))
+    assert past.exit_code == 2 and "runs past the last seed" in one_error_line(past)
 
 
 def test_map_generate_writes_the_bytes_of_gen_n(tmp_path):
@@ -161,6 +194,13 @@ def test_a_folder_or_a_glob_is_a_suite_of_its_map_files(tmp_path):
     assert expand_suites([str(tmp_path / "gen-[12].yaml")]) == tuple(files[:2])
     with pytest.raises(UsageError, match="no file matches"):
         expand_suites([str(tmp_path / "none-*.yaml")])
+    # a file is itself though its name reads as a glob, and .YAML is a map file too
+    odd = tmp_path / "odd"
+    odd.mkdir()
+    (odd / "map[1].yaml").write_bytes(generate(1))
+    (odd / "B.YAML").write_bytes(generate(2))
+    assert expand_suites([str(odd / "map[1].yaml")]) == (str(odd / "map[1].yaml"),)
+    assert expand_suites([str(odd)]) == (str(odd / "B.YAML"), str(odd / "map[1].yaml"))
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(UsageError, match="holds no .yaml file"):

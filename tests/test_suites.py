@@ -216,6 +216,62 @@ def test_a_suite_run_is_the_same_on_two_workers_and_after_a_resume(suite_run, tm
         assert (cut / name).read_bytes() == (suite_run / name).read_bytes(), name
 
 
+@pytest.fixture
+def cut_folder_suite(tmp_path, plugins):
+    """A run over a folder of two maps, stopped on its second map: its folder."""
+    folder = tmp_path / "maps"
+    made = invoke("map", "generate", "--seed", "1", "--count", "2", "--out", str(folder))
+    assert made.exit_code == 0, made.output
+    cut = tmp_path / "cut"
+    given = ("--red", "random", "--map", str(folder), "--rounds", "2", "--matches", "110")
+    stopped = invoke("run", "--blue", "interrupt:5", *given, "--out", str(cut), "--quiet")
+    assert stopped.exit_code == 130, stopped.output
+    return cut
+
+
+def edit_maps(cut: Path, edit) -> None:
+    info = json.loads((cut / "run.json").read_text())
+    edit(info["maps"])
+    (cut / "run.json").write_text(json.dumps(info))
+
+
+def swapped(maps):
+    maps[0], maps[1] = maps[1], maps[0]
+
+
+def twice(maps):
+    maps[1] = dict(maps[0])
+
+
+def elsewhere(maps):
+    maps[1]["source"] = "gen:5"  # no file: it was read by its settings' name
+
+
+@pytest.mark.parametrize("edit", [swapped, twice, elsewhere])
+def test_a_resume_refuses_map_records_edited_to_fit_no_settings(cut_folder_suite, edit):
+    # a swap of the maps' records passed every check and wrote one map's matches under the
+    # other's name; a record copied over another played one map twice
+    cut = cut_folder_suite
+    edit_maps(cut, edit)
+    before = {p.name: p.read_bytes() for p in cut.iterdir() if p.is_file()}
+    resumed = invoke("run", "--resume", str(cut), "--quiet")
+    assert resumed.exit_code == 2, resumed.output
+    assert "in its map records; the two disagree" in one_error_line(resumed)
+    assert {p.name: p.read_bytes() for p in cut.iterdir() if p.is_file()} == before
+    shown = invoke("replay", str(cut), "--match", "gen-1:0:0", "--out", str(cut.parent / "m.gif"))
+    assert shown.exit_code == 2 and "the two disagree" in one_error_line(shown)
+
+
+def test_a_resume_names_a_map_gone_since_as_the_jobs_own(cut_folder_suite):
+    cut = cut_folder_suite
+    gone = cut.parent / "maps" / "gen-2.yaml"
+    gone.unlink()
+    resumed = invoke("run", "--resume", str(cut), "--quiet")
+    assert resumed.exit_code == 2, resumed.output
+    line = one_error_line(resumed)
+    assert f"run.json: the job's map {gone}: map file {gone} not found" in line
+
+
 def test_replay_picks_the_matchs_own_map_and_report_refuses_a_suite(suite_run, tmp_path):
     gif = tmp_path / "m.gif"
     result = invoke("replay", str(suite_run), "--match", "gen-2:1:4", "--out", str(gif))
@@ -471,7 +527,7 @@ def test_a_run_json_whose_settings_and_records_of_the_maps_disagree_is_refused(t
     result = invoke("replay", str(out), "--match", "gen-2:0:1", "--out", str(tmp_path / "x.gif"))
     assert result.exit_code == 2
     line = one_error_line(result)
-    assert "map 1 of the 3 is gen:2 in settings.maps but gen:1 in maps" in line
+    assert "map 1 of the 3 is gen:2 in its settings but gen:1 in its map records" in line
     assert "changed since the run" not in line and not (tmp_path / "x.gif").exists()
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from arena_cli.base.codes import Outcome
 from arena_cli.base.rules import Rules
 from arena_cli.base.seeds import SeedChild, child_sequence
 
@@ -53,6 +54,14 @@ def damage(shoots: np.ndarray, hits: np.ndarray, damage_per_hit: int) -> np.ndar
         rows = np.flatnonzero((target >= 0) & hits[:, robot])
         np.add.at(lost, (rows, target[rows]), damage_per_hit)
     return lost
+
+
+def verdict(health: np.ndarray) -> np.ndarray:
+    """(B,) Outcome codes for (B, 4) health at a combat match's end: the team with more
+    health left wins, an equal total is a draw (so a team that is out loses to one that is
+    not, and two teams out draw)."""
+    blue, red = health[:, :2].sum(axis=1), health[:, 2:].sum(axis=1)
+    return np.where(blue > red, Outcome.BLUE, np.where(red > blue, Outcome.RED, Outcome.DRAW))
 
 
 HIT_BLOCK = 16  # steps of hits drawn at once per match: one generator call every 16 steps

@@ -404,16 +404,7 @@ class Lockstep:
         finished = ended | late
         blue_won = red_won = np.zeros(len(finished), dtype=bool)
         if finished.any():
-            blue_total, red_total = health[:, :2].sum(axis=1), health[:, 2:].sum(axis=1)
-            by_health = np.where(
-                blue_total > red_total,
-                Outcome.BLUE,
-                np.where(blue_total < red_total, Outcome.RED, Outcome.DRAW),
-            )
-            by_out = np.where(
-                blue_out & red_out, Outcome.DRAW, np.where(red_out, Outcome.BLUE, Outcome.RED)
-            )
-            code = np.where(ended, by_out, by_health)
+            code = combat.verdict(health)
             blue_won, red_won = finished & (code == Outcome.BLUE), finished & (code == Outcome.RED)
             self.outcome[finished] = code[finished]
             self.blue_success |= blue_won

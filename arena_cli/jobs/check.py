@@ -227,11 +227,14 @@ def play_matchups(
 ) -> dict[str, Outcomes]:
     """Every matchup played afresh: (round, match) -> (seed, blue, red success, outcome)."""
     results = {}
+    timeout = execution.policy_timeout
+    # the run's own checks of its inputs, every matchup's before any plays: a bad map or spec
+    # is one line, as in arena run
+    prepared = []
     for m in base.matchups:
-        timeout = execution.policy_timeout
-        # the run's own checks of its inputs: a bad map or spec is one line, as in arena run
         with _in_matchup(base, m):
-            s, sources, described = Run.inputs(m.settings, timeout)
+            prepared.append((m, *Run.inputs(m.settings, timeout)))
+    for m, s, sources, described in prepared:
         labels = map_labels(sources)
         matchups = tuple(
             Matchup(

@@ -226,15 +226,15 @@ def check_combat(data: dict[str, Any], max_steps: int | None, rules: Rules) -> N
         raise RecordError("first_2v1_step does not fit first_2v1 and the steps")
     if outcome == "timeout":
         raise RecordError("under combat rules a match is won, lost or drawn, never a timeout")
-    blue_out, red_out = health[0] == health[1] == 0, health[2] == health[3] == 0
-    if blue_out or red_out:
-        expect = "draw" if blue_out and red_out else ("red" if blue_out else "blue")
-    elif max_steps is not None and steps != max_steps:
+    out = health[0] == health[1] == 0 or health[2] == health[3] == 0
+    if not out and max_steps is not None and steps != max_steps:
         raise RecordError("a combat match ends when a team is out or at max_steps")
-    else:
-        blue, red = health[0] + health[1], health[2] + health[3]
-        expect = "blue" if blue > red else ("red" if red > blue else "draw")
-    if outcome != expect:
+    import numpy as np
+
+    from arena_cli.base.codes import Outcome
+    from arena_cli.engine.combat import verdict
+
+    if outcome != Outcome(int(verdict(np.array([health]))[0])).label:
         raise RecordError(f"the outcome {outcome} does not fit the health {health}")
 
 

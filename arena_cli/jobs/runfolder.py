@@ -158,15 +158,9 @@ class RunFolder:
             raise RunDirError(f"{where}: max_steps is not recorded; not a run.json arena wrote")
         folder = cls(path, info, settings)
         if folder.several:  # its rows name their maps: a record of each, in the settings' order
-            for k, (name, record) in enumerate(
-                zip(settings.maps, folder.map_records(), strict=True)
-            ):
-                if not same_map(name, record, folder.cwd):
-                    raise RunDirError(
-                        f"{where}: map {k + 1} of the {len(settings.maps)} is {name} in "
-                        f"settings.maps but {record.get('source')} in maps; the two lists "
-                        "disagree, so this is not a run.json arena wrote (was it edited?)"
-                    )
+            from arena_cli.jobs.runner import check_map_records
+
+            check_map_records(settings.maps, folder.map_records(), folder.cwd, where)
         return folder
 
     @property
@@ -392,23 +386,6 @@ class RunFolder:
                 f"the {team} checkpoint {now.get('spec')} changed since the run (its sha256 "
                 f"differs from {self.path / 'run.json'}'s): its matches cannot be replayed"
             )
-
-
-def same_map(name: str, record: Mapping[str, Any], cwd: Any) -> bool:
-    """Whether a map as the settings name it (`gen:3`, a shipped name, a path from the run's
-    working folder `cwd`) is the map that run.json's `record` describes (its `source`:
-    `gen:N`, or the file's absolute path)."""
-    import os
-
-    source = record.get("source")
-    if not isinstance(source, str):
-        return False
-    if name == source or name == record.get("shipped"):
-        return True
-    if not os.path.isabs(source):
-        return False
-    given = os.path.join(cwd if isinstance(cwd, str) else os.getcwd(), name)
-    return os.path.normpath(given) == source or os.path.realpath(given) == source
 
 
 @dataclass(frozen=True)

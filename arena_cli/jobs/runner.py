@@ -23,7 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, ClassVar, Protocol, Self
 
-from arena_cli.base.errors import RunDirError, UsageError
+from arena_cli.base.errors import MapError, RunDirError, UsageError
 from arena_cli.base.rules import Rules
 from arena_cli.engine import guard
 from arena_cli.engine.prepare import MapSource, describe_specs, read_map, read_map_at
@@ -450,11 +450,15 @@ def recorded_maps(
     recorded = info.get("maps", [info.get("map")]) if "maps" in info else [info.get("map")]
     if not isinstance(recorded, list) or len(recorded) != len(names):
         raise RunDirError(f"{where}: its map records do not fit its settings")
+    check_map_records(names, recorded, info.get("cwd"), where)
     sources = []
     for item, name in zip(recorded, names, strict=True):
         if not isinstance(item, dict) or not isinstance(item.get("sha256"), str):
             raise RunDirError(f"{where}: no record of map {name}")
-        source = read_map_at(str(item.get("source", "")), name, lidar)
+        try:
+            source = read_map_at(str(item.get("source", "")), name, lidar)
+        except MapError as exc:
+            raise RunDirError(f"{where}: the job's map {name}: {exc}") from None
         if source.sha256 != item["sha256"]:
             raise RunDirError(
                 f"{where}: map {item.get('source')} changed since the run started "
@@ -462,6 +466,34 @@ def recorded_maps(
             )
         sources.append(source)
     return sources
+
+
+def check_map_records(names: Sequence[str], records: Sequence[Any], cwd: Any, where: Any) -> None:
+    """Refuse an info file whose map records are not, in order, the maps its settings name:
+    an edited list would put one map's matches under another's name, or play one twice."""
+    for k, (name, record) in enumerate(zip(names, records, strict=True)):
+        if not isinstance(record, dict) or not same_map(name, record, cwd):
+            source = record.get("source") if isinstance(record, dict) else None
+            raise RunDirError(
+                f"{where}: map {k + 1} of the {len(names)} is {name} in its settings but "
+                f"{str(source)[:200]} in its map records; the two disagree, so this is not "
+                "an info file arena wrote (was it edited?)"
+            )
+
+
+def same_map(name: str, record: dict[str, Any], cwd: Any) -> bool:
+    """Whether a map as the settings name it (`gen:3`, a shipped name, a path from the job's
+    working folder `cwd`) is the map that an info file's `record` describes (its `source`:
+    `gen:N`, or the file's absolute path)."""
+    source = record.get("source")
+    if not isinstance(source, str):
+        return False
+    if name == source or name == record.get("shipped"):
+        return True
+    if not os.path.isabs(source):
+        return False
+    given = os.path.join(cwd if isinstance(cwd, str) else os.getcwd(), name)
+    return os.path.normpath(given) == source or os.path.realpath(given) == source
 
 
 def recorded_policies(

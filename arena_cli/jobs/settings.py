@@ -332,9 +332,14 @@ class DuelSettings(JobSettings):
     alpha: float = setting("SPRT false positive rate.", 0.05, low=0, high=0.5, open_bounds=True)
     beta: float = setting("SPRT false negative rate.", 0.05, low=0, high=0.5, open_bounds=True)
     max_pairs: int = setting(
-        "With --sprt: stop here without a decision (exit 3).", 20_000, low=1, high=MAX_MATCHES
+        "With --sprt: stop at this many pairs a map without a decision (exit 3).",
+        20_000,
+        low=1,
+        high=MAX_MATCHES,
     )
-    pairs: int = setting("Without --sprt: pairs to play.", 100, low=1, high=MAX_MATCHES)
+    pairs: int = setting(
+        "Without --sprt: pairs to play, on each map.", 100, low=1, high=MAX_MATCHES
+    )
     seed: int = _seed("Base seed of the spawns.")
     max_steps: int | None = _max_steps("Steps before a timeout [default: each map's].")
     observability: Observability = setting(OBSERVABILITY_HELP, Observability.FULL)

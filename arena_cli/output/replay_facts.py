@@ -161,19 +161,15 @@ def outcome_text(match: ReplayMatch, facts: MatchFacts) -> str:
 
 
 def combat_text(match: ReplayMatch) -> str:
-    """A combat match's verdict, from its last health."""
+    """A combat match's verdict: its (checked) outcome, told with its last health."""
     assert match.healths is not None
     last = match.healths[-1]
     blue, red = int(last[:2].sum()), int(last[2:].sum())
-    if blue == 0 and red == 0:
-        return "draw: both teams are out"
-    if red == 0:
-        return "blue wins: red is out"
-    if blue == 0:
-        return "red wins: blue is out"
-    if blue == red:
-        return f"draw on health, {blue:,} each"
-    winner = "blue" if blue > red else "red"
+    if match.outcome == "draw":
+        return "draw: both teams are out" if blue == 0 else f"draw on health, {blue:,} each"
+    winner, loser = ("blue", "red") if match.outcome == "blue" else ("red", "blue")
+    if min(blue, red) == 0:
+        return f"{winner} wins: {loser} is out"
     return f"{winner} wins on health, {max(blue, red):,} to {min(blue, red):,}"
 
 

@@ -13,7 +13,7 @@ from enum import StrEnum
 import numpy as np
 
 from arena_cli.base.errors import UsageError
-from arena_cli.base.limits import MAX_MAP_SIDE, MAX_RANGE, MAX_STEPS, MAX_SUITE
+from arena_cli.base.limits import MAX_MAP_SIDE, MAX_RANGE, MAX_STEPS, MAX_SUITE, max_free_cells
 from arena_cli.world.mapfile import MapSpec, _disconnected_cell, parse_map
 
 # Bumped whenever the same seed and options would draw another map: a map's description
@@ -41,6 +41,9 @@ class Shape(StrEnum):
     BLOCKS = "blocks"  # 2 x 2 to 2 x 4 blocks, either way round (its centre piece)
 
 
+PIECE_CELLS = 8  # the largest piece's cells: a 2 x 4 block
+
+
 @dataclass(frozen=True)
 class GeneratorOptions:
     """What draws a map besides its seed; the defaults give a 2019-like 32 x 20 arena."""
@@ -57,13 +60,11 @@ class GeneratorOptions:
 
     def check(self) -> None:
         """UsageError naming the option of the first value out of its limits."""
-        for name, value, low, high in (
-            ("--size", self.width, 8, MAX_MAP_SIDE),
-            ("--size", self.height, 8, MAX_MAP_SIDE),
-            ("--max-steps", self.max_steps, 1, MAX_STEPS),
-        ):
-            if not low <= value <= high:
-                raise UsageError(f"{name} must give sides from {low} to {high}, got {value}")
+        for value in (self.width, self.height):
+            if not 8 <= value <= MAX_MAP_SIDE:
+                raise UsageError(f"--size must give sides from 8 to {MAX_MAP_SIDE}, got {value}")
+        if not 1 <= self.max_steps <= MAX_STEPS:
+            raise UsageError(f"--max-steps must be from 1 to {MAX_STEPS:,}, got {self.max_steps}")
         if not 0 <= self.density <= 0.3:
             raise UsageError(f"--density must be from 0 to 0.3, got {self.density:g}")
         ranges = (("--attack-range", self.attack_range), ("--vision-range", self.vision_range))
@@ -72,6 +73,18 @@ class GeneratorOptions:
                 raise UsageError(f"{name} must be over 0 and at most {MAX_RANGE:g}, got {value:g}")
         if not self.shapes:
             raise UsageError("--shapes needs at least one of bars, blocks")
+        # walls stop at the first piece (and its twin) that reaches the density
+        least_free = self.width * self.height - self.walls() - 2 * PIECE_CELLS
+        if least_free > max_free_cells():
+            raise UsageError(
+                f"--size {self.width}x{self.height} at --density {self.density:g} leaves at least "
+                f"{least_free:,} free cells, and a map holds at most {max_free_cells():,}: "
+                "give a smaller --size or a higher --density (at most 0.3)"
+            )
+
+    def walls(self) -> int:
+        """The wall cells a layout lays at least."""
+        return int(np.ceil(self.density * self.width * self.height))
 
     def described(self) -> str:
         shapes = ",".join(s.value for s in self.shapes)
@@ -114,8 +127,8 @@ def generated_spec(seed: int) -> MapSpec:
     return parse_map(generate(seed), f"{PREFIX}{seed}")
 
 
-_SEED = re.compile(r"gen:(\d{1,19})")
-_RANGE = re.compile(r"gen:(\d{1,19})\.\.(\d{1,19})")
+_SEED = re.compile(r"gen:([0-9]{1,19})")  # ASCII digits only: \d takes any script's
+_RANGE = re.compile(r"gen:([0-9]{1,19})\.\.([0-9]{1,19})")
 
 
 def generated_seed(name: str) -> int | None:
@@ -154,8 +167,12 @@ def _files(name: str) -> list[str]:
     import glob
     from pathlib import Path
 
+    if Path(name).is_file():
+        return [name]  # a file is itself, even if its name holds a glob's * ? or [
     if Path(name).is_dir():
-        found = sorted(str(p) for p in Path(name).iterdir() if p.suffix in (".yaml", ".yml"))
+        found = sorted(
+            str(p) for p in Path(name).iterdir() if p.suffix.lower() in (".yaml", ".yml")
+        )
         if not found:
             raise UsageError(f"--map {name}: a folder of maps, but it holds no .yaml file")
         return found[: MAX_SUITE + 1]
@@ -202,7 +219,7 @@ def _layout(rng: np.random.Generator, options: GeneratorOptions) -> np.ndarray |
     blue, red = _zones(options)
     keep = blue | red
     walls = np.zeros((h, w), dtype=bool)
-    target = int(np.ceil(options.density * w * h))
+    target = options.walls()
     for _ in range(50 * max(target, 1)):
         if walls.sum() >= target:
             break
@@ -224,10 +241,12 @@ def _apart(blue: np.ndarray, red: np.ndarray, attack_range: float) -> bool:
     """Corner zones farther apart than the attack range: no spawn can hold a 2 vs 1."""
     if not blue.any():
         return True  # anywhere: the engine's draws find a spawn (checked when the map is read)
-    by, bx = np.nonzero(blue)
-    ry, rx = np.nonzero(red)
-    gap = np.hypot(bx[:, None] - rx[None, :], by[:, None] - ry[None, :]).min()
-    return bool(gap > attack_range)
+    # the zones are rectangles: their nearest cells are a corner's or an edge's apart (a
+    # table of every pair of cells took gigabytes on a large map)
+    (by, bx), (ry, rx) = np.nonzero(blue), np.nonzero(red)
+    dx = max(0, int(rx.min() - bx.max()), int(bx.min() - rx.max()))
+    dy = max(0, int(ry.min() - by.max()), int(by.min() - ry.max()))
+    return bool(np.hypot(dx, dy) > attack_range)
 
 
 def _file(seed: int, options: GeneratorOptions, walls: np.ndarray) -> bytes:
@@ -248,11 +267,18 @@ def _file(seed: int, options: GeneratorOptions, walls: np.ndarray) -> bytes:
         f"name: gen-{seed}\n"
         f"description: >-\n  {description}\n"
         f"cell_size_m: 0.25\n"
-        f"attack_range: {options.attack_range!r}\n"
-        f"vision_range: {options.vision_range!r}\n"
+        f"attack_range: {_yaml_float(options.attack_range)}\n"
+        f"vision_range: {_yaml_float(options.vision_range)}\n"
         f"max_steps: {options.max_steps}\n"
         f"layout: |\n{layout}"
     ).encode("ascii")
+
+
+def _yaml_float(x: float) -> str:
+    """A float as YAML reads a float back: `1.0e-05`, never `1e-05`, which it reads as text."""
+    text = repr(float(x))
+    mantissa, e, exponent = text.partition("e")
+    return f"{mantissa}.0e{exponent}" if e and "." not in mantissa else text
 
 
 def options_from(
@@ -282,7 +308,7 @@ def options_from(
         int(found.group(1)),
         int(found.group(2)),
         density,
-        tuple(dict.fromkeys(named)),
+        tuple(s for s in Shape if s in named),  # one map whichever order they are given
         Symmetry(symmetry),
         Spawn(spawn),
         attack_range,

@@ -24,6 +24,7 @@ from arena_cli.base.limits import (
     MAX_FILE_BYTES,
     MAX_MAP_SIDE,
     MAX_RANGE,
+    MAX_SEED,
     MAX_STEPS,
     gib,
     max_free_cells,
@@ -150,7 +151,7 @@ def load_map(name_or_path: str | Path) -> MapSpec:
 def map_bytes(name_or_path: str) -> tuple[bytes, str, str]:
     """(the map file's bytes, how messages name it, where to find it again): a shipped map's
     name, a file, or `gen:N` (the generated map of seed N, made here: it has no file)."""
-    from arena_cli.world.generate import generate, generated_seed, is_suite
+    from arena_cli.world.generate import PREFIX, generate, generated_seed, is_suite
 
     if is_suite(name_or_path):
         raise UnknownMapError(
@@ -159,8 +160,13 @@ def map_bytes(name_or_path: str) -> tuple[bytes, str, str]:
             "command takes one (gen:N)"
         )
     seed = generated_seed(name_or_path)
-    if seed is not None:
+    if seed is not None and seed <= MAX_SEED:
         return generate(seed), name_or_path, name_or_path
+    if name_or_path.startswith(PREFIX) and not Path(name_or_path).exists():
+        raise UnknownMapError(
+            f"unknown map {name_or_path[:40]!r}: a generated map is gen:N, N a seed from 0 to "
+            "2^63 - 1, and a suite of them gen:A..B"
+        )
     path = resolve_map(name_or_path)
     return read_map_bytes(path), shown(path, name_or_path), str(path.resolve())
 

@@ -136,12 +136,18 @@ def map_generate(
     valid (free cells connected, spawn zones free, a spawn without a 2 vs 1)."""
     from arena_cli.base import atomic
     from arena_cli.base.console import say
+    from arena_cli.base.errors import UsageError
     from arena_cli.cli.outputs import check_outputs
     from arena_cli.world.generate import options_from
 
     options = options_from(
         size, density, shapes, symmetry, spawn, attack_range, vision_range, max_steps
     )
+    if count is not None and seed + count - 1 > MAX_SEED:
+        raise UsageError(
+            f"--seed {seed} with --count {count} runs past the last seed, 2^63 - 1: "
+            "give a lower --seed or a smaller --count"
+        )
     seeds = [seed] if count is None else list(range(seed, seed + count))
     paths = [out] if count is None else [out / f"gen-{s}.yaml" for s in seeds]
     check_outputs([("--out", p) for p in paths], overwrite=overwrite)
