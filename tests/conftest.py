@@ -201,6 +201,29 @@ class Hang(BasePolicy):
         return np.zeros((obs.batch, 2), dtype=np.int64)
 
 
+class Chatty(BasePolicy):
+    """stands still, and prints when made, reset and every step"""
+
+    def __init__(self, arg=None):
+        super().__init__(arg)
+        print("chatty: made")
+
+    def reset(self, arena, team, rngs):
+        super().reset(arena, team, rngs)
+        print("chatty: reset")
+
+    def act(self, obs):
+        print("chatty: step", obs.step)
+        return np.zeros((obs.batch, 2), dtype=np.int64)
+
+
+class Garble(BasePolicy):
+    """raises on its first move with a message that would clear and recolour a terminal"""
+
+    def act(self, obs):
+        raise ValueError("evil\x1b[2J\x1b[31m\x07 red")
+
+
 class Spin(BasePolicy):
     """hangs in a busy loop that swallows every exception, on its first move"""
 
@@ -378,6 +401,8 @@ def plugins(tmp_path, monkeypatch):
             "resetcrash": "arena_test_plugins:ResetCrash",
             "hang": "arena_test_plugins:Hang",
             "spin": "arena_test_plugins:Spin",
+            "chatty": "arena_test_plugins:Chatty",
+            "garble": "arena_test_plugins:Garble",
             "vandal": "arena_test_plugins:Vandal",
             "grudge": "arena_test_plugins:Grudge",
             "counter": "arena_test_plugins:Counter",

@@ -429,3 +429,35 @@ def test_bad_input_is_one_error_line_with_exit_2_and_writes_nothing(runs, tmp_pa
     assert snapshot(folder) == before  # nothing written, not even a temporary file
     written = [p for p in folder.rglob("*") if p.is_file() and p.suffix in (".gif", ".html")]
     assert written == []
+
+
+def _edit_row(path, k: int, column: str, value: str) -> None:
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[k].split(",")
+    cells[header.index(column)] = value
+    lines[k] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda f: _edit_row(f / "pairings.csv", 1, "pairs", "99"),
+        lambda f: _edit_row(f / "matches.csv", 3, "outcome", "blue"),
+        lambda f: (f / "matches.csv").write_text(
+            "\n".join((f / "matches.csv").read_text().splitlines()[:-2]) + "\n"
+        ),
+        lambda f: _edit_row(f / "standings.csv", 1, "score", "99"),
+    ],
+    ids=["pairs", "outcome", "truncated", "score"],
+)
+def test_a_tournament_report_refuses_tables_that_matches_csv_does_not_add_up_to(tmp_path, edit):
+    # an edited pairings.csv was drawn as it was, and matches.csv was never read
+    folder = tmp_path / "t"
+    ok("tournament", "stop", "random", "scripted:focus", "--pairs", "4", "--out", folder, "--quiet")
+    edit(folder)
+    result = arena_cli("report", folder, "--out", tmp_path / "t.html")
+    assert result.exit_code == 2, result.output
+    (line,) = [x for x in result.output.splitlines() if x.startswith("error:")]
+    assert ".csv" in line and not (tmp_path / "t.html").exists()

@@ -65,6 +65,35 @@ def test_rules7_resume_refuses_an_inconsistent_run_json_and_loses_nothing(
     assert (cut / "matches.csv").read_bytes() == matches
 
 
+def _chunks_linked(cut: Path) -> None:
+    shutil.rmtree(cut / ".chunks")
+    (cut / ".chunks").symlink_to(cut.parent)
+
+
+def _matches_a_folder(cut: Path) -> None:
+    (cut / "matches.csv").unlink()
+    (cut / "matches.csv").mkdir()
+
+
+def _chunk_a_folder(cut: Path) -> None:
+    first = sorted((cut / ".chunks").glob("*.json"))[0]
+    first.unlink()
+    first.mkdir()
+
+
+@pytest.mark.parametrize("damage", [_chunks_linked, _matches_a_folder, _chunk_a_folder])
+def test_a_refused_resume_leaves_run_json_as_the_last_attempt_left_it(tmp_path, plugins, damage):
+    # run.json said "running" and had lost its failure after a refusal; a folder where a
+    # file goes failed with exit 1 only after the matches were played
+    cut = _interrupted(tmp_path)
+    damage(cut)
+    info = (cut / "run.json").read_bytes()
+    result = invoke("run", "--resume", str(cut))
+    assert result.exit_code == 2, result.output
+    assert "(remove" in one_error_line(result)
+    assert (cut / "run.json").read_bytes() == info
+
+
 def test_resume_refuses_a_run_json_that_is_not_json(tmp_path):
     out = tmp_path / "o"
     out.mkdir()

@@ -491,3 +491,28 @@ def test_resume_names_the_flags_it_refuses_as_the_user_typed_them(tmp_path, comm
         app, [command, "--resume", str(tmp_path), "--map", "open", "--out", str(tmp_path / "y")]
     )
     assert result.exit_code == 2 and "drop --map, --out" in result.output, result.output
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_rules9_a_policys_prints_go_to_stderr_so_json_on_stdout_parses(tmp_path, plugins, workers):
+    # print() in a policy went to stdout, before the table that --json writes there
+    import os
+
+    cmd = [sys.executable, "-m", "arena_cli", "run", "--blue", "chatty", "--red", "stop",
+           "--rounds", "2", "--matches", "3", "--workers", workers,
+           "--json", "--quiet", "--out", str(tmp_path / "r")]  # fmt: skip
+    done = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout)
+    assert [r["round"] for r in rows] == [0, 1, "all"]
+    assert "chatty: step 1" in done.stderr
+
+
+def test_rules9_a_policys_message_cannot_drive_the_terminal(tmp_path, plugins):
+    # an escape sequence in a policy's exception reached the error line raw
+    out = tmp_path / "r"
+    result = run("--blue", "garble", "--red", "stop", "--rounds", "1", "--matches", "2",
+                 "--out", str(out), "--quiet")  # fmt: skip
+    assert result.exit_code == 1, result.output
+    line = [x for x in result.output.splitlines() if x.startswith("error:")][0]
+    assert "evil\\x1b[2J\\x1b[31m\\x07 red" in line and "\x1b" not in result.output

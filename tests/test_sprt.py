@@ -197,6 +197,15 @@ def test_elo_estimate_degenerate():
     assert elo_estimate(np.zeros(5)) == (0.0, -math.inf, math.inf)
 
 
+def test_elo_estimate_gives_no_interval_under_ten_pairs():
+    # one drawn pair gave +-34 Elo, four +-8.5: the regularized spread of so few says nothing
+    assert elo_estimate([0, 0, 1, 0, 0]) == pytest.approx((0.0, -math.inf, math.inf))
+    low, high = elo_estimate([0, 1, 7, 1, 0])[1:]
+    assert (low, high) == (-math.inf, math.inf)
+    low, high = elo_estimate([0, 1, 8, 1, 0])[1:]
+    assert -math.inf < low < 0 < high < math.inf
+
+
 # --- error rates of the sequential test, simulated ----------------------------------------
 
 

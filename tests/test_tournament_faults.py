@@ -312,7 +312,9 @@ def test_a_single_map_keeps_its_plain_name(tmp_path):
 # 21. specs with control characters; a worker death names its pairing
 
 
-@pytest.mark.parametrize("spec", ["astar:safe=2\n", "astar:safe=2\r", "astar:\x1bsafe=2"])
+@pytest.mark.parametrize(
+    "spec", ["astar:safe=2\n", "astar:safe=2\r", "astar:\x1bsafe=2", "astar:\u200bsafe=2"]
+)
 def test_a_spec_with_a_control_character_is_refused_before_anything_is_written(tmp_path, spec):
     out = tmp_path / "o"
     for args in (
@@ -323,8 +325,24 @@ def test_a_spec_with_a_control_character_is_refused_before_anything_is_written(t
         result = invoke(*args, "--out", str(out))
         assert result.exit_code == 2, result.output
         (line,) = error_lines(result.output)
-        assert "control character" in line
+        assert "invisible or control character" in line
         assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "a,b",
+    [("stop", "stop:"), ("astar:safe=3", "astar: safe=3 "), ("astar:safe=3", "astar:safe = 3")],
+)
+def test_one_policy_under_two_spellings_is_refused_as_given_twice(tmp_path, a, b):
+    # only the exact text was compared: a duel of stop against stop: was played
+    duel = invoke("duel", a, b, "--pairs", "2", "--out", str(tmp_path / "d"))
+    assert duel.exit_code == 2 and "against itself" in error_lines(duel.output)[0]
+    cup = invoke("tournament", a, b, "random", "--pairs", "2", "--out", str(tmp_path / "t"))
+    assert cup.exit_code == 2 and f"(as {a!r})" in error_lines(cup.output)[0]
+    assert not (tmp_path / "d").exists() and not (tmp_path / "t").exists()
+    from arena_cli.jobs.settings import spec_key
+
+    assert spec_key("dqn:a b.pt") != spec_key("dqn:ab.pt")  # a space inside a name counts
 
 
 def test_report_reads_a_table_whose_cells_hold_line_breaks(tmp_path):

@@ -53,11 +53,21 @@ class _Streams:
 streams = _Streams()
 
 
+_CONTROL = {c: ascii(chr(c))[1:-1] for c in (*range(32), *range(127, 160)) if chr(c) not in "\n\t"}
+
+
+def printable(text: str) -> str:
+    """`text` with every control character but a newline or a tab written as its escape
+    (`\x1b`): a message that quotes a policy, a file or a spec cannot drive the terminal."""
+    return text.translate(_CONTROL)
+
+
 def plain(text: object, style: str | None = None) -> Text:
-    """Text shown exactly as written (no markup), optionally styled."""
+    """Text shown exactly as written (no markup; control characters escaped), optionally
+    styled."""
     from rich.text import Text
 
-    return Text(str(text), style=style or "")
+    return Text(printable(str(text)), style=style or "")
 
 
 def say(text: object, style: str | None = None) -> None:
@@ -75,7 +85,7 @@ def error_line(message: str) -> None:
 
     line = Text()
     line.append("error:", style="bold red")
-    line.append(" " + message)
+    line.append(" " + printable(message))
     streams.err.print(line)
 
 
@@ -84,5 +94,5 @@ def warning_line(message: str) -> None:
 
     line = Text()
     line.append("warning:", style="yellow")
-    line.append(" " + message)
+    line.append(" " + printable(message))
     streams.err.print(line)

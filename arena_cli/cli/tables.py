@@ -98,10 +98,10 @@ def _csv_value(value: Any) -> Any:
 
 
 def render(table: Table) -> None:
-    from arena_cli.base.console import plain, streams
+    from arena_cli.base.console import plain, printable, streams
 
     console = streams.out
-    cells = [[col.show(row) for col in table.columns] for row in table.rows]
+    cells = [[printable(col.show(row)) for col in table.columns] for row in table.rows]
     if needed_width(table, cells) <= console.width:
         console.print(_columns(table, cells))
     else:

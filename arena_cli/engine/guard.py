@@ -222,13 +222,18 @@ def call(
         _catch_exits()
     fired = [False]
     armed = bool(timeout and timeout > 0)
-    in_main = ident == threading.main_thread().ident and _alarm_is_free()
+    main_thread = ident == threading.main_thread().ident
+    in_main = main_thread and _alarm_is_free()
     _inside[ident] = fired
+    # what a policy prints goes to stderr: stdout carries the command's own tables (--json
+    # and --csv must parse); only in the main thread, as sys.stdout is one for every thread
+    quiet = contextlib.redirect_stdout(sys.stderr) if main_thread else contextlib.nullcontext()
     try:
         try:
             if armed:
                 _arm(ident, timeout, fired, in_main)  # type: ignore[arg-type]
-            result = fn(*args)
+            with quiet:
+                result = fn(*args)
         finally:
             _leave(ident, fired, armed, in_main)
     except BaseException as exc:

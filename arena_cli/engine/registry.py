@@ -25,7 +25,9 @@ ENV_PLUGINS = "ARENA_PLUGINS"
 OWN_DISTRIBUTION = "arena-cli"
 # A whole spec that names an existing file goes to the policy that reads such files.
 FILE_POLICIES = {".pt": "dqn", ".zip": "sb3"}
-CONTROL_CATEGORIES = ("Cc", "Zl", "Zp")  # control characters, line and paragraph separators
+# control characters, line and paragraph separators, and the invisible format characters (a
+# zero-width space would make two specs that look alike)
+CONTROL_CATEGORIES = ("Cc", "Cf", "Zl", "Zp")
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,9 @@ def parse_spec(spec: str) -> tuple[str, str | None]:
         raise SpecError("empty policy spec: give NAME or NAME:ARG, such as astar or random")
     bad = next((c for c in spec if unicodedata.category(c) in CONTROL_CATEGORIES), None)
     if bad is not None:  # it would break every line and CSV row that names the policy
-        raise SpecError(f"policy spec {spec!r} holds a control character ({ascii(bad)})")
+        raise SpecError(
+            f"policy spec {ascii(spec)} holds an invisible or control character ({ascii(bad)})"
+        )
     name, sep, arg = spec.partition(":")
     if name in entries():
         if Path(spec).exists():

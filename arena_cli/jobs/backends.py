@@ -292,6 +292,7 @@ def start_worker(job: Job, parent: int) -> None:
     _WORKER_JOB[:] = [job]
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     warnings.simplefilter("ignore", ArenaWarning)  # the main process already said it
+    sys.stdout = sys.stderr  # a policy's prints: the main process's stdout carries its tables
     guard._stuck.append(_end_silently)  # a stuck policy ends this worker
     _die_with_parent(parent)
     job.warm()

@@ -44,9 +44,13 @@ class Look:
     verdict: str | None  # H1, H0, inconclusive, or None (still playing / no SPRT)
 
 
+DUEL_BY_MAP = "by-map.csv"  # a duel over several maps: each map's row, then the pooled one
+
+
 class Duel(Tournament):
     info_name = "duel.json"
     command = "arena duel"
+    own_files = ("matches.csv", DUEL_BY_MAP)
     settings_type = DuelSettings
     decides = True
 
@@ -134,7 +138,6 @@ class Duel(Tournament):
         return look
 
 
-DUEL_BY_MAP = "by-map.csv"  # a duel over several maps: each map's row, then the pooled one
 DUEL_BY_MAP_COLUMNS = ("map", "pairs", "matches", "a_score", "b_score", *OUTCOME_COLUMNS)
 DUEL_BY_MAP_COLUMNS += ("elo", "elo_low", "elo_high")
 

@@ -134,9 +134,28 @@ class RunDir:
         atomic.write_text(self.chunk_file(c), json.dumps(data, separators=(",", ":")))
 
     def saved_keys(self) -> set[str]:
+        """The keys of the chunk files saved; RunDirError for a chunk's name that is not a
+        file (saving the chunk again there would fail only after it was played)."""
         if not self._chunks().is_dir():
             return set()
-        return {p.stem for p in self.chunks_dir.glob("*.json") if not p.is_symlink()}
+        found = set()
+        for p in self.chunks_dir.glob("*.json"):
+            if p.is_symlink():
+                continue  # never followed: it is played and saved again in its place
+            if not p.is_file():
+                raise RunDirError(f"{p} is not a file; a run folder's chunks are (remove it)")
+            found.add(p.stem)
+        return found
+
+    def check_files(self, names: tuple[str, ...]) -> None:
+        """RunDirError for any of the folder's own files that is a folder or another thing
+        that is not a file (a link is replaced, never followed)."""
+        for name in names:
+            path = self.path / name
+            if os.path.lexists(path) and not path.is_symlink() and not path.is_file():
+                raise RunDirError(
+                    f"{path} is not a file; arena writes its {name} there (remove it)"
+                )
 
     def load(
         self,

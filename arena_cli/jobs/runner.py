@@ -58,6 +58,9 @@ class FolderJob:
     info_name: ClassVar[str] = "run.json"
     command: ClassVar[str] = "arena run"
     settings_type: ClassVar[type[JobSettings]]
+    # the files this job writes into its folder (checked before it plays: a folder where one
+    # of them should be failed only after every match was played)
+    own_files: ClassVar[tuple[str, ...]] = ("matches.csv", "summary.csv", "trace.jsonl")
 
     def setup(
         self, job: Job, out: Path, info: dict[str, Any], execution: Execution, fingerprint: str
@@ -166,12 +169,15 @@ class FolderJob:
             return self._play(progress)
 
     def _play(self, progress: Progress | None) -> JobEnd:
-        # on disk too: a resumed job's outputs are rewritten from here on, and its info file
-        # must not go on describing the last attempt's if arena is killed before it ends
-        self.dir.write_info(self.info, self.info_name)
+        self.dir.check_files((self.info_name, *self.own_files))
         with working_directory(self.info.get("cwd")):
             saved = self.dir.saved_keys()
             kept = {c.key for c in self.plan() if c.key in saved and self.load(c) is not None}
+            # on disk too, once the folder passed every check (a refused resume leaves the
+            # last attempt's status and failure): a resumed job's outputs are rewritten from
+            # here on, and its info file must not go on describing the last attempt's if
+            # arena is killed before it ends
+            self.dir.write_info(self.info, self.info_name)
             done = sum(c.size for c in self.plan() if c.key in kept)
             total = self.total()
             if progress:

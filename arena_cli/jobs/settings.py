@@ -16,6 +16,7 @@ import json
 import math
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import MISSING, Field, dataclass, field, fields
 from enum import Enum, StrEnum
 from itertools import combinations
@@ -348,7 +349,7 @@ class DuelSettings(JobSettings):
     batch: int = setting("Spawn pairs per chunk.", BATCH, low=1, high=MAX_BATCH)
 
     def check_together(self) -> None:
-        if self.a == self.b:
+        if spec_key(self.a) == spec_key(self.b):
             # its verdict is known without a match (H0 for any ELO0 >= 0): a typo, not a test
             raise UsageError(f"a duel of {self.a} against itself: give two different specs")
         if self.sprt is not None:
@@ -439,6 +440,16 @@ class BaselineSettings(Settings):
     )
 
 
+def spec_key(spec: str) -> str:
+    """A policy spec as two are compared: the name and every option and value without the
+    spaces around them, and `NAME:` as `NAME` (`astar: safe=3 ` and `astar:safe=3` name
+    one policy; spaces inside a value, as in a file's name, count)."""
+    name, _, arg = spec.partition(":")
+    options = ["=".join(part.strip() for part in option.split("=")) for option in arg.split(",")]
+    arg = ",".join(options)
+    return f"{name.strip()}:{arg}" if arg else name.strip()
+
+
 def spec_label(spec: str) -> str:
     """A policy spec as part of a folder name: `dqn:model1.pt` -> `dqn_model1`."""
     name = Path(spec).name
@@ -504,7 +515,7 @@ def _check_field(settings: Settings, f: Field[Any], kind: _Kind) -> None:
     elif kind.enum is not None or (kind.optional and value is None):
         return  # an enum was checked as it was made
     elif kind.sequence and typing.get_args(kind.base) == (str, Ellipsis):
-        check_texts(flag, value, meta["min"])
+        check_texts(flag, value, meta["min"], spec_key if f.name == "specs" else str)
     elif kind.sequence:
         return  # a pair (the duel's --sprt): its class checks it
     elif kind.base is str:
@@ -519,17 +530,21 @@ def _check_field(settings: Settings, f: Field[Any], kind: _Kind) -> None:
         check_number(flag, value, meta["min"], meta["max"], meta["open"])
 
 
-def check_texts(flag: str, value: Any, fewest: int | None) -> None:
-    """A tuple of non-empty texts, each given once, at least `fewest` of them."""
+def check_texts(flag: str, value: Any, fewest: int | None, key: Callable[[str], str] = str) -> None:
+    """A tuple of non-empty texts, each given once (as `key` compares them), at least
+    `fewest` of them."""
     if not isinstance(value, tuple) or not all(isinstance(v, str) and v.strip() for v in value):
         raise UsageError(f"{flag} must be a list of non-empty texts")
     if fewest is not None and len(value) < fewest:
         count = {1: "one", 2: "two"}.get(fewest, f"{fewest:,}")
         plural = "s" if fewest > 1 and not flag.startswith("-") else ""
         raise UsageError(f"give at least {count} {flag}{plural}, got {len(value)}")
-    seen = [v for i, v in enumerate(value) if v in value[:i]]
+    keys = [key(v) for v in value]
+    seen = [v for i, v in enumerate(value) if keys[i] in keys[:i]]
     if seen:
-        raise UsageError(f"{flag} {seen[0]!r} is given twice; give each once")
+        first = value[keys.index(key(seen[0]))]
+        also = "" if first == seen[0] else f" (as {first!r})"
+        raise UsageError(f"{flag} {seen[0]!r} is given twice{also}; give each once")
 
 
 def check_number(flag: str, value: Any, low: float, high: float, open_bounds: bool) -> float:

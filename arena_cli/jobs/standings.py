@@ -284,16 +284,8 @@ def standings(
     return rows, shares
 
 
-def write_tables(
-    out: Path,
-    settings: TournamentSettings,
-    tallies: list[PairingTally],
-    full: bool = True,
-    heat_map: HeatMap | None = None,
-) -> list[Standing]:
-    """pairings.csv, standings.csv, crosstable.csv and, if `full`, the rating intervals and
-    (given a `heat_map`) crosstable.png; else the ratings alone, which is quick."""
-    specs = settings.specs
+def pairing_rows(settings: TournamentSettings, tallies: list[PairingTally]) -> list[list[Any]]:
+    """pairings.csv's rows, as written, from the tallies."""
     rows = []
     for t in tallies:
         pent = t.pentanomial()
@@ -301,8 +293,8 @@ def write_tables(
         rows.append(
             [
                 t.map,
-                specs[t.a],
-                specs[t.b],
+                settings.specs[t.a],
+                settings.specs[t.b],
                 sum(pent),
                 n,
                 _f(t.a_points),
@@ -314,7 +306,20 @@ def write_tables(
                 *pent,
             ]
         )
-    atomic.write_csv(out / "pairings.csv", PAIRING_COLUMNS, rows)
+    return rows
+
+
+def write_tables(
+    out: Path,
+    settings: TournamentSettings,
+    tallies: list[PairingTally],
+    full: bool = True,
+    heat_map: HeatMap | None = None,
+) -> list[Standing]:
+    """pairings.csv, standings.csv, crosstable.csv and, if `full`, the rating intervals and
+    (given a `heat_map`) crosstable.png; else the ratings alone, which is quick."""
+    specs = settings.specs
+    atomic.write_csv(out / "pairings.csv", PAIRING_COLUMNS, pairing_rows(settings, tallies))
     table, shares = standings(settings, tallies, full)
     atomic.write_csv(out / "standings.csv", STANDING_COLUMNS, [standing_row(s) for s in table])
     order = [specs.index(s.policy) for s in table]

@@ -16,7 +16,7 @@ from arena_cli.base import atomic
 from arena_cli.base.rules import STAG_HUNT, Rules
 from arena_cli.engine.prepare import MapSource
 from arena_cli.jobs.chunks import Chunk, Job, Matchup, paired_matchups
-from arena_cli.jobs.map_standings import MapStanding, write_map_tables
+from arena_cli.jobs.map_standings import STANDINGS_BY_MAP, MapStanding, write_map_tables
 from arena_cli.jobs.results import COMBAT_COLUMNS, MatchRecord
 from arena_cli.jobs.runner import FolderJob, map_labels, pinned
 from arena_cli.jobs.settings import Execution, TournamentSettings
@@ -62,6 +62,7 @@ class Tournament(FolderJob):
     info_name = "tournament.json"
     command = "arena tournament"
     settings_type = TournamentSettings
+    own_files = (*TABLES, "crosstable.png", STANDINGS_BY_MAP)
     heat_map: HeatMap | None = None  # None: no crosstable.png
     per_map_heat_maps = False  # True: crosstables/<map>.png too (several maps only)
 
@@ -179,3 +180,94 @@ class Tournament(FolderJob):
         if why is not None:
             self.info["intervals"] = why
         return standings
+
+
+def recorded_tallies(
+    folder: Path, info: dict[str, Any], settings: TournamentSettings
+) -> list[PairingTally]:
+    """A tournament folder's matches.csv folded into its tallies again, every row checked
+    against the settings and the rules (its map, its pairing and colours, its record, each
+    pair and colour once); RunDirError names the first line that is not one arena wrote."""
+    from arena_cli.base.errors import RunDirError
+    from arena_cli.jobs.results import RecordError, match_columns
+    from arena_cli.jobs.runner import recorded_maps, working_directory
+
+    where = str(folder / "tournament.json")
+    with working_directory(info.get("cwd")):
+        sources = recorded_maps(info, where, list(settings.map_names), settings.lidar)
+    labels = map_labels(sources)
+    steps = {
+        label: settings.max_steps or source.spec().max_steps
+        for label, source in zip(labels, sources, strict=True)
+    }
+    specs, rules = settings.specs, settings.rule_set
+    tallies = [PairingTally(label, a, b) for label in labels for a, b in settings.pairings()]
+    index = {(t.map, f"{specs[t.a]} vs {specs[t.b]}"): t for t in tallies}
+    columns, record_columns = tournament_columns(rules), match_columns(rules)
+    path = folder / "matches.csv"
+    seen: set[tuple[str, str, str, str]] = set()
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            if tuple(next(reader, ())) != columns:
+                raise RunDirError(f"{path}: its header is not a tournament's matches.csv")
+            for n, row in enumerate(reader, start=2):
+                bad = RunDirError(f"{path}, line {n}: not a match row this tournament wrote")
+                r = dict(zip(columns, row, strict=False))
+                t = index.get((r.get("map", ""), r.get("pairing", "")))
+                if len(row) != len(columns) or t is None or r["swap"] not in ("0", "1"):
+                    raise bad
+                swap = int(r["swap"])
+                colours = (specs[t.b], specs[t.a]) if swap else (specs[t.a], specs[t.b])
+                key = (t.map, r["pairing"], r["pair"], r["swap"])
+                if (r["blue"], r["red"]) != colours or key in seen:
+                    raise bad
+                seen.add(key)
+                cells = ["0", r["pair"], *(r[c] for c in record_columns[2:])]
+                try:
+                    t.add(swap, MatchRecord.from_row(cells, steps[t.map], rules))
+                except RecordError as exc:
+                    raise RunDirError(f"{path}, line {n}: {exc}") from None
+    except FileNotFoundError:
+        raise RunDirError(f"{path} is missing: this folder's results were never written") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise RunDirError(f"{path}: not readable ({type(exc).__name__})") from None
+    return tallies
+
+
+def check_tables(folder: Path, info: dict[str, Any], settings: TournamentSettings) -> None:
+    """RunDirError unless pairings.csv, and standings.csv's points and matches, are what the
+    folder's matches.csv adds up to (`recorded_tallies`)."""
+    import math
+
+    from arena_cli.base.errors import RunDirError
+    from arena_cli.jobs.files import read_table
+    from arena_cli.jobs.standings import PAIRING_COLUMNS, STANDING_COLUMNS, pairing_rows
+
+    tallies = recorded_tallies(folder, info, settings)
+    edited = "not what matches.csv adds up to (was either edited?): play it again"
+    made = [[str(x) for x in row] for row in pairing_rows(settings, tallies)]
+    table = read_table(folder / "pairings.csv", PAIRING_COLUMNS)
+    given = [[row[c] for c in PAIRING_COLUMNS] for row in table]
+    if made != given:
+        pairs = zip(made, given, strict=False)
+        k = next((i for i, (x, y) in enumerate(pairs) if x != y), min(len(made), len(given)))
+        raise RunDirError(f"{folder / 'pairings.csv'}, line {k + 2}: {edited}")
+    points = dict.fromkeys(settings.specs, 0.0)
+    games = dict.fromkeys(settings.specs, 0)
+    for t in tallies:
+        a, b = settings.specs[t.a], settings.specs[t.b]
+        points[a] += t.a_points
+        points[b] += t.matches - t.a_points
+        games[a] += t.matches
+        games[b] += t.matches
+    for k, row in enumerate(read_table(folder / "standings.csv", STANDING_COLUMNS), start=2):
+        spec = row["policy"]
+        try:
+            ok = row["matches"] == str(games[spec]) and math.isclose(
+                float(row["score"]), points[spec], rel_tol=1e-5, abs_tol=1e-9
+            )
+        except (KeyError, ValueError):
+            ok = False
+        if not ok:
+            raise RunDirError(f"{folder / 'standings.csv'}, line {k}: {edited}")

@@ -144,12 +144,14 @@ def tournament_report(folder: Path) -> TournamentReport:
     """The TournamentReport of a tournament folder: standings.csv and pairings.csv (whose
     scores are points; Pairing.from_row turns them into fractions)."""
     from arena_cli.jobs.settings import TournamentSettings
+    from arena_cli.jobs.tournament import check_tables
 
     where = str(folder / "tournament.json")
     info = read_info_json(folder, "tournament.json")
     s = TournamentSettings.from_json(info.get("settings"), where)
     standings = read_standings(folder / "standings.csv")
     pairings = read_pairings(folder / "pairings.csv")
+    check_tables(folder, info, s)  # the tables are read back: an edited one would be drawn
     known = set(s.specs)
     names = [x.policy for x in standings] + [p for q in pairings for p in (q.a, q.b)]
     stranger = next((n for n in names if n not in known), None)

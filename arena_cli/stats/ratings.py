@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.special import expit
 
-from arena_cli.stats.sprt import PAIR_SCORES, pair_cells
+from arena_cli.stats.sprt import MIN_INTERVAL_PAIRS, PAIR_SCORES, pair_cells
 
 ELO_PER_NATURAL = 400.0 / math.log(10.0)  # Elo points per unit of natural log-odds
 _MAX_NEWTON = 200  # Newton steps of a bootstrap fit (a handful are needed from a warm start)
@@ -24,7 +24,7 @@ PRIOR_GAMES = 0.01  # virtual drawn matches per policy against a rating-0 oppone
 # Fewer spawn pairs than this in a group (one pairing on one map) and its resamples are too
 # few and too alike to stand for its sampling error: one pair resamples only to itself, which
 # gave zero-width intervals and LOS 100%. A tournament then reports no interval and no LOS.
-MIN_BOOTSTRAP_PAIRS = 10
+MIN_BOOTSTRAP_PAIRS = MIN_INTERVAL_PAIRS
 _GTOL = 1e-10  # gradient tolerance of the normalized objective (about 1e-6 Elo on real data)
 
 

@@ -15,6 +15,10 @@ from numpy.typing import ArrayLike
 PAIR_SCORES = np.array([0.0, 0.5, 1.0, 1.5, 2.0])  # pair score of each pentanomial cell
 NORMALIZED = PAIR_SCORES / 2.0  # a_k: normalized pair score, the mean per-match score
 EPSILON = 1e-3  # pairs put in an empty cell (fishtest's regularization)
+# fewer pairs give no interval (it is the whole line): the regularized spread of one or two
+# pairs says nothing, and one drawn pair came out as +-34 Elo; a tournament's bootstrap needs
+# as many
+MIN_INTERVAL_PAIRS = 10
 _BISECTIONS = 200  # a cap; the loop stops once every bracket is closed (about 50 steps)
 
 
@@ -121,8 +125,8 @@ def sprt(
 
 
 def elo_estimate(pentanomial: ArrayLike, level: float = 0.95) -> EloEstimate:
-    """Logistic Elo difference and its ``level`` normal-approximation interval
-    (docs/tournaments.md#the-elo-estimate)."""
+    """Logistic Elo difference and its ``level`` normal-approximation interval, the whole
+    line under MIN_INTERVAL_PAIRS pairs (docs/tournaments.md#the-elo-estimate)."""
     from scipy.stats import norm
 
     counts = _counts(pentanomial)
@@ -135,6 +139,8 @@ def elo_estimate(pentanomial: ArrayLike, level: float = 0.95) -> EloEstimate:
     var = float(phat @ (NORMALIZED - mu) ** 2)
     half = float(norm.ppf((1 + level) / 2)) * math.sqrt(var / n)
     low, high = max(0.0, mu - half), min(1.0, mu + half)
+    if counts.sum() < MIN_INTERVAL_PAIRS:
+        low, high = 0.0, 1.0
     return EloEstimate(
         float(elo_from_score(mu)), float(elo_from_score(low)), float(elo_from_score(high))
     )
