@@ -113,3 +113,27 @@ def test_every_moved_module_names_a_module_that_imports():
     for old, new in MOVED.items():
         importlib.import_module(new.split(",")[0].split(" ")[0])
         assert old.startswith("arena_cli.") and old != new
+
+
+def test_a_plugin_name_that_shadows_a_policy_or_no_spec_can_give_is_left_out_with_a_warning(
+    tmp_path, monkeypatch
+):
+    # both were dropped without a word: the user saw arena's astar, or a name no spec reaches
+    from arena_cli.base.errors import ArenaWarning
+    from tests.conftest import install_plugin
+
+    source = "from arena_cli.engine.policy import BasePolicy\n\nclass P(BasePolicy):\n    pass\n"
+    targets = {"astar": "arena_shadow:P", "x:y": "arena_shadow:P", "fine": "arena_shadow:P"}
+    root = install_plugin(tmp_path / "site", "arena-shadow", "arena_shadow", source, targets)
+    monkeypatch.syspath_prepend(str(root))
+    monkeypatch.setenv("ARENA_PLUGINS", "arena-shadow")
+    try:
+        with pytest.warns(ArenaWarning) as said:
+            found = registry.entries(refresh=True)
+        assert found["astar"].package == "arena-cli" and "fine" in found and "x:y" not in found
+        lines = sorted(str(w.message) for w in said)
+        assert lines[0].startswith("policy 'astar' of arena-shadow 1.2.3 is left out: the name")
+        assert "no name a spec can give" in lines[1]
+    finally:
+        monkeypatch.undo()
+        registry.entries(refresh=True)

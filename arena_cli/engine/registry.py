@@ -83,9 +83,28 @@ def entries(refresh: bool = False) -> dict[str, PolicyEntry]:
             package, version = _dist(ep)
             if package != OWN_DISTRIBUTION and allowed is not None and package not in allowed:
                 continue
-            found.setdefault(ep.name, PolicyEntry(ep.name, ep.value, package, version, ep))
+            if ep.name in found and found[ep.name].package == package:
+                continue  # one distribution seen twice (a stale copy of its metadata)
+            if ep.name in found or not _nameable(ep.name):
+                why = (
+                    f"the name of {found[ep.name].package}'s policy, which comes first"
+                    if ep.name in found
+                    else "no name a spec can give (letters, digits, _ . - only, no ':')"
+                )
+                warnings.warn(
+                    f"policy {ep.name!r} of {package} {version} is left out: {why}",
+                    ArenaWarning,
+                    stacklevel=2,
+                )
+                continue
+            found[ep.name] = PolicyEntry(ep.name, ep.value, package, version, ep)
         _entries = found
     return _entries
+
+
+def _nameable(name: str) -> bool:
+    """A policy name a spec can give: NAME before the first ':'."""
+    return bool(name) and all(c.isalnum() or c in "_.-" for c in name)
 
 
 def _dist(ep: EntryPoint) -> tuple[str, str]:

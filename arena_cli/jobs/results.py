@@ -121,7 +121,7 @@ class MatchRecord:
         """A matches.csv row read back, checked as from_json checks it; RecordError if not."""
         columns = match_columns(rules)
         if len(row) != len(columns):
-            raise RecordError(f"{len(row)} cells, matches.csv has {len(columns)}")
+            raise RecordError(f"{len(row)} fields, matches.csv has {len(columns)}")
         numbers = {}
         for key, text in zip(("round", "match", "seed"), row[:3], strict=True):
             numbers[key] = _natural(text, key)
@@ -432,6 +432,9 @@ def read_matches(
             header = next(reader, None)
             if header is None or tuple(header) != columns:
                 what = "that of a run over several maps" if maps else "matches.csv's"
+                if header and header[0].startswith("\ufeff"):
+                    what += " (it starts with a byte-order mark, which arena never writes: was "
+                    what += "the file saved again by another program?)"
                 raise RunDirError(f"{path}: its header is not {what}")
             last: tuple[int, ...] | None = None
             for k, row in enumerate(reader):
