@@ -56,10 +56,12 @@ class MapSource:
         return {"name": self.name, "source": self.path, "shipped": shipped, "sha256": self.sha256}
 
 
-def read_map(name_or_path: str, lidar: str = "") -> MapSource:
+def read_map(name_or_path: str, lidar: str = "", spawn: bool = True) -> MapSource:
     """Find, read and validate a map (MapError with one line), and check a spawn exists.
 
     `lidar`: `--lidar` text, laid over the map file's own lidar settings (UsageError if bad).
+    `spawn` False: no spawn check (it builds the arena), for a map read back whose sha256
+    the caller compares with one that passed it.
     """
     raw, where, found = map_bytes(name_or_path)
     spec = parse_map(raw, where)
@@ -71,13 +73,15 @@ def read_map(name_or_path: str, lidar: str = "") -> MapSource:
     source = MapSource(raw, spec.source, found, spec.sha256, spec.name, overrides)
     # the spec just parsed builds the arena (MapSource.arena() then finds it cached); a map on
     # which no spawn avoids a 2 vs 1 fails here, before any file is written
-    match_spawn(build_arena(replace(spec, lidar=overrides)), match_seed(0, 0, 0))
+    if spawn:
+        match_spawn(build_arena(replace(spec, lidar=overrides)), match_seed(0, 0, 0))
     return source
 
 
 def read_map_at(path: str, where: str, lidar: str = "") -> MapSource:
-    """A map recorded by absolute path in a run's files (for resume)."""
-    return read_map(path if Path(path).is_file() else where, lidar)
+    """A map recorded by absolute path in a run's files (for resume), read to be compared with
+    its recorded sha256 (so with no spawn check of its own: the map recorded passed one)."""
+    return read_map(path if Path(path).is_file() else where, lidar, spawn=False)
 
 
 def describe_specs(

@@ -191,13 +191,14 @@ def recorded_tallies(
     from arena_cli.base.errors import RunDirError
     from arena_cli.jobs.results import RecordError, match_columns
     from arena_cli.jobs.runner import recorded_maps, working_directory
+    from arena_cli.world.mapfile import parse_map
 
     where = str(folder / "tournament.json")
     with working_directory(info.get("cwd")):
         sources = recorded_maps(info, where, list(settings.map_names), settings.lidar)
     labels = map_labels(sources)
-    steps = {
-        label: settings.max_steps or source.spec().max_steps
+    steps = {  # the map files' own limits, parsed (building the arenas took seconds)
+        label: settings.max_steps or parse_map(source.raw, source.source).max_steps
         for label, source in zip(labels, sources, strict=True)
     }
     specs, rules = settings.specs, settings.rule_set
