@@ -36,6 +36,11 @@ def test_example_plugin_plays(tmp_path, monkeypatch):
         assert result.exit_code == 0, result.output
         info = json.loads((out / "run.json").read_text())
         assert info["policies"]["blue"]["package"] == "arena-plugin-example"
+        # a bad argument is one line when the policy is made (it was an IndexError at step 0)
+        bad = runner.invoke(app, ["check-policy", "greedy:3"])
+        assert bad.exit_code == 2, bad.output
+        said = "policy greedy: its argument is the enemy, 1 or 2, got '3'"
+        assert [x for x in bad.output.splitlines() if x.startswith("error:")] == [f"error: {said}"]
     finally:
         monkeypatch.setenv("ARENA_PLUGINS", "")
         registry.entries(refresh=True)

@@ -156,8 +156,8 @@ def map_bytes(name_or_path: str) -> tuple[bytes, str, str]:
     if is_suite(name_or_path):
         raise UnknownMapError(
             f"map {name_or_path} is a suite of generated maps, not one map: arena run, "
-            "tournament, duel, check and plot-paths take a suite (--map gen:A..B); this "
-            "command takes one (gen:N)"
+            "tournament, duel, check, plot-paths and league create take a suite (--map "
+            "gen:A..B); this command takes one (gen:N)"
         )
     seed = generated_seed(name_or_path)
     if seed is not None and seed <= MAX_SEED:

@@ -22,7 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sense": ("sense", "Draw a lidar scan, or measure the detector."),
     "check": ("check", "Replay recorded matchups; fail on a regression."),
     "bench": ("bench", "Measure arena's speed: medians over repeats."),
-    "train": ("train", "Train a DQN: the paper's Models 1-3."),
+    "train": ("train", "Train a DQN (the paper's Models 1-3) or a PPO learner."),
     "plot-training": ("train", "Plot training curves from CSV logs."),
     "map": ("maps", "Show, validate or generate maps."),
     "league": ("league", "A persistent league: entrants and matches in a database."),

@@ -96,7 +96,9 @@ KEPT_ON_RESUME = frozenset(
 OutOption = Annotated[
     Path | None, typer.Option("--out", help="Output folder [default: results/<UTC time>-...].")
 ]
-ResumeOption = Annotated[Path | None, typer.Option(help="Continue the one in this folder.")]
+ResumeOption = Annotated[
+    Path | None, typer.Option(help="Continue the stopped tournament or duel in this folder.")
+]
 
 
 def refuse_settings_on_resume(ctx: typer.Context, resume: Path, info_name: str) -> None:

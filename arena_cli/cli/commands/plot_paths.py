@@ -70,6 +70,7 @@ def plot_paths_command(
     from arena_cli.base.errors import UsageError
     from arena_cli.cli.outputs import check_outputs, map_files, spec_files
     from arena_cli.engine.prepare import read_map
+    from arena_cli.jobs.results import outcome_words
     from arena_cli.jobs.settings import check_lidar
     from arena_cli.jobs.trajectories import (
         parse_spawn,
@@ -128,7 +129,8 @@ def plot_paths_command(
         on = f"{label}: " if label else ""
         for r in runs:
             say(
-                f"{on}{r.spec}: {r.outcome} after {r.steps} steps; {r.exposure.exposed} of "
+                f"{on}{r.spec}: {outcome_words(r.outcome)} after {r.steps} steps; "
+                f"{r.exposure.exposed} of "
                 f"{r.exposure.robot_steps} robot-steps ({r.exposure.share:.1%}) in the hare's "
                 "range"
             )

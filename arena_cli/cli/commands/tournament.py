@@ -301,7 +301,8 @@ def _check_sprt_options(ctx: typer.Context, sprt: str | None) -> None:
         idle = given_on_command_line(ctx, ["alpha", "beta", "max_pairs"])
         if idle:
             raise UsageError(
-                f"{', '.join(idle)} only apply with --sprt ELO0,ELO1: give --sprt, or drop "
+                f"{', '.join(idle)} only {'applies' if len(idle) == 1 else 'apply'} with --sprt "
+                "ELO0,ELO1: give --sprt, or drop "
                 f"{'it' if len(idle) == 1 else 'them'}"
             )
     elif given_on_command_line(ctx, ["pairs"]):

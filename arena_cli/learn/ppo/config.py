@@ -212,7 +212,11 @@ class PPOConfig(RulesField):
         if not self.lr > 0:
             raise UsageError("--lr must be positive")
         if self.groups > self.envs:
-            raise UsageError(f"--groups {self.groups} is more than --envs {self.envs}")
+            default = type(self).__dataclass_fields__["groups"].default
+            raise UsageError(
+                f"--groups {self.groups} is more than --envs {self.envs} (--groups is {default} "
+                "unless given): give --groups of at most --envs, or more --envs"
+            )
         if self.batch() < 2 * self.minibatches:
             raise UsageError(
                 f"--minibatches {self.minibatches} leaves fewer than 2 of the rollout's "
