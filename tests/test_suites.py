@@ -223,8 +223,8 @@ def cut_folder_suite(tmp_path, plugins):
     made = invoke("map", "generate", "--seed", "1", "--count", "2", "--out", str(folder))
     assert made.exit_code == 0, made.output
     cut = tmp_path / "cut"
-    given = ("--red", "random", "--map", str(folder), "--rounds", "2", "--matches", "110")
-    stopped = invoke("run", "--blue", "interrupt:5", *given, "--out", str(cut), "--quiet")
+    given = ("--red", "random", "--map", str(folder), "--rounds", "2", "--matches", "20")
+    stopped = invoke("run", "--blue", "interrupt:3", *given, "--out", str(cut), "--quiet")
     assert stopped.exit_code == 130, stopped.output
     return cut
 
