@@ -738,3 +738,17 @@ def test_rules12_a_combat_import_reads_the_leagues_maps_only_as_they_were_made(t
     map_file.write_text(text.replace("max_steps: 200", "max_steps: 300"))
     refused = invoke("league", "import", db, str(folder))
     assert refused.exit_code == 2 and "layout changed" in one_error_line(refused), refused.output
+
+
+@pytest.mark.parametrize("command", ["export", "report"])
+def test_an_export_or_report_never_replaces_the_league_it_reads(tmp_path, command):
+    # `--out L.db --overwrite` wrote the CSV (the page) over the league's own file
+    import hashlib
+
+    db = league(tmp_path, "stop")
+    before = hashlib.sha256(Path(db).read_bytes()).hexdigest()
+    for given in (db, f"sqlite:///{db}"):
+        done = invoke("league", command, given, "--out", db, "--overwrite")
+        assert done.exit_code == 2, done.output
+        assert "is an input of this command" in one_error_line(done)
+    assert hashlib.sha256(Path(db).read_bytes()).hexdigest() == before

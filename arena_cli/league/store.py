@@ -169,6 +169,20 @@ def is_url(where: str) -> bool:
     return "://" in where
 
 
+def local_file(where: str) -> Path | None:
+    """The file a SQLite league lives in (None on a server): an input no output may replace."""
+    if not is_url(where):
+        return Path(where)
+    import sqlalchemy as sa
+
+    try:
+        url = sa.engine.make_url(where)
+    except (sa.exc.ArgumentError, ValueError):
+        return None
+    database = url.database if url.drivername.startswith("sqlite") else None
+    return Path(database) if database and database != ":memory:" else None
+
+
 def _url(where: str) -> Any:
     """The SQLAlchemy URL of a league's place: a URL as given, a path as a SQLite file."""
     import sqlalchemy as sa

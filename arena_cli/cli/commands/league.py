@@ -315,6 +315,14 @@ def _export_columns(rules: Any) -> tuple[str, ...]:
     return ("map", "a", "b", *tournament_columns(rules)[2:], "failure")
 
 
+def _league_file(league: str) -> list[Path]:
+    """The league's own file, if it has one: an input that no --out may replace."""
+    from arena_cli.league.store import local_file
+
+    found = local_file(league)
+    return [] if found is None else [found]
+
+
 def league_export(
     league: LeagueArgument,
     out: Annotated[Path, typer.Option("--out", help="The CSV file to write.")],
@@ -327,7 +335,7 @@ def league_export(
     from arena_cli.cli.outputs import check_outputs
     from arena_cli.league.tables import check_matches, map_labels
 
-    check_outputs([("--out", out)], [], overwrite=overwrite)
+    check_outputs([("--out", out)], _league_file(league), overwrite=overwrite)
     store, settings = _open(league)
     with store:
         entrants = store.entrants()
@@ -397,7 +405,7 @@ def league_report(
     from arena_cli.league.tables import check_matches, history, league_table
     from arena_cli.output.report_pages import league_report_html
 
-    check_outputs([("--out", out)], [], overwrite=overwrite)
+    check_outputs([("--out", out)], _league_file(league), overwrite=overwrite)
     store, settings = _open(league)
     with store:
         entrants = store.entrants()
