@@ -453,6 +453,34 @@ def test_train_resume_continues_to_the_total_steps(tmp_path):
         bad = runner.invoke(app, args)
         assert bad.exit_code == 2 and needle in bad.output, bad.output
         assert not out.exists()
+    # nothing left to train: it rewrote the checkpoint, then raised a TypeError
+    kept = second.read_bytes()
+    done = runner.invoke(app, [*base, "--steps", "8000", "--resume", str(second), "--out",
+                               str(second), "--overwrite"])  # fmt: skip
+    assert done.exit_code == 2 and "trained 8,000 steps already" in done.output, done.output
+    assert second.read_bytes() == kept
+    # another map under it, and damaged counts or optimizer state (tracebacks before)
+    other = tmp_path / "other.yaml"
+    other.write_text(SMALL.replace("name: small", "name: other").replace("2.0", "3.0"))
+    moved = [*base, "--steps", "9000", "--resume", str(first), "--out", str(tmp_path / "e.pt")]
+    moved[moved.index(str(small))] = str(other)
+    done = runner.invoke(app, moved)
+    assert done.exit_code == 2 and "trained on map small, not on other" in done.output
+    raw = torch.load(first, weights_only=True)
+    for damage, needle in (
+        (lambda d: d["meta"].update(steps_trained=float("nan")), "steps_trained is not a count"),
+        (lambda d: d["meta"].update(steps_trained="abc"), "steps_trained is not a count"),
+        (lambda d: d["meta"].update(updates=None), "updates is not a count"),
+        (lambda d: d.update(optimizer="x"), "its optimizer state cannot be read"),
+    ):
+        data = {**raw, "meta": dict(raw["meta"])}
+        damage(data)
+        edited = tmp_path / "edited.pt"
+        torch.save(data, edited)
+        args = [*base, "--steps", "9000", "--resume", str(edited), "--out", str(tmp_path / "f.pt")]
+        done = runner.invoke(app, args)
+        assert done.exit_code == 2 and needle in done.output, done.output
+        assert "Traceback" not in done.output and not (tmp_path / "f.pt").exists()
 
 
 @pytest.mark.parametrize(

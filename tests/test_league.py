@@ -747,8 +747,8 @@ def test_an_export_or_report_never_replaces_the_league_it_reads(tmp_path, comman
 
     db = league(tmp_path, "stop")
     before = hashlib.sha256(Path(db).read_bytes()).hexdigest()
-    for given in (db, f"sqlite:///{db}"):
-        done = invoke("league", command, given, "--out", db, "--overwrite")
+    for place in (db, f"sqlite:///{db}"):
+        done = invoke("league", command, place, "--out", db, "--overwrite")
         assert done.exit_code == 2, done.output
         assert "is an input of this command" in one_error_line(done)
     assert hashlib.sha256(Path(db).read_bytes()).hexdigest() == before

@@ -195,6 +195,12 @@ def test_a_ppo_training_resumes_to_its_total_and_refuses_other_settings(tmp_path
     meta, _, data, _ = checkpoint.load(tmp_path / "b.pt")
     assert meta["steps_trained"] == 2048 and meta["resumed_from"] == 1024
     assert [int(r["steps"]) for r in _rows(tmp_path / "m.csv")] == [512, 1024, 1536, 2048]
+    # nothing left to train is said before anything is written (it rewrote the checkpoint)
+    again = tmp_path / "again.pt"
+    done = invoke(*SHORT, "--steps", "1024", "--resume", str(out), "--out", str(again),
+                  "--no-tensorboard")  # fmt: skip
+    assert done.exit_code == 2 and "trained 1,024 steps already" in done.output, done.output
+    assert not again.exists()
     for k, (option, needle) in enumerate(
         [
             (["--observation", "grid:5"], "trained with --observation tactical"),

@@ -98,6 +98,18 @@ def load_cached(path: Path) -> tuple[dict[str, Any], QNetwork, str]:
 _LOADED: dict[str, tuple[dict[str, Any], QNetwork]] = {}
 
 
+def check_steps_left(resume: Path, trained: int, steps: int) -> None:
+    """UsageError where a resumed training has nothing left to train (`--steps` at or below
+    the steps its checkpoint has trained), before anything is written."""
+    from arena_cli.base.errors import UsageError
+
+    if trained >= steps:
+        raise UsageError(
+            f"--resume {resume}: it has trained {trained:,} steps already; give --steps "
+            "above that to train on"
+        )
+
+
 def read_bytes(path: Path) -> bytes:
     """A checkpoint file's bytes, its size checked first, or CheckpointError with one line."""
     try:

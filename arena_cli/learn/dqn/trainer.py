@@ -242,10 +242,27 @@ class Trainer:
                     f"not {now[name] or '(none)'}; resume it with the same --{name}"
                 )
         self.network.load_state_dict(loaded.state_dict())
+        counts = {k: meta.get(k, 0) for k in ("steps_trained", "episodes", "updates")}
+        bad = next((k for k, v in counts.items() if type(v) is not int or v < 0), None)
+        if bad is not None:
+            raise UsageError(f"--resume {resume}: its {bad} is not a count; it is not a "
+                             "checkpoint arena wrote")  # fmt: skip
+        checkpoint.check_steps_left(resume, counts["steps_trained"], self.cfg.steps)
+        trained_on = meta.get("map_sha256")
+        if trained_on is not None and trained_on != self.spec.sha256:
+            raise UsageError(
+                f"--resume {resume}: it was trained on map {str(meta.get('map_name'))[:64]}, "
+                f"not on {self.spec.name}; resume it with that --map"
+            )
         if "optimizer" in data:
-            self.optimizer.load_state_dict(data["optimizer"])
-        self.steps, self.episodes = int(meta["steps_trained"]), int(meta.get("episodes", 0))
-        self.updates = int(meta.get("updates", 0))
+            try:
+                self.optimizer.load_state_dict(data["optimizer"])
+            except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+                raise UsageError(
+                    f"--resume {resume}: its optimizer state cannot be read ({type(exc).__name__})"
+                ) from None
+        self.steps, self.episodes = counts["steps_trained"], counts["episodes"]
+        self.updates = counts["updates"]
 
     def run(self, progress: Callable[[Progress], None] | None = None) -> None:
         """Train up to `cfg.steps`: act, remember, learn, copy the target, log, report."""

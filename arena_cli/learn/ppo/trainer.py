@@ -34,7 +34,7 @@ from arena_cli.engine.lockstep import PolicyCrash
 from arena_cli.engine.opponent import OpponentFailure
 from arena_cli.engine.prepare import read_map
 from arena_cli.engine.registry import make_policy
-from arena_cli.learn.dqn.checkpoint import recorded_config
+from arena_cli.learn.dqn.checkpoint import check_steps_left, recorded_config
 from arena_cli.learn.dqn.log import rows_up_to
 from arena_cli.learn.dqn.trainer import Progress, TrainingInterrupted
 from arena_cli.learn.ppo import checkpoint
@@ -281,6 +281,8 @@ class PPOTrainer:
             if "torch_rng" in data:
                 self.generator.set_state(data["torch_rng"])
             self.steps = self.resumed_from = int(meta["steps_trained"])
+            if not 0 <= self.steps < 2**63:
+                raise ValueError("steps_trained")
             self.episodes = int(meta.get("episodes", 0))
             self.updates = int(meta.get("updates", 0))
             scores = meta.get("eval") if isinstance(meta.get("eval"), dict) else {}
@@ -291,6 +293,7 @@ class PPOTrainer:
             raise UsageError(
                 f"--resume {resume}: its training state cannot be read ({type(exc).__name__})"
             ) from None
+        check_steps_left(resume, self.steps, self.cfg.steps)
         missing = [s.path for s in self.pool.snapshots if not Path(s.path).is_file()]
         if missing:
             raise UsageError(
