@@ -4,6 +4,7 @@ on a PostgreSQL server), scheduling, imports, kills and concurrent plays."""
 from __future__ import annotations
 
 import csv
+import json
 import signal
 import sqlite3
 import subprocess
@@ -719,6 +720,66 @@ def test_a_match_row_with_some_combat_cells_empty_is_damaged(tmp_path):
         bad = damaged_copy(db, tmp_path / "bad.db", change)
         done = invoke("league", "show", str(bad), "--csv")
         assert done.exit_code == 2 and "match records are damaged" in one_error_line(done), change
+
+
+def test_a_stored_match_whose_outcome_seed_steps_or_pair_do_not_fit_is_damaged(tmp_path):
+    # each of these passed show, export and play (an outcome edited changed the ratings)
+    db = league(tmp_path, "astar", "stop")
+    assert invoke("league", "play", db, "--matches", "8", "--quiet").exit_code == 0
+    with sqlite3.connect(db) as conn:
+        winner = conn.execute("select outcome from arena_matches where id = 1").fetchone()[0]
+    other = "red" if winner == "blue" else "blue"
+    for change in (
+        f"update arena_matches set outcome = '{other}' where id = 1",
+        "update arena_matches set seed = 42 where id = 1",
+        "update arena_matches set steps = -5 where id = 1",
+        "update arena_matches set steps = 99999999 where id = 1",
+        "insert",  # a copy as pair 5, its seed another pair's
+    ):
+        if change == "insert":
+            with sqlite3.connect(db) as conn:
+                names = [r[1] for r in conn.execute("pragma table_info(arena_matches)")]
+            kept = [n for n in names if n != "id"]
+            picked = ", ".join("5" if n == "pair" else n for n in kept)
+            change = f"insert into arena_matches ({', '.join(kept)}) select {picked} from "
+            change += "arena_matches where id = 1"
+        bad = damaged_copy(db, tmp_path / "bad.db", change)
+        for command in (["show", str(bad)], ["export", str(bad), "--out", str(tmp_path / "x.csv")]):
+            done = invoke("league", *command)
+            assert done.exit_code == 2, (change, done.output)
+            assert "match records are damaged" in one_error_line(done), change
+
+
+def test_an_import_refuses_a_row_the_rules_do_not_allow_and_edited_settings(tmp_path):
+    # a timeout edited into a win (its successes left), or ended short of max_steps, and a
+    # tournament.json whose pairs were edited were imported
+    out = _tournament(tmp_path)
+    lines = (out / "matches.csv").read_text().splitlines()
+    db = str(tmp_path / "l.db")
+    assert invoke("league", "create", db).exit_code == 0
+    row = next(k for k, x in enumerate(lines) if ",timeout,200,0,0" in x)
+    info = json.loads((out / "tournament.json").read_text())
+    info["settings"]["pairs"] += 1
+
+    def edited(old: str, new: str) -> list[str]:
+        return [*lines[:row], lines[row].replace(old, new), *lines[row + 1 :]]
+
+    for k, (rows, record) in enumerate(
+        (
+            (edited(",timeout,200,0,0", ",blue,200,0,0"), None),
+            (edited(",timeout,200,", ",timeout,199,"), None),
+            (lines, json.dumps(info)),
+        )
+    ):
+        bad = tmp_path / f"bad{k}"
+        bad.mkdir()
+        (bad / "tournament.json").write_text(record or (out / "tournament.json").read_text())
+        (bad / "matches.csv").write_text("\n".join(rows) + "\n")
+        done = invoke("league", "import", db, str(bad))
+        assert done.exit_code == 2, done.output
+        needle = "edited since the tournament was played" if record else f"line {row + 1}"
+        assert needle in one_error_line(done), done.output
+    assert _count(db) == (0, 0)
 
 
 def test_rules12_a_combat_import_reads_the_leagues_maps_only_as_they_were_made(tmp_path):

@@ -118,6 +118,11 @@ def _read_info(folder: Path) -> tuple[dict[str, Any], TournamentSettings]:
         t = TournamentSettings.from_json(info.get("settings"), str(path))
     except UsageError as exc:
         raise LeagueError(str(exc)) from None
+    if info.get("settings_sha256") != t.fingerprint():
+        raise LeagueError(
+            f"{path}: its settings were edited since the tournament was played (their sha256 "
+            "differs); only a tournament's own record can be imported"
+        )
     return info, t
 
 
@@ -148,10 +153,8 @@ def _maps(
 def _max_steps(
     settings: LeagueSettings, labels: list[str], index: dict[str, int]
 ) -> dict[str, int]:
-    """Each map's max_steps, by its label: what a combat match decided on health lasted
-    (read from the league's maps only under combat, where it is checked)."""
-    if not settings.rule_set.combat:
-        return {}
+    """Each map's max_steps, by its label: what a timeout, and a combat match decided on
+    health, lasted (read from the league's maps, each checked against its layout)."""
     if settings.max_steps is not None:
         return dict.fromkeys(labels, settings.max_steps)
     from arena_cli.league.play import league_maps  # each checked against the league's layout
@@ -204,10 +207,9 @@ def _match(
             "blue_success": r["blue_success"] == "1",
             "red_success": r["red_success"] == "1",
         }
-        if rules.combat:
-            if out["map"] not in steps:
-                raise bad
-            out.update(_combat(r, out, rules, steps[out["map"]]))
+        if out["map"] not in steps:
+            raise bad
+        out.update(_checked(r, out, rules, steps[out["map"]]))
     except (ValueError, RecordError):
         raise bad from None
     if (
@@ -224,14 +226,17 @@ def _match(
     return out
 
 
-def _combat(r: dict[str, str], out: dict[str, Any], rules: Rules, max_steps: int) -> dict[str, Any]:
-    """A combat row's health and first 2 vs 1, checked as a run's record is (RecordError)."""
-    cells = parse_combat_cells(r)
+def _checked(
+    r: dict[str, str], out: dict[str, Any], rules: Rules, max_steps: int
+) -> dict[str, Any]:
+    """A row checked as a run's record is (RecordError: an outcome its successes or steps do
+    not fit, a timeout before max_steps), and under combat its health and first 2 vs 1."""
+    cells = parse_combat_cells(r) if rules.combat else {}
     data = {"round": 0, "match": out["pair"], **{k: out[k] for k in ("seed", "outcome")}}
     data |= {"steps": out["steps"], "blue_success": out["blue_success"]}
     data |= {"red_success": out["red_success"], **cells}
     MatchRecord.from_json(data, max_steps, rules=rules)
-    return {**cells, "health": tuple(cells["health"])}
+    return {**cells, "health": tuple(cells["health"])} if rules.combat else {}
 
 
 def _entrants(

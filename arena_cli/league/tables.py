@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
+from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.base.rules import Rules
 from arena_cli.jobs.map_standings import MapStanding, map_standings
 from arena_cli.jobs.results import RecordError, check_combat
@@ -43,10 +44,14 @@ def check_matches(
     settings: LeagueSettings, entrants: Sequence[Entrant], played: Sequence[StoredMatch], where: str
 ) -> None:
     """Every stored match names two entrants, one of the league's maps, a colour and an
-    outcome (LeagueError with one line otherwise: a database edited by hand)."""
+    outcome; its pair has the league's seed, and is stored once a colour; its steps and
+    successes fit its outcome (LeagueError with one line otherwise: a database edited by
+    hand)."""
     ids = {e.id for e in entrants}
     n = len(settings.maps)
+    seen: set[tuple[int, int, int, int, int]] = set()
     for r in played:
+        key = (r.a, r.b, r.map, r.pair, r.swap)
         if (
             r.a not in ids
             or r.b not in ids
@@ -54,16 +59,27 @@ def check_matches(
             or not 0 <= r.map < n
             or r.swap not in (0, 1)
             or r.outcome not in ("blue", "red", "draw", "timeout")
+            or not 0 <= r.pair < MAX_MATCHES
+            or r.seed != settings.pair_seed(r.pair)
+            or not 0 <= r.steps <= MAX_STEPS
+            or key in seen
             or not _combat_fits(r, settings.rule_set)
         ):
             raise LeagueError(f"league {where}: its match records are damaged (match {r.id})")
+        seen.add(key)
 
 
 def _combat_fits(r: StoredMatch, rules: Rules) -> bool:
     """A match's combat fields: none under stag-hunt (nor for a crash's loss), else health
     within the rules and a first 2 vs 1 that fits the steps."""
     if not rules.combat or r.failure is not None:
-        return r.health is None and r.first_2v1 is None and r.first_2v1_step is None
+        none = r.health is None and r.first_2v1 is None and r.first_2v1_step is None
+        # stag-hunt's successes: a 2 vs 1 at the end (a crash's loss is the crasher's)
+        fits = r.failure is not None or (r.blue_success, r.red_success) == (
+            r.outcome in ("blue", "draw"),
+            r.outcome in ("red", "draw"),
+        )
+        return none and fits
     if r.health is None or r.first_2v1 is None or r.first_2v1_step is None:
         return False
     data = {
