@@ -274,3 +274,19 @@ def test_an_sb3_zip_that_unpacks_to_gigabytes_is_refused_unread(tmp_path):
     assert path.stat().st_size < 2**20
     result = invoke("run", "--blue", f"sb3:{path}", "--red", "stop", "--out", str(tmp_path / "o"))
     assert result.exit_code == 2 and "its data unpacks to over" in one_error_line(result)
+
+
+@pytest.mark.parametrize("damage", ["nan", "inf", "steps"])
+def test_a_dqn_checkpoint_with_weights_or_counts_no_training_gives_is_refused(tmp_path, damage):
+    # NaN weights played (every match a timeout) and passed check-policy; a NaN step count
+    # passed check-policy and failed run as "describe() returned data that is not plain JSON"
+    state, meta = small_state(), dict(META)
+    if damage == "steps":
+        meta["steps_trained"] = float("nan")
+    else:
+        state["head.bias"][0] = float(damage)
+    path = save_dqn(tmp_path / "m.pt", meta, state)
+    line = refused(f"dqn:{path}", tmp_path)
+    assert ("steps_trained is not a count" if damage == "steps" else "NaN or infinity") in line
+    checked = runner.invoke(app, ["check-policy", f"dqn:{path}"])
+    assert checked.exit_code == 2, checked.output

@@ -146,7 +146,21 @@ def envelope(
     if not isinstance(meta, dict) or any(k not in meta for k in required):
         missing = [k for k in required if not isinstance(meta, dict) or k not in meta]
         raise CheckpointError(f"{where} lacks metadata: {', '.join(missing)}")
+    for key in COUNTS:
+        if key in meta and (type(meta[key]) is not int or meta[key] < 0):
+            raise CheckpointError(f"{where}: its {key} is not a count (was it edited?)")
     return data, meta
+
+
+def check_finite(network: torch.nn.Module, where: str) -> None:
+    """CheckpointError if a loaded network's weights hold NaN or infinity: it would play
+    (from NaN every action is the first) and pass every check. Asked of the network built,
+    never of the file's tensors, which may claim more values than the file stores."""
+    if not all(bool(torch.isfinite(p).all()) for p in network.state_dict().values()):
+        raise CheckpointError(f"{where}: its weights hold NaN or infinity")
+
+
+COUNTS = ("steps_trained", "episodes", "updates")  # what a checkpoint counts of its training
 
 
 def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, Any]]:
@@ -168,6 +182,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], QNetwork, dict[str, 
         raise CheckpointError(
             f"checkpoint {path}: weights do not fit its metadata ({reason})"
         ) from None
+    check_finite(network, where)
     network.eval()
     return meta, network, data
 

@@ -13,7 +13,13 @@ import torch
 
 from arena_cli.base import atomic
 from arena_cli.base.errors import CheckpointError
-from arena_cli.learn.dqn.checkpoint import envelope, hidden_layers, read_bytes, stored_shapes
+from arena_cli.learn.dqn.checkpoint import (
+    check_finite,
+    envelope,
+    hidden_layers,
+    read_bytes,
+    stored_shapes,
+)
 from arena_cli.learn.ppo.memory import Inputs
 from arena_cli.learn.ppo.network import ActorCritic, build, parameter_shapes
 from arena_cli.learn.views import MOVE_FEATURES, View, move_features
@@ -94,6 +100,7 @@ def _parse(raw: bytes, path: Path) -> tuple[dict[str, Any], ActorCritic, dict[st
     except Exception as exc:
         reason = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise CheckpointError(f"{where}: weights do not fit its metadata ({reason})") from None
+    check_finite(network, where)
     network.eval()
     return meta, network, data
 
