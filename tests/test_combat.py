@@ -122,6 +122,7 @@ def test_rules12_equal_total_health_at_max_steps_is_a_draw():
 @given(st.lists(st.integers(0, 4).map(lambda h: 500 * h), min_size=4, max_size=4))
 def test_rules12_the_verdict_on_health_turns_with_the_teams_and_an_out_team_loses(health):
     code = Outcome(int(combat.verdict(np.array([health]))[0]))
+    assert combat.verdict_of(health) is code  # one match's, as a record read back is judged
     turned = Outcome(int(combat.verdict(np.array([health[2:] + health[:2]]))[0]))
     swap = {Outcome.BLUE: Outcome.RED, Outcome.RED: Outcome.BLUE, Outcome.DRAW: Outcome.DRAW}
     assert turned is swap[code]

@@ -124,10 +124,7 @@ def test_a_generated_map_name_that_is_no_seed_says_how_to_write_one(name):
         load_map(name)
 
 
-def test_shapes_in_either_order_and_the_generators_other_limits(tmp_path):
-    one, other = (options_from("32x20", 0.08, s, "point", "corners", 6.0, 32.0, 200)
-                  for s in ("bars,blocks", "blocks,bars"))  # fmt: skip
-    assert generate(5, one) == generate(5, other)
+def test_the_generators_other_limits(tmp_path):
     with pytest.raises(UsageError, match="--max-steps must be from 1 to 100,000, got 0"):
         options_from("32x20", 0.08, "bars", "point", "corners", 6.0, 32.0, 0)
     last = str(2**63 - 1)

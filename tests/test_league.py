@@ -813,3 +813,20 @@ def test_an_export_or_report_never_replaces_the_league_it_reads(tmp_path, comman
         assert done.exit_code == 2, done.output
         assert "is an input of this command" in one_error_line(done)
     assert hashlib.sha256(Path(db).read_bytes()).hexdigest() == before
+
+
+def test_a_stag_hunt_import_needs_no_map_file(tmp_path):
+    # the check of each row read the league's maps again: a map moved away refused it
+    from arena_cli.world.mapfile import load_map
+
+    mine = tmp_path / "mine.yaml"
+    mine.write_bytes(Path(load_map("open").source).read_bytes())
+    out = tmp_path / "t"
+    played = invoke("tournament", "stop", "random", "--map", str(mine), "--pairs", "2",
+                    "--out", str(out), "--quiet")  # fmt: skip
+    assert played.exit_code == 0, played.output
+    db = str(tmp_path / "l.db")
+    assert invoke("league", "create", db, "--map", str(mine), "--pairs", "2").exit_code == 0
+    mine.unlink()
+    done = invoke("league", "import", db, str(out))
+    assert done.exit_code == 0 and "imported 4 matches" in done.output, done.output

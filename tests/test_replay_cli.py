@@ -449,8 +449,11 @@ def _edit_row(path, k: int, column: str, value: str) -> None:
             "\n".join((f / "matches.csv").read_text().splitlines()[:-2]) + "\n"
         ),
         lambda f: _edit_row(f / "standings.csv", 1, "score", "99"),
+        lambda f: (f / "standings.csv").write_text(
+            "\n".join((f / "standings.csv").read_text().splitlines()[:-1]) + "\n"
+        ),
     ],
-    ids=["pairs", "outcome", "truncated", "score"],
+    ids=["pairs", "outcome", "truncated", "score", "a-policy-gone"],
 )
 def test_a_tournament_report_refuses_tables_that_matches_csv_does_not_add_up_to(tmp_path, edit):
     # an edited pairings.csv was drawn as it was, and matches.csv was never read
@@ -461,3 +464,13 @@ def test_a_tournament_report_refuses_tables_that_matches_csv_does_not_add_up_to(
     assert result.exit_code == 2, result.output
     (line,) = [x for x in result.output.splitlines() if x.startswith("error:")]
     assert ".csv" in line and not (tmp_path / "t.html").exists()
+
+
+def test_a_tournament_report_needs_no_map_file(tmp_path):
+    # the check of its tables read every map again: a folder whose map moved was refused
+    mine = tmp_path / "mine.yaml"
+    mine.write_bytes((Path(load_map("open").source)).read_bytes())
+    folder = tmp_path / "t"
+    ok("tournament", "stop", "random", "--pairs", "2", "--map", mine, "--out", folder, "--quiet")
+    mine.unlink()
+    ok("report", folder, "--out", tmp_path / "t.html")

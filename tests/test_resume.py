@@ -81,7 +81,14 @@ def _chunk_a_folder(cut: Path) -> None:
     first.mkdir()
 
 
-@pytest.mark.parametrize("damage", [_chunks_linked, _matches_a_folder, _chunk_a_folder])
+def _chunks_a_file(cut: Path) -> None:
+    shutil.rmtree(cut / ".chunks")
+    (cut / ".chunks").write_text("not a folder")
+
+
+@pytest.mark.parametrize(
+    "damage", [_chunks_linked, _matches_a_folder, _chunk_a_folder, _chunks_a_file]
+)
 def test_a_refused_resume_leaves_run_json_as_the_last_attempt_left_it(tmp_path, plugins, damage):
     # run.json said "running" and had lost its failure after a refusal; a folder where a
     # file goes failed with exit 1 only after the matches were played

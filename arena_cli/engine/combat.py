@@ -56,12 +56,22 @@ def damage(shoots: np.ndarray, hits: np.ndarray, damage_per_hit: int) -> np.ndar
     return lost
 
 
+# the end's rule, by the sign of blue's total health less red's: the team with more health
+# left wins, an equal total is a draw (so a team that is out loses to one that is not, and
+# two teams out draw)
+_BY_SIGN = np.array([Outcome.RED, Outcome.DRAW, Outcome.BLUE], dtype=np.int64)
+
+
 def verdict(health: np.ndarray) -> np.ndarray:
-    """(B,) Outcome codes for (B, 4) health at a combat match's end: the team with more
-    health left wins, an equal total is a draw (so a team that is out loses to one that is
-    not, and two teams out draw)."""
+    """(B,) Outcome codes for (B, 4) health at a combat match's end (_BY_SIGN)."""
     blue, red = health[:, :2].sum(axis=1), health[:, 2:].sum(axis=1)
-    return np.where(blue > red, Outcome.BLUE, np.where(red > blue, Outcome.RED, Outcome.DRAW))
+    return _BY_SIGN[np.sign(blue - red) + 1]
+
+
+def verdict_of(health: list[int]) -> Outcome:
+    """`verdict` of one match's four healths, without arrays (a record read back)."""
+    blue, red = health[0] + health[1], health[2] + health[3]
+    return Outcome(int(_BY_SIGN[(blue > red) - (blue < red) + 1]))
 
 
 HIT_BLOCK = 16  # steps of hits drawn at once per match: one generator call every 16 steps

@@ -227,17 +227,22 @@ def call(
     _inside[ident] = fired
     # what a policy prints goes to stderr: stdout carries the command's own tables (--json
     # and --csv must parse); only in the main thread, as sys.stdout is one for every thread
-    quiet = contextlib.redirect_stdout(sys.stderr) if main_thread else contextlib.nullcontext()
+    stdout = sys.stdout
     try:
         try:
             if armed:
                 _arm(ident, timeout, fired, in_main)  # type: ignore[arg-type]
-            with quiet:
-                result = fn(*args)
+            if main_thread:
+                sys.stdout = sys.stderr
+            result = fn(*args)
         finally:
+            if main_thread:
+                sys.stdout = stdout
             _leave(ident, fired, armed, in_main)
     except BaseException as exc:
         # tidy up again: an alarm may have cut the first tidy-up short (none can come now)
+        if main_thread:
+            sys.stdout = stdout
         _leave(ident, fired, armed, in_main)
         if isinstance(exc, _Deadline):
             fired[0] = True

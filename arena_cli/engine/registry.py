@@ -89,7 +89,8 @@ def entries(refresh: bool = False) -> dict[str, PolicyEntry]:
                 why = (
                     f"the name of {found[ep.name].package}'s policy, which comes first"
                     if ep.name in found
-                    else "no name a spec can give (letters, digits, _ . - only, no ':')"
+                    else "no name a spec can give (it is empty, or holds a ':' or a control "
+                    "character)"
                 )
                 warnings.warn(
                     f"policy {ep.name!r} of {package} {version} is left out: {why}",
@@ -103,8 +104,12 @@ def entries(refresh: bool = False) -> dict[str, PolicyEntry]:
 
 
 def _nameable(name: str) -> bool:
-    """A policy name a spec can give: NAME before the first ':'."""
-    return bool(name) and all(c.isalnum() or c in "_.-" for c in name)
+    """A policy name a spec can give: NAME before the first ':', no character a spec refuses."""
+    return (
+        bool(name.strip())
+        and ":" not in name
+        and not any(unicodedata.category(c) in CONTROL_CATEGORIES for c in name)
+    )
 
 
 def _dist(ep: EntryPoint) -> tuple[str, str]:

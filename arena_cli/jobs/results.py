@@ -68,6 +68,17 @@ TRACE_LINE_LIMIT = 256 << 20  # one trace line: a 100,000-step match is about 4 
 OUTCOME_WORDS = {"blue": "blue won", "red": "red won", "draw": "a draw", "timeout": "a timeout"}
 
 
+def longest(rows: Iterable[tuple[str, str]]) -> dict[str, int]:
+    """Each map's most steps among (map label, steps text) rows: a timeout lasts its map's
+    max_steps, so where the map itself is not read, the longest match stands in for that
+    (and every timeout must have lasted it); text that is not a count is left out here."""
+    out: dict[str, int] = {}
+    for label, text in rows:
+        if text.isdigit():
+            out[label] = max(out.get(label, 0), int(text))
+    return out
+
+
 def outcome_words(outcome: str) -> str:
     """An outcome as a sentence says it: "blue won", "a draw"."""
     return OUTCOME_WORDS[outcome]
@@ -229,12 +240,9 @@ def check_combat(data: dict[str, Any], max_steps: int | None, rules: Rules) -> N
     out = health[0] == health[1] == 0 or health[2] == health[3] == 0
     if not out and max_steps is not None and steps != max_steps:
         raise RecordError("a combat match ends when a team is out or at max_steps")
-    import numpy as np
+    from arena_cli.engine.combat import verdict_of
 
-    from arena_cli.base.codes import Outcome
-    from arena_cli.engine.combat import verdict
-
-    if outcome != Outcome(int(verdict(np.array([health]))[0])).label:
+    if outcome != verdict_of(health).label:
         raise RecordError(f"the outcome {outcome} does not fit the health {health}")
 
 

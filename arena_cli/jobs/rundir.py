@@ -137,6 +137,10 @@ class RunDir:
         """The keys of the chunk files saved; RunDirError for a chunk's name that is not a
         file (saving the chunk again there would fail only after it was played)."""
         if not self._chunks().is_dir():
+            if os.path.lexists(self.chunks_dir):
+                raise RunDirError(
+                    f"{self.chunks_dir} is not a folder; a run folder's chunks go there (remove it)"
+                )
             return set()
         found = set()
         for p in self.chunks_dir.glob("*.json"):

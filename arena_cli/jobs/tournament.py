@@ -187,52 +187,64 @@ def recorded_tallies(
 ) -> list[PairingTally]:
     """A tournament folder's matches.csv folded into its tallies again, every row checked
     against the settings and the rules (its map, its pairing and colours, its record, each
-    pair and colour once); RunDirError names the first line that is not one arena wrote."""
+    pair and colour once); RunDirError names the first line that is not one arena wrote.
+    The maps are not read (a folder drawn elsewhere has none): their labels come from
+    tournament.json's records, and without --max-steps each map's longest match stands in
+    for its max_steps (`results.longest`)."""
+    from types import SimpleNamespace
+
     from arena_cli.base.errors import RunDirError
-    from arena_cli.jobs.results import RecordError, match_columns
-    from arena_cli.jobs.runner import recorded_maps, working_directory
-    from arena_cli.world.mapfile import parse_map
+    from arena_cli.jobs.results import RecordError, longest, match_columns
+    from arena_cli.jobs.runner import check_map_records
 
     where = str(folder / "tournament.json")
-    with working_directory(info.get("cwd")):
-        sources = recorded_maps(info, where, list(settings.map_names), settings.lidar)
-    labels = map_labels(sources)
-    steps = {  # the map files' own limits, parsed (building the arenas took seconds)
-        label: settings.max_steps or parse_map(source.raw, source.source).max_steps
-        for label, source in zip(labels, sources, strict=True)
-    }
+    records = info.get("maps")
+    if not isinstance(records, list) or not all(
+        isinstance(m, dict) and isinstance(m.get("name"), str) and isinstance(m.get("sha256"), str)
+        for m in records
+    ):
+        raise RunDirError(f"{where}: no record of the maps it was played on")
+    if len(records) != len(settings.map_names):
+        raise RunDirError(f"{where}: its map records do not fit its settings")
+    check_map_records(settings.map_names, records, info.get("cwd"), where)
+    labels = map_labels([SimpleNamespace(name=m["name"], sha256=m["sha256"]) for m in records])
     specs, rules = settings.specs, settings.rule_set
     tallies = [PairingTally(label, a, b) for label in labels for a, b in settings.pairings()]
     index = {(t.map, f"{specs[t.a]} vs {specs[t.b]}"): t for t in tallies}
     columns, record_columns = tournament_columns(rules), match_columns(rules)
     path = folder / "matches.csv"
-    seen: set[tuple[str, str, str, str]] = set()
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)
             if tuple(next(reader, ())) != columns:
                 raise RunDirError(f"{path}: its header is not a tournament's matches.csv")
-            for n, row in enumerate(reader, start=2):
-                bad = RunDirError(f"{path}, line {n}: not a match row this tournament wrote")
-                r = dict(zip(columns, row, strict=False))
-                t = index.get((r.get("map", ""), r.get("pairing", "")))
-                if len(row) != len(columns) or t is None or r["swap"] not in ("0", "1"):
-                    raise bad
-                swap = int(r["swap"])
-                colours = (specs[t.b], specs[t.a]) if swap else (specs[t.a], specs[t.b])
-                key = (t.map, r["pairing"], r["pair"], r["swap"])
-                if (r["blue"], r["red"]) != colours or key in seen:
-                    raise bad
-                seen.add(key)
-                cells = ["0", r["pair"], *(r[c] for c in record_columns[2:])]
-                try:
-                    t.add(swap, MatchRecord.from_row(cells, steps[t.map], rules))
-                except RecordError as exc:
-                    raise RunDirError(f"{path}, line {n}: {exc}") from None
+            rows = list(reader)
     except FileNotFoundError:
         raise RunDirError(f"{path} is missing: this folder's results were never written") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise RunDirError(f"{path}: not readable ({type(exc).__name__})") from None
+    steps = longest(
+        (row[0], row[columns.index("steps")]) for row in rows if len(row) == len(columns)
+    )
+    seen: set[tuple[str, str, str, str]] = set()
+    for n, row in enumerate(rows, start=2):
+        bad = RunDirError(f"{path}, line {n}: not a match row this tournament wrote")
+        r = dict(zip(columns, row, strict=False))
+        t = index.get((r.get("map", ""), r.get("pairing", "")))
+        if len(row) != len(columns) or t is None or r["swap"] not in ("0", "1"):
+            raise bad
+        swap = int(r["swap"])
+        colours = (specs[t.b], specs[t.a]) if swap else (specs[t.a], specs[t.b])
+        key = (t.map, r["pairing"], r["pair"], r["swap"])
+        if (r["blue"], r["red"]) != colours or key in seen:
+            raise bad
+        seen.add(key)
+        cells = ["0", r["pair"], *(r[c] for c in record_columns[2:])]
+        try:
+            record = MatchRecord.from_row(cells, settings.max_steps or steps.get(t.map, 1), rules)
+        except RecordError as exc:
+            raise RunDirError(f"{path}, line {n}: {exc}") from None
+        t.add(swap, record)
     return tallies
 
 
@@ -262,7 +274,10 @@ def check_tables(folder: Path, info: dict[str, Any], settings: TournamentSetting
         points[b] += t.matches - t.a_points
         games[a] += t.matches
         games[b] += t.matches
-    for k, row in enumerate(read_table(folder / "standings.csv", STANDING_COLUMNS), start=2):
+    rows = read_table(folder / "standings.csv", STANDING_COLUMNS)
+    if sorted(row["policy"] for row in rows) != sorted(settings.specs):
+        raise RunDirError(f"{folder / 'standings.csv'}: not a row for each policy once: {edited}")
+    for k, row in enumerate(rows, start=2):
         spec = row["policy"]
         try:
             ok = row["matches"] == str(games[spec]) and math.isclose(

@@ -15,7 +15,7 @@ from typing import Any
 from arena_cli.base.errors import UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.base.rules import Rules
-from arena_cli.jobs.results import MatchRecord, RecordError, parse_combat_cells
+from arena_cli.jobs.results import MatchRecord, RecordError, longest, parse_combat_cells
 from arena_cli.jobs.settings import TournamentSettings
 from arena_cli.jobs.tournament import tournament_columns
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
@@ -153,8 +153,12 @@ def _maps(
 def _max_steps(
     settings: LeagueSettings, labels: list[str], index: dict[str, int]
 ) -> dict[str, int]:
-    """Each map's max_steps, by its label: what a timeout, and a combat match decided on
-    health, lasted (read from the league's maps, each checked against its layout)."""
+    """Each map's max_steps, by its label, under combat: what a match decided on health
+    lasted (read from the league's maps, each checked against its layout); under stag-hunt
+    none: there each map's longest match stands in (`results.longest`), as the maps need
+    not be at hand to import a tournament."""
+    if not settings.rule_set.combat:
+        return {}
     if settings.max_steps is not None:
         return dict.fromkeys(labels, settings.max_steps)
     from arena_cli.league.play import league_maps  # each checked against the league's layout
@@ -174,8 +178,14 @@ def _read_matches(
             reader = csv.reader(handle)
             if tuple(next(reader, ())) != columns:
                 raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
-            for n, row in enumerate(reader, start=2):
-                rows.append(_match(row, path, n, labels, settings, steps, rules, columns))
+            read = list(reader)
+        if not rules.combat:
+            at = columns.index("steps")
+            steps = {label: settings.max_steps or n for label, n in longest(
+                (row[0], row[at]) for row in read if len(row) == len(columns)
+            ).items()}  # fmt: skip
+        for n, row in enumerate(read, start=2):
+            rows.append(_match(row, path, n, labels, settings, steps, rules, columns))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise LeagueError(f"{path}: not readable ({type(exc).__name__})") from None
     return rows

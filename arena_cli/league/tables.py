@@ -50,7 +50,10 @@ def check_matches(
     ids = {e.id for e in entrants}
     n = len(settings.maps)
     seen: set[tuple[int, int, int, int, int]] = set()
+    seeds: dict[int, int] = {}  # a pair's seed, made once (a SeedSequence a match is slow)
     for r in played:
+        if r.pair not in seeds and 0 <= r.pair < MAX_MATCHES:
+            seeds[r.pair] = settings.pair_seed(r.pair)
         key = (r.a, r.b, r.map, r.pair, r.swap)
         if (
             r.a not in ids
@@ -60,7 +63,7 @@ def check_matches(
             or r.swap not in (0, 1)
             or r.outcome not in ("blue", "red", "draw", "timeout")
             or not 0 <= r.pair < MAX_MATCHES
-            or r.seed != settings.pair_seed(r.pair)
+            or r.seed != seeds[r.pair]
             or not 0 <= r.steps <= MAX_STEPS
             or key in seen
             or not _combat_fits(r, settings.rule_set)

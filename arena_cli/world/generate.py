@@ -308,7 +308,9 @@ def options_from(
         int(found.group(1)),
         int(found.group(2)),
         density,
-        tuple(s for s in Shape if s in named),  # one map whichever order they are given
+        # in the order given: it draws the pieces, so it is one of the options the map's
+        # description records (putting them in one order would change maps made before)
+        tuple(dict.fromkeys(named)),
         Symmetry(symmetry),
         Spawn(spawn),
         attack_range,

@@ -242,11 +242,7 @@ class Trainer:
                     f"not {now[name] or '(none)'}; resume it with the same --{name}"
                 )
         self.network.load_state_dict(loaded.state_dict())
-        counts = {k: meta.get(k, 0) for k in ("steps_trained", "episodes", "updates")}
-        bad = next((k for k, v in counts.items() if type(v) is not int or v < 0), None)
-        if bad is not None:
-            raise UsageError(f"--resume {resume}: its {bad} is not a count; it is not a "
-                             "checkpoint arena wrote")  # fmt: skip
+        counts = {k: meta.get(k, 0) for k in checkpoint.COUNTS}  # checked as it was loaded
         checkpoint.check_steps_left(resume, counts["steps_trained"], self.cfg.steps)
         trained_on = meta.get("map_sha256")
         if trained_on is not None and trained_on != self.spec.sha256:

@@ -281,8 +281,6 @@ class PPOTrainer:
             if "torch_rng" in data:
                 self.generator.set_state(data["torch_rng"])
             self.steps = self.resumed_from = int(meta["steps_trained"])
-            if not 0 <= self.steps < 2**63:
-                raise ValueError("steps_trained")
             self.episodes = int(meta.get("episodes", 0))
             self.updates = int(meta.get("updates", 0))
             scores = meta.get("eval") if isinstance(meta.get("eval"), dict) else {}
