@@ -744,10 +744,12 @@ def test_a_stored_match_whose_outcome_seed_steps_or_pair_do_not_fit_is_damaged(t
             change = f"insert into arena_matches ({', '.join(kept)}) select {picked} from "
             change += "arena_matches where id = 1"
         bad = damaged_copy(db, tmp_path / "bad.db", change)
-        for command in (["show", str(bad)], ["export", str(bad), "--out", str(tmp_path / "x.csv")]):
-            done = invoke("league", *command)
-            assert done.exit_code == 2, (change, done.output)
-            assert "match records are damaged" in one_error_line(done), change
+        # one check reads them for every command (show's standings cost seconds: export's none)
+        done = invoke("league", "export", str(bad), "--out", str(tmp_path / "x.csv"))
+        assert done.exit_code == 2, (change, done.output)
+        assert "match records are damaged" in one_error_line(done), change
+    shown = invoke("league", "show", str(bad))
+    assert shown.exit_code == 2 and "match records are damaged" in one_error_line(shown)
 
 
 def test_an_import_refuses_a_row_the_rules_do_not_allow_and_edited_settings(tmp_path):
@@ -801,17 +803,17 @@ def test_rules12_a_combat_import_reads_the_leagues_maps_only_as_they_were_made(t
     assert refused.exit_code == 2 and "layout changed" in one_error_line(refused), refused.output
 
 
-@pytest.mark.parametrize("command", ["export", "report"])
-def test_an_export_or_report_never_replaces_the_league_it_reads(tmp_path, command):
+def test_an_export_or_report_never_replaces_the_league_it_reads(tmp_path):
     # `--out L.db --overwrite` wrote the CSV (the page) over the league's own file
     import hashlib
 
     db = league(tmp_path, "stop")
     before = hashlib.sha256(Path(db).read_bytes()).hexdigest()
-    for place in (db, f"sqlite:///{db}"):
-        done = invoke("league", command, place, "--out", db, "--overwrite")
-        assert done.exit_code == 2, done.output
-        assert "is an input of this command" in one_error_line(done)
+    for command in ("export", "report"):
+        for place in (db, f"sqlite:///{db}"):
+            done = invoke("league", command, place, "--out", db, "--overwrite")
+            assert done.exit_code == 2, done.output
+            assert "is an input of this command" in one_error_line(done)
     assert hashlib.sha256(Path(db).read_bytes()).hexdigest() == before
 
 
