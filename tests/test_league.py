@@ -520,6 +520,7 @@ def test_bad_places_and_names_are_one_line_and_never_change_a_file(tmp_path):
         (str(foreign), "not an arena league"),
         (str(empty), "not a SQLite file"),
         (str(tmp_path), "a folder, not a file"),
+        ("", "give the league's file or a postgresql:// URL"),  # it said "a folder"
         (f"sqlite:///{tmp_path}/nosuch.db", "no such file"),
         (f"sqlite:///{tmp_path}/x.db?timeout=abc", "a SQLite league is a file"),
         ("sqlite+pysqlcipher:///x.db", "not a database this arena uses"),

@@ -755,6 +755,8 @@ def _check_name(name: str, spec: str) -> None:
 def _check_file(path: Path, where: str, create: bool) -> None:
     """A SQLite league's file: new for `create`, else an existing SQLite database; checked
     before anything opens it, so that opening never changes another program's file."""
+    if not where.strip():
+        raise LeagueError("league '': give the league's file or a postgresql:// URL")
     if create:
         if path.exists() or path.is_symlink():
             raise LeagueError(f"league {where}: the file exists; give a new file")
