@@ -20,14 +20,17 @@ a win 1, a loss -1, anything else 0; ties to the move that brings both robots ne
 enemy they are nearer to), a sparer one-ply team than `search:depth=1`, which judges what is
 left by the race.
 
-They exist to back the figures in docs/maps.md (the astar trials): measure them on the training
-suite (gen:1000..1999) only.
+After loss_shapes.py's counts it prints how many positions near contact the tactics judged,
+and in how many a trial's key had something to offer (a win in two; a safe move that can trap
+the enemy). They exist to back the figures in docs/maps.md (the astar trials): measure them on
+the training suite (gen:1000..1999) only.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 
 import numpy as np
 from arena_cli.policies import astar as astar_module
@@ -40,6 +43,9 @@ from arena_cli.engine.policy import BasePolicy, Observation
 from arena_cli.world.arena import Arena
 
 PAIRS = split_joint(np.arange(25))  # (25, 2): a team's joint moves
+# positions the tactics judged, and those where a trial's key had something to offer (a win
+# in two; a safe move after which some reply leaves the enemy no safe move)
+FOUND: Counter[str] = Counter()
 
 
 def wins_in_two(arena: Arena, success: np.ndarray, kids: np.ndarray) -> np.ndarray:
@@ -71,8 +77,11 @@ def trial_keys(trials: set[str], arena: Arena, own: np.ndarray, enemies: np.ndar
     ours, theirs = two_vs_one(arena.attack, kids.reshape(-1, 4))
     ended = (ours | theirs).reshape(kids.shape[:3])
     added = []
+    FOUND["positions near contact"] += len(own)
     if "forced" in trials:
-        added.append(("unforced", "uncertain", ~wins_in_two(arena, success, kids)))
+        forced = wins_in_two(arena, success, kids)
+        FOUND["with a win in two"] += int(forced.any(axis=1).sum())
+        added.append(("unforced", "uncertain", ~forced))
     if "no-draw" in trials:
         added.append(("draws", "risk", (ours & theirs).reshape(kids.shape[:3]).sum(axis=2)))
     if "traps" in trials:
@@ -81,6 +90,7 @@ def trial_keys(trials: set[str], arena: Arena, own: np.ndarray, enemies: np.ndar
         if len(where[0]):
             s = kids[where]
             trap[where] = trapped(arena, np.concatenate([s[:, 2:], s[:, :2]], axis=1))
+        FOUND["with a safe move that can trap the enemy"] += int(trap.any(axis=(1, 2)).sum())
         added.append(("traps", "risk", -trap.sum(axis=2)))
     if "spacing" in trials:
         added.append(("apart", "risk", apart(arena, kids).max(axis=2)))
@@ -153,6 +163,8 @@ def main() -> None:
 
     loss_shapes.make_policy = make_policy
     loss_shapes.main()
+    for what, n in FOUND.items():
+        print(f"  {n:6d}  {what}")
 
 
 if __name__ == "__main__":

@@ -474,3 +474,15 @@ def test_a_tournament_report_needs_no_map_file(tmp_path):
     ok("tournament", "stop", "random", "--pairs", "2", "--map", mine, "--out", folder, "--quiet")
     mine.unlink()
     ok("report", folder, "--out", tmp_path / "t.html")
+
+
+def test_a_tournament_matches_csv_over_the_limit_is_refused_unread(tmp_path, monkeypatch):
+    # read back whole for the report's check (and a league import): its size is bounded
+    from arena_cli.base import limits
+
+    folder = tmp_path / "t"
+    ok("tournament", "stop", "random", "--pairs", "2", "--out", folder, "--quiet")
+    monkeypatch.setattr(limits, "MAX_MATCHES_CSV_BYTES", 100)
+    result = arena_cli("report", folder, "--out", tmp_path / "t.html")
+    assert result.exit_code == 2, result.output
+    assert "matches.csv: over 100 bytes, not a file arena wrote" in result.output

@@ -15,6 +15,9 @@ MAX_FILE_BYTES = 1 * MIB
 MAX_CHUNK_FILE_BYTES = 256 * MIB  # a traced chunk of 100 long matches is a few MB
 MAX_LOG_BYTES = 64 * MIB  # a training log (plot-training): 100,000 rows are about 10 MB
 MAX_LOG_VALUE = 1e100  # plot-training leaves larger values out: an axis cannot span them
+# a tournament's matches.csv read back whole (a report, a league import): a million matches
+# are about 90 MB
+MAX_MATCHES_CSV_BYTES = 1 * GIB
 MAX_YAML_DEPTH = 32  # nesting of mappings and lists; a map file needs 2
 
 # Maps.

@@ -182,6 +182,32 @@ class Tournament(FolderJob):
         return standings
 
 
+def tournament_rows(path: Path, rules: Rules) -> tuple[list[list[str]], dict[str, int]]:
+    """A tournament's matches.csv read back: its rows after the header (checked), and each
+    map's longest match (`results.longest`, what stands in for a map's max_steps where the
+    map is not read); RunDirError with one line if it is not such a file."""
+    from arena_cli.base.errors import RunDirError
+    from arena_cli.base.limits import MAX_MATCHES_CSV_BYTES
+    from arena_cli.jobs.results import longest
+
+    columns = tournament_columns(rules)
+    try:
+        if path.stat().st_size > MAX_MATCHES_CSV_BYTES:
+            limit = f"{MAX_MATCHES_CSV_BYTES:,}"
+            raise RunDirError(f"{path}: over {limit} bytes, not a file arena wrote")
+        with open(path, newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            if tuple(next(reader, ())) != columns:
+                raise RunDirError(f"{path}: its header is not a tournament's matches.csv")
+            rows = list(reader)
+    except FileNotFoundError:
+        raise RunDirError(f"{path} is missing: this folder's results were never written") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise RunDirError(f"{path}: not readable ({type(exc).__name__})") from None
+    at = columns.index("steps")
+    return rows, longest((row[0], row[at]) for row in rows if len(row) == len(columns))
+
+
 def recorded_tallies(
     folder: Path, info: dict[str, Any], settings: TournamentSettings
 ) -> list[PairingTally]:
@@ -194,7 +220,7 @@ def recorded_tallies(
     from types import SimpleNamespace
 
     from arena_cli.base.errors import RunDirError
-    from arena_cli.jobs.results import RecordError, longest, match_columns
+    from arena_cli.jobs.results import RecordError, match_columns
     from arena_cli.jobs.runner import check_map_records
 
     where = str(folder / "tournament.json")
@@ -213,19 +239,7 @@ def recorded_tallies(
     index = {(t.map, f"{specs[t.a]} vs {specs[t.b]}"): t for t in tallies}
     columns, record_columns = tournament_columns(rules), match_columns(rules)
     path = folder / "matches.csv"
-    try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            reader = csv.reader(handle)
-            if tuple(next(reader, ())) != columns:
-                raise RunDirError(f"{path}: its header is not a tournament's matches.csv")
-            rows = list(reader)
-    except FileNotFoundError:
-        raise RunDirError(f"{path} is missing: this folder's results were never written") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise RunDirError(f"{path}: not readable ({type(exc).__name__})") from None
-    steps = longest(
-        (row[0], row[columns.index("steps")]) for row in rows if len(row) == len(columns)
-    )
+    rows, steps = tournament_rows(path, rules)
     seen: set[tuple[str, str, str, str]] = set()
     for n, row in enumerate(rows, start=2):
         bad = RunDirError(f"{path}, line {n}: not a match row this tournament wrote")

@@ -6,18 +6,17 @@ all of it is good, and a block the league already holds is left as it is."""
 from __future__ import annotations
 
 import contextlib
-import csv
 import json
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from arena_cli.base.errors import UsageError
+from arena_cli.base.errors import RunDirError, UsageError
 from arena_cli.base.limits import MAX_MATCHES, MAX_STEPS
 from arena_cli.base.rules import Rules
-from arena_cli.jobs.results import MatchRecord, RecordError, longest, parse_combat_cells
+from arena_cli.jobs.results import MatchRecord, RecordError, parse_combat_cells
 from arena_cli.jobs.settings import TournamentSettings
-from arena_cli.jobs.tournament import tournament_columns
+from arena_cli.jobs.tournament import tournament_columns, tournament_rows
 from arena_cli.league.settings import LeagueSettings, fingerprint, free_name
 from arena_cli.league.store import LeagueError, Store, StoredMatch
 
@@ -170,25 +169,18 @@ def _max_steps(
 def _read_matches(
     path: Path, labels: list[str], settings: LeagueSettings, steps: dict[str, int]
 ) -> list[dict[str, Any]]:
-    rows = []
     rules = settings.rule_set  # parsed once, not once a row
     columns = tournament_columns(rules)
     try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            reader = csv.reader(handle)
-            if tuple(next(reader, ())) != columns:
-                raise LeagueError(f"{path}: not a tournament's matches.csv (its header differs)")
-            read = list(reader)
-        if not rules.combat:
-            at = columns.index("steps")
-            steps = {label: settings.max_steps or n for label, n in longest(
-                (row[0], row[at]) for row in read if len(row) == len(columns)
-            ).items()}  # fmt: skip
-        for n, row in enumerate(read, start=2):
-            rows.append(_match(row, path, n, labels, settings, steps, rules, columns))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise LeagueError(f"{path}: not readable ({type(exc).__name__})") from None
-    return rows
+        read, seen = tournament_rows(path, rules)
+    except RunDirError as exc:
+        raise LeagueError(str(exc)) from None
+    if not rules.combat:  # the maps are not read: each one's longest match stands in
+        steps = {label: settings.max_steps or n for label, n in seen.items()}
+    return [
+        _match(row, path, n, labels, settings, steps, rules, columns)
+        for n, row in enumerate(read, start=2)
+    ]
 
 
 def _match(
